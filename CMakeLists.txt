@@ -1,0 +1,66 @@
+cmake_minimum_required(VERSION 3.25)
+project(rovdepth VERSION 0.1.0 LANGUAGES CXX)
+
+# Everything a module needs is found once, here; modules only name targets.
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(ROVDEPTH_WERROR "Treat warnings as errors (on in CI)" OFF)
+option(ROVDEPTH_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(ROVDEPTH_BUILD_TESTS "Build the tests" ON)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+if(ROVDEPTH_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(ROVDEPTH_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+# Asserts are programmer-error checks and stay on in every build type.
+string(REPLACE "-DNDEBUG" "" CMAKE_CXX_FLAGS_RELWITHDEBINFO "${CMAKE_CXX_FLAGS_RELWITHDEBINFO}")
+string(REPLACE "-DNDEBUG" "" CMAKE_CXX_FLAGS_RELEASE "${CMAKE_CXX_FLAGS_RELEASE}")
+string(REPLACE "-O2" "-O3" CMAKE_CXX_FLAGS_RELWITHDEBINFO "${CMAKE_CXX_FLAGS_RELWITHDEBINFO}")
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(libwebsockets REQUIRED)
+
+set(ROVDEPTH_SOURCE_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
+
+# rovdepth_module(NAME SOURCES ... DEPS ...): one static library per server/ folder,
+# target rovdepth_NAME, includes as "NAME/header.h" from server/.
+function(rovdepth_module name)
+  cmake_parse_arguments(M "" "" "SOURCES;DEPS" ${ARGN})
+  add_library(rovdepth_${name} STATIC ${M_SOURCES})
+  target_include_directories(rovdepth_${name} PUBLIC ${ROVDEPTH_SOURCE_ROOT}/server)
+  target_link_libraries(rovdepth_${name} PUBLIC ${M_DEPS})
+  target_compile_definitions(rovdepth_${name} PUBLIC
+    ROVDEPTH_SOURCE_DIR="${ROVDEPTH_SOURCE_ROOT}")
+endfunction()
+
+add_subdirectory(server)
+
+if(ROVDEPTH_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  # rovdepth_test(MODULE NAME SOURCES ... DEPS ...): a GoogleTest binary whose cases appear
+  # in CTest one by one as MODULE/Suite.Case.
+  function(rovdepth_test module name)
+    cmake_parse_arguments(T "" "" "SOURCES;DEPS" ${ARGN})
+    add_executable(${module}_${name} ${T_SOURCES})
+    target_link_libraries(${module}_${name} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main)
+    target_include_directories(${module}_${name} PRIVATE ${ROVDEPTH_SOURCE_ROOT}/tests)
+    gtest_discover_tests(${module}_${name} TEST_PREFIX "${module}/" DISCOVERY_TIMEOUT 60
+      PROPERTIES ENVIRONMENT "ROVDEPTH_SOURCE_DIR=${ROVDEPTH_SOURCE_ROOT}")
+  endfunction()
+  add_subdirectory(tests)
+endif()

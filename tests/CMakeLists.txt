@@ -1,0 +1,5 @@
+foreach(suite geometry camera stereo depth sources config pipeline integration browser bench)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/CMakeLists.txt)
+    add_subdirectory(${suite})
+  endif()
+endforeach()
