@@ -34,6 +34,9 @@ find_package(nlohmann_json 3.11 REQUIRED)
 find_package(libwebsockets REQUIRED)
 
 set(ROVDEPTH_SOURCE_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
+# Which server/ modules and tests/ suites to configure (all by default). A narrower list lets
+# one module be built and tested alone while others are being changed.
+set(ROVDEPTH_ONLY "" CACHE STRING "Semicolon list of modules/suites to build (empty = all)")
 
 # rovdepth_module(NAME SOURCES ... DEPS ...): one static library per server/ folder,
 # target rovdepth_NAME, includes as "NAME/header.h" from server/.

@@ -1,5 +1,5 @@
 foreach(suite geometry camera stereo depth sources config pipeline integration browser bench)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/CMakeLists.txt)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/CMakeLists.txt AND (NOT ROVDEPTH_ONLY OR suite IN_LIST ROVDEPTH_ONLY))
     add_subdirectory(${suite})
   endif()
 endforeach()

@@ -1,0 +1,3 @@
+rovdepth_module(camera
+  SOURCES stereo_rig.cpp rectifier.cpp
+  DEPS rovdepth_geometry opencv_core opencv_imgproc opencv_calib3d)

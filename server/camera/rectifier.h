@@ -1,0 +1,39 @@
+#pragma once
+// Stereo rectification: maps built once per rig (cv::stereoRectify + initUndistortRectifyMap),
+// then each frame is remapped. Rectified images keep the input size; alpha 0 (only valid pixels).
+
+#include <opencv2/core.hpp>
+
+#include "camera/stereo_rig.h"
+
+namespace rovdepth::camera {
+
+struct RectifiedGeometry {
+  cv::Size image_size;
+  double focal_px = 0;         // of both rectified cameras
+  double cx_px = 0, cy_px = 0; // principal point of the rectified left camera
+  double baseline_mm = 0;
+  // Q of cv::stereoRectify: [u v d 1] -> homogeneous point in the rectified left frame (mm).
+  cv::Matx44d disparity_to_depth;
+  // Rotation from the original left camera frame {C} to the rectified left frame (R1). A point
+  // from reprojection is in the rectified frame: point_in_camera = R1^T * point_in_rectified.
+  cv::Matx33d rectified_from_camera;
+};
+
+class Rectifier {
+ public:
+  explicit Rectifier(const StereoRig& rig);
+
+  const RectifiedGeometry& geometry() const { return geometry_; }
+  const StereoRig& rig() const { return rig_; }
+  // Precondition: inputs have the rig's image size (callers check and report).
+  void Rectify(const cv::Mat& left, const cv::Mat& right, cv::Mat& left_rectified,
+               cv::Mat& right_rectified) const;
+
+ private:
+  StereoRig rig_;
+  RectifiedGeometry geometry_;
+  cv::Mat left_map_x_, left_map_y_, right_map_x_, right_map_y_;
+};
+
+}  // namespace rovdepth::camera

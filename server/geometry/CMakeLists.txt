@@ -1,0 +1,3 @@
+rovdepth_module(geometry
+  SOURCES rigid_transform.cpp
+  DEPS Eigen3::Eigen)

@@ -1,0 +1,41 @@
+#pragma once
+// The net module's only view of the rest of the server: a small hand-off interface that the
+// pipeline side implements. Every method is called from the lws service thread and must not
+// block on frame processing (return the latest value already made).
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace rovdepth::net {
+
+// One encoded image, shared read-only by every client that sends it.
+struct EncodedImage {
+  std::vector<uint8_t> bytes;
+  uint64_t sequence = 0;        // frame sequence number; a new one means a new frame
+  int64_t capture_unix_us = 0;  // capture time of the stereo pair it was made from
+  int64_t capture_steady_ns = 0;  // the same instant on the monotonic clock (for latency)
+};
+
+class Backend {
+ public:
+  virtual ~Backend() = default;
+  // Latest overlay JPEG, or nullptr before the first frame.
+  virtual std::shared_ptr<const EncodedImage> LatestOverlayJpeg() = 0;
+  // Latest per-pixel distance from the tool, 16-bit PNG in millimetres (0 = no data), aligned
+  // with the overlay; nullptr before the first frame.
+  virtual std::shared_ptr<const EncodedImage> LatestDistancePng() = 0;
+  // The /api/v1/status document (see shared/status.schema.json).
+  virtual nlohmann::json Status() = 0;
+  // How many clients watch the overlay stream, so nothing is encoded for nobody.
+  virtual void SetOverlayViewers(int count) = 0;
+  // Called by the server once, before it starts: `wake` may be called from any thread to say
+  // that a new frame is available (it calls lws_cancel_service).
+  virtual void SetWakeCallback(std::function<void()> wake) = 0;
+};
+
+}  // namespace rovdepth::net

@@ -1,0 +1,44 @@
+#pragma once
+// Joint sources deliver timestamped arm joint samples (encoders over CAN, simulation, replay).
+
+#include <cstdint>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "geometry/arm_model.h"
+#include "sources/stereo_source.h"
+
+namespace rovdepth::sources {
+
+struct JointSample {
+  geometry::JointVector q_rad{};
+  SteadyTime sample_time;
+  uint64_t sequence = 0;
+};
+
+// Fixed-capacity history of the most recent samples, written by one thread, read by others.
+class JointHistory {
+ public:
+  explicit JointHistory(size_t capacity = 256);
+  void Push(const JointSample& sample);
+  std::optional<JointSample> Latest() const;
+  // The sample whose time is nearest `t` (ties: the later one); nullopt when empty.
+  std::optional<JointSample> Nearest(SteadyTime t) const;
+
+ private:
+  mutable std::mutex mutex_;
+  std::vector<JointSample> ring_;
+  size_t next_ = 0;
+  size_t count_ = 0;
+};
+
+class JointSource {
+ public:
+  virtual ~JointSource() = default;
+  virtual std::string name() const = 0;
+  virtual const JointHistory& history() const = 0;
+};
+
+}  // namespace rovdepth::sources
