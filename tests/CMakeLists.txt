@@ -1,4 +1,8 @@
-foreach(suite geometry camera stereo depth sources config pipeline integration browser bench)
+# Every tests/<suite>/ with a CMakeLists.txt is a suite (unit suites mirror server/ modules;
+# integration, browser and bench are HTTP-level, headless-Chromium and benchmark suites).
+file(GLOB suite_dirs LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
+list(SORT suite_dirs)
+foreach(suite ${suite_dirs})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/CMakeLists.txt AND (NOT ROVDEPTH_ONLY OR suite IN_LIST ROVDEPTH_ONLY))
     add_subdirectory(${suite})
   endif()
