@@ -1,0 +1,100 @@
+#include "pipeline/frame_processor.h"
+
+#include <chrono>
+#include <sstream>
+
+#include <opencv2/imgproc.hpp>
+
+#include "depth/overlay.h"
+
+namespace rovdepth::pipeline {
+namespace {
+using Clock = std::chrono::steady_clock;
+double MsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+}  // namespace
+
+FrameProcessor::FrameProcessor(const camera::StereoRig& rig,
+                               std::unique_ptr<stereo::Matcher> matcher,
+                               const geometry::ArmModel& arm,
+                               const geometry::RigidTransform& base_from_camera)
+    : rectifier_(rig),
+      matcher_(std::move(matcher)),
+      arm_(arm),
+      base_from_camera_(base_from_camera) {}
+
+std::optional<std::string> FrameProcessor::WhyUnusable(const sources::StereoFrame& frame) const {
+  const cv::Size expected = rectifier_.rig().image_size;
+  std::ostringstream why;
+  for (const auto& [name, image] :
+       {std::pair{"left", &frame.left}, std::pair{"right", &frame.right}}) {
+    if (image->size() != expected) {
+      why << name << " image is " << image->cols << "x" << image->rows << ", expected "
+          << expected.width << "x" << expected.height << " (the rig's calibration)";
+      return why.str();
+    }
+    if (image->type() != CV_8UC1 && image->type() != CV_8UC3) {
+      why << name << " image has OpenCV type " << image->type()
+          << ", expected 8-bit grey (CV_8UC1) or 8-bit BGR (CV_8UC3)";
+      return why.str();
+    }
+  }
+  return std::nullopt;
+}
+
+void FrameProcessor::RectifyAndMatch(const sources::StereoFrame& frame, MatchedFrame& out) {
+  out.sequence = frame.sequence;
+  out.capture_time = frame.capture_time;
+  out.capture_unix_us = frame.capture_unix_us;
+  out.stage_times.clear();
+  auto start = Clock::now();
+  rectifier_.Rectify(frame.left, frame.right, out.left_rectified_bgr, right_rectified_bgr_);
+  if (out.left_rectified_bgr.channels() == 3) {
+    cv::cvtColor(out.left_rectified_bgr, left_grey_, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(right_rectified_bgr_, right_grey_, cv::COLOR_BGR2GRAY);
+  } else {
+    out.left_rectified_bgr.copyTo(left_grey_);
+    right_rectified_bgr_.copyTo(right_grey_);
+  }
+  out.stage_times.push_back({"rectify", MsSince(start)});
+  start = Clock::now();
+  matcher_->Match(left_grey_, right_grey_, out.disparity);
+  out.stage_times.push_back({"match", MsSince(start)});
+  for (const auto& stage : matcher_->stage_times())
+    out.stage_times.push_back({"match." + stage.stage, stage.ms});
+}
+
+void FrameProcessor::ComputeDepth(const MatchedFrame& matched, const depth::OverlayOptions& overlay,
+                                  const depth::NearestSurfaceOptions& nearest, DepthFrame& out) {
+  out.stage_times.clear();
+  auto start = Clock::now();
+  if (!colormap_ || colormap_->min_distance_mm() != overlay.min_distance_mm ||
+      colormap_->max_distance_mm() != overlay.max_distance_mm)
+    colormap_.emplace(overlay.min_distance_mm, overlay.max_distance_mm);
+  if (matched.joints) {
+    out.base_from_tool = arm_.BaseFromTool(matched.joints->q_rad);
+    out.joints_outside_limits = arm_.JointsOutsideLimits(matched.joints->q_rad);
+    const geometry::RigidTransform tool_from_camera =
+        out.base_from_tool.inverse() * base_from_camera_;
+    depth::ComputeDistanceMap(matched.disparity, rectifier_.geometry(), tool_from_camera,
+                              out.distances);
+  } else {
+    out.joints_outside_limits.clear();
+    out.distances.distance_mm.create(matched.disparity.size(), CV_32FC1);
+    out.distances.distance_mm.setTo(depth::kNoDistance);
+    out.distances.depth_in_camera_mm.create(matched.disparity.size(), CV_32FC1);
+    out.distances.depth_in_camera_mm.setTo(depth::kNoDistance);
+    out.distances.valid_pixels = 0;
+  }
+  out.stage_times.push_back({"depth", MsSince(start)});
+  start = Clock::now();
+  out.nearest = nearest_estimator_.Compute(out.distances.distance_mm, nearest);
+  out.stage_times.push_back({"nearest", MsSince(start)});
+  start = Clock::now();
+  depth::RenderOverlay(matched.left_rectified_bgr, out.distances.distance_mm, *colormap_,
+                       overlay.alpha, out.overlay_bgr);
+  out.stage_times.push_back({"overlay", MsSince(start)});
+}
+
+}  // namespace rovdepth::pipeline

@@ -1,0 +1,75 @@
+#pragma once
+// One frame's computation, without threads: rectify -> match -> distances from the tool ->
+// nearest surface -> overlay. The live pipeline runs the two halves on two threads; the
+// evaluation tool and tests call them in sequence.
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "camera/rectifier.h"
+#include "depth/colormap.h"
+#include "depth/depth_options.h"
+#include "depth/distance_map.h"
+#include "depth/nearest_surface.h"
+#include "geometry/arm_model.h"
+#include "sources/joint_source.h"
+#include "sources/stereo_source.h"
+#include "stereo/matcher.h"
+
+namespace rovdepth::pipeline {
+
+// What the matching half hands to the depth half.
+struct MatchedFrame {
+  uint64_t sequence = 0;
+  sources::SteadyTime capture_time;
+  int64_t capture_unix_us = 0;
+  cv::Mat left_rectified_bgr;                  // for the overlay
+  cv::Mat disparity;                           // CV_32FC1 px, stereo::kInvalidDisparity where none
+  std::vector<stereo::StageTime> stage_times;  // rectify, matcher stages
+  std::optional<sources::JointSample> joints;  // nearest the capture time
+};
+
+struct DepthFrame {
+  depth::DistanceMapOutputs distances;
+  depth::NearestSurfaceReading nearest;
+  geometry::RigidTransform base_from_tool;
+  std::vector<int> joints_outside_limits;
+  cv::Mat overlay_bgr;
+  std::vector<stereo::StageTime> stage_times;  // depth, nearest, overlay
+};
+
+class FrameProcessor {
+ public:
+  FrameProcessor(const camera::StereoRig& rig, std::unique_ptr<stereo::Matcher> matcher,
+                 const geometry::ArmModel& arm, const geometry::RigidTransform& base_from_camera);
+
+  const camera::Rectifier& rectifier() const { return rectifier_; }
+  const stereo::Matcher& matcher() const { return *matcher_; }
+  const geometry::ArmModel& arm() const { return arm_; }
+  const geometry::RigidTransform& base_from_camera() const { return base_from_camera_; }
+
+  // Why `frame` cannot be processed with this rig (size or type), or nullopt.
+  std::optional<std::string> WhyUnusable(const sources::StereoFrame& frame) const;
+
+  // First half. Precondition: WhyUnusable(frame) is nullopt.
+  void RectifyAndMatch(const sources::StereoFrame& frame, MatchedFrame& out);
+  // Second half: needs out.joints; without a joint sample nothing can be measured and the
+  // overlay is the plain image.
+  void ComputeDepth(const MatchedFrame& matched, const depth::OverlayOptions& overlay,
+                    const depth::NearestSurfaceOptions& nearest, DepthFrame& out);
+
+ private:
+  camera::Rectifier rectifier_;
+  std::unique_ptr<stereo::Matcher> matcher_;
+  geometry::ArmModel arm_;
+  geometry::RigidTransform base_from_camera_;
+  cv::Mat right_rectified_bgr_, left_grey_, right_grey_;
+  depth::NearestSurfaceEstimator nearest_estimator_;
+  std::optional<depth::DistanceColormap> colormap_;
+};
+
+}  // namespace rovdepth::pipeline

@@ -1,0 +1,264 @@
+#include "pipeline/pipeline.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "depth/overlay.h"
+
+namespace rovdepth::pipeline {
+namespace {
+using Clock = std::chrono::steady_clock;
+using namespace std::chrono_literals;
+
+double MsBetween(Clock::time_point earlier, Clock::time_point later) {
+  return std::chrono::duration<double, std::milli>(later - earlier).count();
+}
+
+double Percentile(std::vector<double> values, double percentile) {
+  if (values.empty()) return 0;
+  const size_t rank =
+      static_cast<size_t>(std::lround(percentile / 100.0 * static_cast<double>(values.size() - 1)));
+  std::nth_element(values.begin(), values.begin() + rank, values.end());
+  return values[rank];
+}
+
+std::string SecondsText(double ms) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.1f s", ms / 1000.0);
+  return text;
+}
+
+constexpr auto kPollInterval = 200ms;
+constexpr auto kFpsWindow = 2s;
+constexpr size_t kLatencyWindow = 100;
+constexpr auto kSnapshotInterest = 3s;
+}  // namespace
+
+Pipeline::Pipeline(sources::StereoSource& source, const sources::JointSource& joints,
+                   std::unique_ptr<FrameProcessor> processor, const PipelineSettings& settings)
+    : source_(source), joints_(joints), processor_(std::move(processor)), settings_(settings) {
+  stats_.source_name = source.name();
+  stats_.matcher_name = processor_->matcher().name();
+  stats_.width = source.rig().image_size.width;
+  stats_.height = source.rig().image_size.height;
+}
+
+Pipeline::~Pipeline() { Stop(); }
+
+void Pipeline::Start() {
+  stopping_ = false;
+  capture_thread_ = std::thread([this] { CaptureLoop(); });
+  match_thread_ = std::thread([this] { MatchLoop(); });
+  depth_thread_ = std::thread([this] { DepthLoop(); });
+}
+
+void Pipeline::Stop() {
+  stopping_ = true;
+  captured_.Close();
+  matched_.Close();
+  for (std::thread* t : {&capture_thread_, &match_thread_, &depth_thread_})
+    if (t->joinable()) t->join();
+}
+
+void Pipeline::SetPublishCallback(std::function<void()> on_publish) {
+  std::lock_guard lock(mutex_);
+  on_publish_ = std::move(on_publish);
+}
+
+void Pipeline::SetOverlayViewers(int viewers) {
+  std::lock_guard lock(mutex_);
+  overlay_viewers_ = viewers;
+}
+
+void Pipeline::RequestSnapshot() {
+  std::lock_guard lock(mutex_);
+  snapshot_wanted_until_ = Clock::now() + kSnapshotInterest;
+}
+
+std::shared_ptr<const EncodedFrame> Pipeline::LatestOverlayJpeg() const {
+  std::lock_guard lock(mutex_);
+  return latest_jpeg_;
+}
+
+std::shared_ptr<const Pipeline::DistanceImage> Pipeline::LatestDistance() const {
+  std::lock_guard lock(mutex_);
+  return latest_distance_;
+}
+
+PipelineSettings Pipeline::settings() const {
+  std::lock_guard lock(mutex_);
+  return settings_;
+}
+
+void Pipeline::SetSettings(const PipelineSettings& settings) {
+  std::lock_guard lock(mutex_);
+  settings_ = settings;
+}
+
+PipelineSnapshot Pipeline::Snapshot() const {
+  const auto now = Clock::now();
+  const std::optional<sources::JointSample> newest_joint = joints_.history().Latest();
+  std::lock_guard lock(mutex_);
+  PipelineSnapshot snapshot = stats_;
+  snapshot.settings = settings_;
+  snapshot.overlay_viewers = overlay_viewers_;
+  snapshot.capture_drops = 0;  // the source paces itself; frames it could not deliver are its own
+  snapshot.match_drops = captured_.drops();
+  snapshot.depth_drops = matched_.drops();
+  // Fps over the last window, falling to 0 when frames stop coming.
+  size_t recent = 0;
+  for (auto t : frame_times_)
+    if (now - t <= kFpsWindow) ++recent;
+  snapshot.fps = recent / std::chrono::duration<double>(kFpsWindow).count();
+  snapshot.arm_age_ms = newest_joint ? MsBetween(newest_joint->sample_time, now) : -1;
+  snapshot.stereo_age_ms = stats_.has_frame ? MsBetween(last_capture_time_, now) : -1;
+  snapshot.stereo_fresh =
+      snapshot.has_frame && snapshot.stereo_age_ms <= settings_.staleness.stereo_limit_ms;
+  snapshot.arm_fresh = snapshot.joints.has_value() && snapshot.arm_offset_ms >= 0 &&
+                       snapshot.arm_offset_ms <= settings_.staleness.arm_limit_ms;
+  return snapshot;
+}
+
+void Pipeline::CaptureLoop() {
+  sources::StereoFrame frame;
+  while (!stopping_) {
+    if (!source_.Grab(frame, Clock::now() + kPollInterval)) continue;
+    captured_.Put(frame);
+  }
+}
+
+void Pipeline::MatchLoop() {
+  sources::StereoFrame frame;
+  MatchedFrame matched;
+  while (!stopping_) {
+    if (!captured_.Take(frame, Clock::now() + kPollInterval)) continue;
+    if (auto why = processor_->WhyUnusable(frame)) {
+      std::lock_guard lock(mutex_);
+      stats_.rejected_frame_reason = *why;
+      ++stats_.rejected_frames;
+      continue;
+    }
+    processor_->RectifyAndMatch(frame, matched);
+    matched.joints = joints_.history().Nearest(frame.capture_time);
+    matched_.Put(matched);
+  }
+}
+
+std::string Pipeline::StalenessBanner(const MatchedFrame& frame, sources::SteadyTime now) const {
+  const StalenessOptions limits = settings().staleness;
+  const double stereo_age_ms = MsBetween(frame.capture_time, now);
+  if (stereo_age_ms > limits.stereo_limit_ms)
+    return "NO SIGNAL: stereo frame " + SecondsText(stereo_age_ms) + " old";
+  if (!frame.joints) return "NO ARM POSE: no joint samples - distances unknown";
+  const double arm_offset_ms = std::abs(MsBetween(frame.joints->sample_time, frame.capture_time));
+  if (arm_offset_ms > limits.arm_limit_ms)
+    return "STALE: arm pose " + SecondsText(arm_offset_ms) + " older than the image";
+  return {};
+}
+
+void Pipeline::PublishOverlay(const cv::Mat& overlay_bgr, const MatchedFrame& frame,
+                              const std::string& banner) {
+  int quality;
+  {
+    std::lock_guard lock(mutex_);
+    quality = settings_.overlay.jpeg_quality;
+  }
+  auto encoded = std::make_shared<EncodedFrame>();
+  const cv::Mat* image = &overlay_bgr;
+  if (!banner.empty()) {
+    overlay_bgr.copyTo(banner_scratch_);
+    depth::DrawWarningBanner(banner_scratch_, banner);
+    image = &banner_scratch_;
+  }
+  cv::imencode(".jpg", *image, encoded->bytes, {cv::IMWRITE_JPEG_QUALITY, quality});
+  encoded->frame_sequence = frame.sequence;
+  encoded->capture_time = frame.capture_time;
+  encoded->capture_unix_us = frame.capture_unix_us;
+  std::function<void()> notify;
+  {
+    std::lock_guard lock(mutex_);
+    encoded->image_sequence = ++image_sequence_;
+    latest_jpeg_ = std::move(encoded);
+    notify = on_publish_;
+  }
+  if (notify) notify();
+}
+
+void Pipeline::DepthLoop() {
+  MatchedFrame current;
+  DepthFrame depth;
+  bool have_frame = false;
+  auto last_refresh = Clock::now();
+  while (!stopping_) {
+    const bool got = matched_.Take(current, Clock::now() + kPollInterval);
+    if (stopping_) break;
+    const PipelineSettings settings_now = settings();
+    bool encode_wanted;
+    {
+      std::lock_guard lock(mutex_);
+      encode_wanted = overlay_viewers_ > 0 || Clock::now() < snapshot_wanted_until_;
+    }
+    if (!got) {
+      // No new frame: keep telling viewers, so a frozen picture is never mistaken for live.
+      const auto now = Clock::now();
+      if (have_frame && encode_wanted && now - last_refresh >= 500ms) {
+        const std::string banner = StalenessBanner(current, now);
+        if (!banner.empty()) PublishOverlay(depth.overlay_bgr, current, banner);
+        last_refresh = now;
+      }
+      continue;
+    }
+    processor_->ComputeDepth(current, settings_now.overlay, settings_now.nearest_surface, depth);
+    have_frame = true;
+    auto distance = std::make_shared<DistanceImage>();
+    depth::DistanceToMillimetres16(depth.distances.distance_mm, distance->millimetres);
+    distance->frame_sequence = current.sequence;
+    distance->capture_unix_us = current.capture_unix_us;
+    distance->capture_time = current.capture_time;
+
+    std::string banner = StalenessBanner(current, Clock::now());
+    if (banner.empty() && !depth.joints_outside_limits.empty()) {
+      banner = "JOINT OUTSIDE LIMITS:";
+      for (int joint : depth.joints_outside_limits) banner += " q" + std::to_string(joint + 1);
+    }
+    const auto encode_start = Clock::now();
+    if (encode_wanted) PublishOverlay(depth.overlay_bgr, current, banner);
+    const auto done = Clock::now();
+    last_refresh = done;
+
+    std::lock_guard lock(mutex_);
+    latest_distance_ = std::move(distance);
+    stats_.has_frame = true;
+    stats_.frame_sequence = current.sequence;
+    stats_.capture_unix_us = current.capture_unix_us;
+    last_capture_time_ = current.capture_time;
+    stats_.stage_times = current.stage_times;
+    stats_.stage_times.insert(stats_.stage_times.end(), depth.stage_times.begin(),
+                              depth.stage_times.end());
+    if (encode_wanted) stats_.stage_times.push_back({"encode", MsBetween(encode_start, done)});
+    stats_.joints = current.joints;
+    stats_.arm_offset_ms =
+        current.joints ? std::abs(MsBetween(current.joints->sample_time, current.capture_time))
+                       : -1;
+    stats_.joints_outside_limits = depth.joints_outside_limits;
+    stats_.base_from_tool = depth.base_from_tool;
+    stats_.nearest_surface_mm = current.joints ? depth.nearest.distance_mm : std::nullopt;
+    stats_.valid_pixel_fraction = depth.nearest.valid_fraction;
+    frame_times_.push_back(done);
+    while (!frame_times_.empty() && done - frame_times_.front() > kFpsWindow)
+      frame_times_.pop_front();
+    const double latency = MsBetween(current.capture_time, done);
+    latencies_ms_.push_back(latency);
+    if (latencies_ms_.size() > kLatencyWindow) latencies_ms_.pop_front();
+    stats_.latency_last_ms = latency;
+    std::vector<double> window(latencies_ms_.begin(), latencies_ms_.end());
+    stats_.latency_p50_ms = Percentile(window, 50);
+    stats_.latency_p95_ms = Percentile(window, 95);
+  }
+}
+
+}  // namespace rovdepth::pipeline
