@@ -2,4 +2,4 @@
 file(GLOB STEREO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 rovdepth_module(stereo
   SOURCES ${STEREO_SOURCES}
-  DEPS opencv_core opencv_imgproc opencv_calib3d Threads::Threads)
+  DEPS opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d Threads::Threads)
