@@ -15,6 +15,11 @@ option(ROVDEPTH_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanit
 option(ROVDEPTH_BUILD_TESTS "Build the tests" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# GCC 12 at -O3 reports -Wrestrict inside libstdc++'s std::string code (GCC bug 105329), a false
+# positive that would otherwise fail -Werror builds on ordinary string concatenation.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  add_compile_options(-Wno-restrict)
+endif()
 if(ROVDEPTH_WERROR)
   add_compile_options(-Werror)
 endif()
