@@ -1,3 +1,3 @@
 rovdepth_module(geometry
-  SOURCES rigid_transform.cpp
+  SOURCES rigid_transform.cpp arm_model.cpp camera_chain.cpp
   DEPS Eigen3::Eigen)

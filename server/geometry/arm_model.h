@@ -63,10 +63,10 @@ class ArmModel {
 
   const ArmParameters& parameters() const { return parameters_; }
 
-  RigidTransform BaseFromLink4(const JointVector& q) const;             // eq. (1)
-  RigidTransform Link4FromLink5(double q5_rad) const;                    // eq. (2)
-  RigidTransform Link5FromTool() const;                                  // eq. (3)
-  RigidTransform BaseFromTool(const JointVector& q) const;              // eq. (4)
+  RigidTransform BaseFromLink4(const JointVector& q) const;  // eq. (1)
+  RigidTransform Link4FromLink5(double q5_rad) const;        // eq. (2)
+  RigidTransform Link5FromTool() const;                      // eq. (3)
+  RigidTransform BaseFromTool(const JointVector& q) const;   // eq. (4)
 
   // Indices (0-based) of joints outside their limits; empty when all are inside.
   std::vector<int> JointsOutsideLimits(const JointVector& q) const;
