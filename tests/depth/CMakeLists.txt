@@ -1,0 +1,1 @@
+rovdepth_test(depth depth_test SOURCES depth_test.cpp DEPS rovdepth_depth nlohmann_json::nlohmann_json)

@@ -1,0 +1,169 @@
+#include <cmath>
+#include <fstream>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "camera/rectifier.h"
+#include "depth/colormap.h"
+#include "depth/distance_map.h"
+#include "depth/nearest_surface.h"
+#include "depth/overlay.h"
+#include "stereo/disparity.h"
+
+namespace rovdepth::depth {
+namespace {
+
+camera::StereoRig IdealRig(double focal_px, double baseline_mm) {
+  camera::StereoRig rig;
+  rig.image_size = {640, 480};
+  rig.left.fx_px = rig.left.fy_px = focal_px;
+  rig.left.cx_px = 319.5;
+  rig.left.cy_px = 239.5;
+  rig.right = rig.left;
+  rig.right_from_left = geometry::RigidTransform::Translation({-baseline_mm, 0, 0});
+  return rig;
+}
+
+// A fronto-parallel plane at depth z has disparity f * B / z everywhere.
+cv::Mat PlaneDisparity(const camera::RectifiedGeometry& g, double z_mm) {
+  return cv::Mat(g.image_size, CV_32FC1,
+                 cv::Scalar(static_cast<float>(g.focal_px * g.baseline_mm / z_mm)));
+}
+
+TEST(DistanceMap, FrontoParallelPlaneFromTheCamera) {
+  const camera::Rectifier rectifier(IdealRig(700, 100));
+  const auto& g = rectifier.geometry();
+  const double z_mm = 1000;
+  DistanceMapOutputs out;
+  ComputeDistanceMap(PlaneDisparity(g, z_mm), g, geometry::RigidTransform::Identity(), out);
+  EXPECT_EQ(out.valid_pixels, g.image_size.area());
+  for (const auto& [u, v] : {std::pair{0, 0}, {320, 240}, {639, 479}, {100, 400}}) {
+    const double x = (u - g.cx_px) / g.focal_px * z_mm, y = (v - g.cy_px) / g.focal_px * z_mm;
+    EXPECT_NEAR(out.distance_mm.at<float>(v, u), std::sqrt(x * x + y * y + z_mm * z_mm), 0.05)
+        << u << "," << v;
+    EXPECT_NEAR(out.depth_in_camera_mm.at<float>(v, u), z_mm, 0.05);
+  }
+}
+
+TEST(DistanceMap, ToolOffsetAndRotationAreApplied) {
+  const camera::Rectifier rectifier(IdealRig(700, 100));
+  const auto& g = rectifier.geometry();
+  // Tool tip 200 mm in front of the camera, rotated: distance to the plane point on the optical
+  // axis at 1000 mm is 800 mm whatever the rotation.
+  const geometry::RigidTransform camera_from_tool =
+      geometry::RigidTransform::Translation({0, 0, 200}) * geometry::RigidTransform::RotationY(0.7);
+  DistanceMapOutputs out;
+  ComputeDistanceMap(PlaneDisparity(g, 1000), g, camera_from_tool.inverse(), out);
+  EXPECT_NEAR(out.distance_mm.at<float>(240, 320), 800.0, 0.5);
+  // Off axis: the point (x, 0, 1000) is at hypot(x, 800) from the tool.
+  const int u = 520;
+  const double x = (u - g.cx_px) / g.focal_px * 1000;
+  EXPECT_NEAR(out.distance_mm.at<float>(240, u), std::hypot(x, 800.0), 0.5);
+}
+
+TEST(DistanceMap, RectificationRotationIsUndone) {
+  // With a rotated right camera, rectification rotates the left frame (R1 != I); camera-frame
+  // depths must still be those of the plane in {C}.
+  camera::StereoRig rig = IdealRig(700, 100);
+  rig.right_from_left =
+      geometry::RigidTransform::RotationY(0.02) * geometry::RigidTransform::Translation({-100, 3, -8});
+  const camera::Rectifier rectifier(rig);
+  const auto& g = rectifier.geometry();
+  ASSERT_GT(std::abs(g.rectified_from_camera(0, 2)), 1e-3);
+  // Build the disparity of the plane z = 1000 in {C} as seen in the rectified frame.
+  cv::Mat disparity(g.image_size, CV_32FC1);
+  const cv::Matx33d r1 = g.rectified_from_camera;
+  const cv::Vec3d plane_normal_rect = r1 * cv::Vec3d(0, 0, 1);  // z_C = n_rect . p_rect
+  for (int v = 0; v < disparity.rows; ++v)
+    for (int u = 0; u < disparity.cols; ++u) {
+      const cv::Vec3d ray((u - g.cx_px) / g.focal_px, (v - g.cy_px) / g.focal_px, 1.0);
+      const double z_rect = 1000.0 / plane_normal_rect.dot(ray);
+      disparity.at<float>(v, u) = static_cast<float>(g.focal_px * g.baseline_mm / z_rect);
+    }
+  DistanceMapOutputs out;
+  ComputeDistanceMap(disparity, g, geometry::RigidTransform::Identity(), out);
+  for (const auto& [u, v] : {std::pair{10, 10}, {320, 240}, {630, 470}})
+    EXPECT_NEAR(out.depth_in_camera_mm.at<float>(v, u), 1000.0, 0.2) << u << "," << v;
+}
+
+TEST(DistanceMap, InvalidAndFarDisparitiesHaveNoDistance) {
+  const camera::Rectifier rectifier(IdealRig(700, 100));
+  const auto& g = rectifier.geometry();
+  cv::Mat disparity = PlaneDisparity(g, 1000);
+  disparity.at<float>(5, 5) = stereo::kInvalidDisparity;
+  disparity.at<float>(6, 6) = 0.1f;  // beyond the far range
+  DistanceMapOutputs out;
+  ComputeDistanceMap(disparity, g, geometry::RigidTransform::Identity(), out);
+  EXPECT_EQ(out.distance_mm.at<float>(5, 5), kNoDistance);
+  EXPECT_EQ(out.distance_mm.at<float>(6, 6), kNoDistance);
+  EXPECT_EQ(out.valid_pixels, g.image_size.area() - 2);
+  cv::Mat mm;
+  DistanceToMillimetres16(out.distance_mm, mm);
+  EXPECT_EQ(mm.type(), CV_16UC1);
+  EXPECT_EQ(mm.at<uint16_t>(5, 5), 0);
+  EXPECT_NEAR(mm.at<uint16_t>(240, 320), 1000, 1);
+}
+
+TEST(Colormap, AgreesWithSharedStops) {
+  std::ifstream file(std::string(ROVDEPTH_SOURCE_DIR) + "/shared/colormap.json");
+  ASSERT_TRUE(file) << "shared/colormap.json missing";
+  const nlohmann::json doc = nlohmann::json::parse(file);
+  ASSERT_EQ(doc["stops"].size(), kDistanceColourStops.size());
+  const DistanceColormap map(100, 1100);
+  for (size_t i = 0; i < kDistanceColourStops.size(); ++i) {
+    const auto& stop = doc["stops"][i];
+    EXPECT_DOUBLE_EQ(stop["position"].get<double>(), kDistanceColourStops[i].position);
+    const cv::Vec3b bgr = map.BgrOf(100 + 1000 * stop["position"].get<double>());
+    EXPECT_NEAR(bgr[2], stop["rgb"][0].get<int>(), 1) << "stop " << i;
+    EXPECT_NEAR(bgr[1], stop["rgb"][1].get<int>(), 1) << "stop " << i;
+    EXPECT_NEAR(bgr[0], stop["rgb"][2].get<int>(), 1) << "stop " << i;
+  }
+}
+
+TEST(Colormap, NearIsRedFarIsBlueAndClamps) {
+  const DistanceColormap map(200, 2000);
+  EXPECT_EQ(map.BgrOf(0), cv::Vec3b(0, 0, 255));
+  EXPECT_EQ(map.BgrOf(200), cv::Vec3b(0, 0, 255));
+  EXPECT_EQ(map.BgrOf(2000), cv::Vec3b(255, 0, 0));
+  EXPECT_EQ(map.BgrOf(1e9), cv::Vec3b(255, 0, 0));
+  EXPECT_EQ(map.BgrOf(1100), cv::Vec3b(0, 255, 0));
+}
+
+TEST(Overlay, BlendsOnlyWhereThereIsADistance) {
+  cv::Mat image(4, 4, CV_8UC1, cv::Scalar(100));
+  cv::Mat distance(4, 4, CV_32FC1, cv::Scalar(kNoDistance));
+  distance.at<float>(1, 1) = 100;  // red
+  const DistanceColormap map(100, 1000);
+  cv::Mat overlay;
+  RenderOverlay(image, distance, map, 0.5, overlay);
+  EXPECT_EQ(overlay.at<cv::Vec3b>(0, 0), cv::Vec3b(100, 100, 100));
+  const cv::Vec3b blended = overlay.at<cv::Vec3b>(1, 1);
+  EXPECT_NEAR(blended[2], (100 + 255) / 2, 1);
+  EXPECT_NEAR(blended[1], 50, 1);
+  RenderOverlay(image, distance, map, 1.0, overlay);
+  EXPECT_EQ(overlay.at<cv::Vec3b>(1, 1), cv::Vec3b(0, 0, 255));
+  RenderOverlay(image, distance, map, 0.0, overlay);
+  EXPECT_EQ(overlay.at<cv::Vec3b>(1, 1), cv::Vec3b(100, 100, 100));
+}
+
+TEST(NearestSurface, LowPercentileIgnoresStrayPixels) {
+  cv::Mat distance(100, 100, CV_32FC1, cv::Scalar(kNoDistance));
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> far(500, 1500);
+  for (int v = 0; v < 100; ++v)
+    for (int u = 0; u < 80; ++u) distance.at<float>(v, u) = far(rng);
+  for (int i = 0; i < 20; ++i) distance.at<float>(i, 90) = 5;  // stray matches, 0.25 %
+  NearestSurfaceEstimator estimator;
+  const NearestSurfaceReading reading = estimator.Compute(distance, {1.0, 100});
+  ASSERT_TRUE(reading.distance_mm);
+  EXPECT_GT(*reading.distance_mm, 500);
+  EXPECT_LT(*reading.distance_mm, 530);
+  EXPECT_EQ(reading.valid_points, 8020);
+  EXPECT_NEAR(reading.valid_fraction, 0.802, 1e-9);
+  EXPECT_FALSE(estimator.Compute(distance, {1.0, 9000}).distance_mm);
+}
+
+}  // namespace
+}  // namespace rovdepth::depth

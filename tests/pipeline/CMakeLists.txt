@@ -1,0 +1,1 @@
+rovdepth_test(pipeline latest_slot_test SOURCES latest_slot_test.cpp DEPS rovdepth_pipeline)
