@@ -51,7 +51,7 @@ function(rovdepth_module name)
   target_include_directories(rovdepth_${name} PUBLIC ${ROVDEPTH_SOURCE_ROOT}/server)
   target_link_libraries(rovdepth_${name} PUBLIC ${M_DEPS})
   target_compile_definitions(rovdepth_${name} PUBLIC
-    ROVDEPTH_SOURCE_DIR="${ROVDEPTH_SOURCE_ROOT}")
+    ROVDEPTH_SOURCE_DIR="${ROVDEPTH_SOURCE_ROOT}" ROVDEPTH_VERSION="${PROJECT_VERSION}")
 endfunction()
 
 add_subdirectory(server)
@@ -68,7 +68,7 @@ if(ROVDEPTH_BUILD_TESTS)
     target_link_libraries(${module}_${name} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main)
     target_include_directories(${module}_${name} PRIVATE ${ROVDEPTH_SOURCE_ROOT}/tests)
     gtest_discover_tests(${module}_${name} TEST_PREFIX "${module}/" DISCOVERY_TIMEOUT 60
-      PROPERTIES ENVIRONMENT "ROVDEPTH_SOURCE_DIR=${ROVDEPTH_SOURCE_ROOT}")
+      PROPERTIES ENVIRONMENT "ROVDEPTH_SOURCE_DIR=${ROVDEPTH_SOURCE_ROOT}" LABELS unit)
   endfunction()
   add_subdirectory(tests)
 endif()
