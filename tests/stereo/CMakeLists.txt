@@ -1,0 +1,16 @@
+# Stereo suite. Engineers append their own rovdepth_test lines; keep each block self-contained.
+
+# --- stereo I/O, metrics, accuracy on public data, rovdepth-match tool (eval) ---
+rovdepth_test(stereo io SOURCES stereo_io_test.cpp DEPS rovdepth_stereo opencv_imgcodecs)
+rovdepth_test(stereo disparity_metrics SOURCES disparity_metrics_test.cpp DEPS rovdepth_stereo)
+rovdepth_test(stereo accuracy SOURCES accuracy_test.cpp
+  DEPS rovdepth_stereo opencv_imgcodecs opencv_imgproc)
+target_compile_definitions(stereo_accuracy PRIVATE
+  ROVDEPTH_ARTIFACT_DIR="${CMAKE_BINARY_DIR}/artifacts")
+if(TARGET rovdepth-match)
+  rovdepth_test(stereo match_tool SOURCES match_tool_test.cpp
+    DEPS rovdepth_stereo opencv_imgcodecs opencv_imgproc)
+  target_compile_definitions(stereo_match_tool PRIVATE
+    ROVDEPTH_MATCH_TOOL="$<TARGET_FILE:rovdepth-match>")
+  add_dependencies(stereo_match_tool rovdepth-match)
+endif()
