@@ -1,0 +1,37 @@
+#pragma once
+// ELAS dense matching (Geiger et al., ACCV 2010, Sec. 3.3-3.4): every pixel inside a triangle
+// takes the disparity minimising E(d) = SAD(descriptors) + P(|d - mu|) over the candidates of its
+// grid cell and the disparities within the prior radius of its triangle's plane mu (Eq. 5; the
+// prior only where the plane is trusted). Optional sub-pixel refinement by a parabola through the
+// energies at d-1, d, d+1 (not in the original).
+
+#include <cstdint>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "stereo/elas_descriptor.h"
+#include "stereo/elas_grid.h"
+#include "stereo/elas_params.h"
+#include "stereo/elas_triangulation.h"
+
+namespace rovdepth::stereo::elas {
+
+struct DenseMatchInputs {
+  const DescriptorImage* self = nullptr;   // the image whose disparity map is computed
+  const DescriptorImage* other = nullptr;  // matched at column u + direction * d
+  int direction = -1;                      // -1: left map, +1: right map
+  const std::vector<int32_t>* triangle_of_pixel = nullptr;
+  const std::vector<Triangle>* triangles = nullptr;
+  const CandidateGrid* grid = nullptr;
+  const PriorTable* prior = nullptr;
+  const ElasParams* params = nullptr;
+  int step = 1;  // 2: every second row and column (subsampling)
+};
+
+// Output rows row_begin .. row_end-1 of `disparity` (CV_32FC1, (width / step) x (height / step));
+// output pixel (c, r) is image pixel (c * step, r * step). kInvalidDisparity where no candidate
+// exists or the descriptor has less than match_texture.
+void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::Mat& disparity);
+
+}  // namespace rovdepth::stereo::elas

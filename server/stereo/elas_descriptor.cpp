@@ -1,0 +1,110 @@
+#include "stereo/elas_descriptor.h"
+
+#include <algorithm>
+#include <cstring>
+
+namespace rovdepth::stereo::elas {
+namespace {
+
+inline uint8_t ScaledResponse(int response) {
+  // Division truncates toward zero, so the scaling is symmetric around 128.
+  return static_cast<uint8_t>(std::clamp(128 + response / kSobelDivisor, 0, 255));
+}
+
+// 3x3 Sobel of the interior; the 1-pixel border is 128 (no response) so no read leaves the image.
+void ComputeSobel(const uint8_t* grey, int width, int height, int stride, uint8_t* du,
+                  uint8_t* dv) {
+  std::memset(du, 128, static_cast<size_t>(width) * height);
+  std::memset(dv, 128, static_cast<size_t>(width) * height);
+  for (int v = 1; v + 1 < height; ++v) {
+    const uint8_t* above = grey + static_cast<size_t>(v - 1) * stride;
+    const uint8_t* row = grey + static_cast<size_t>(v) * stride;
+    const uint8_t* below = grey + static_cast<size_t>(v + 1) * stride;
+    uint8_t* out_du = du + static_cast<size_t>(v) * width;
+    uint8_t* out_dv = dv + static_cast<size_t>(v) * width;
+    // Plain integer loops: the compiler vectorises them (SSE2/AVX2).
+    for (int u = 1; u + 1 < width; ++u) {
+      const int horizontal = (above[u + 1] - above[u - 1]) + 2 * (row[u + 1] - row[u - 1]) +
+                             (below[u + 1] - below[u - 1]);
+      const int vertical =
+          (below[u - 1] - above[u - 1]) + 2 * (below[u] - above[u]) + (below[u + 1] - above[u + 1]);
+      out_du[u] = ScaledResponse(horizontal);
+      out_dv[u] = ScaledResponse(vertical);
+    }
+  }
+}
+
+// Source plane and offset of tap t (0..15) of the descriptor byte order.
+inline const uint8_t* TapPointer(const uint8_t* du, const uint8_t* dv, int width, int u, int v,
+                                 int t) {
+  const Tap tap = t < 12 ? kHorizontalTaps[t] : kVerticalTaps[t - 12];
+  const uint8_t* plane = t < 12 ? du : dv;
+  return plane + static_cast<ptrdiff_t>(v + tap.dv) * width + (u + tap.du);
+}
+
+constexpr int BitReverse4(int x) {
+  return ((x & 1) << 3) | ((x & 2) << 1) | ((x & 4) >> 1) | ((x & 8) >> 3);
+}
+
+// Descriptors of 16 consecutive pixels: 16 tap loads (tap t of pixels u0..u0+15) and a 16x16 byte
+// transpose in 4 unpack stages. After the 4 stages register r holds pixel BitReverse4(r).
+inline void SixteenDescriptors(const uint8_t* du, const uint8_t* dv, int width, int u0, int v,
+                               uint8_t* out) {
+  __m128i a[16];
+  __m128i b[16];
+  for (int t = 0; t < 16; ++t) {
+    a[t] = _mm_loadu_si128(reinterpret_cast<const __m128i*>(TapPointer(du, dv, width, u0, v, t)));
+  }
+  for (int i = 0; i < 8; ++i) {
+    b[i] = _mm_unpacklo_epi8(a[2 * i], a[2 * i + 1]);
+    b[i + 8] = _mm_unpackhi_epi8(a[2 * i], a[2 * i + 1]);
+  }
+  for (int i = 0; i < 8; ++i) {
+    a[i] = _mm_unpacklo_epi16(b[2 * i], b[2 * i + 1]);
+    a[i + 8] = _mm_unpackhi_epi16(b[2 * i], b[2 * i + 1]);
+  }
+  for (int i = 0; i < 8; ++i) {
+    b[i] = _mm_unpacklo_epi32(a[2 * i], a[2 * i + 1]);
+    b[i + 8] = _mm_unpackhi_epi32(a[2 * i], a[2 * i + 1]);
+  }
+  for (int i = 0; i < 8; ++i) {
+    a[i] = _mm_unpacklo_epi64(b[2 * i], b[2 * i + 1]);
+    a[i + 8] = _mm_unpackhi_epi64(b[2 * i], b[2 * i + 1]);
+  }
+  for (int r = 0; r < 16; ++r) {
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + BitReverse4(r) * kDescriptorBytes), a[r]);
+  }
+}
+
+}  // namespace
+
+void DescriptorImage::Compute(const uint8_t* grey, int width, int height, int stride) {
+  const size_t pixels = static_cast<size_t>(width) * height;
+  if (width != width_ || height != height_) {
+    width_ = width;
+    height_ = height;
+    sobel_du_.assign(pixels, 128);
+    sobel_dv_.assign(pixels, 128);
+    descriptors_.assign(pixels * kDescriptorBytes, 128);
+  }
+  ComputeSobel(grey, width, height, stride, sobel_du_.data(), sobel_dv_.data());
+  // Neutral everywhere first; the interior is overwritten below.
+  std::memset(descriptors_.data(), 128, descriptors_.size());
+  const int border = kDescriptorBorder;
+  const uint8_t* du = sobel_du_.data();
+  const uint8_t* dv = sobel_dv_.data();
+  for (int v = border; v < height - border; ++v) {
+    uint8_t* row = descriptors_.data() + static_cast<size_t>(v) * width * kDescriptorBytes;
+    int u = border;
+    // Taps reach 2 columns right of the last pixel of a block of 16.
+    for (; u + 15 + 2 < width; u += 16) {
+      SixteenDescriptors(du, dv, width, u, v, row + static_cast<size_t>(u) * kDescriptorBytes);
+    }
+    for (; u < width - border; ++u) {
+      uint8_t* out = row + static_cast<size_t>(u) * kDescriptorBytes;
+      for (int t = 0; t < 16; ++t) out[t] = *TapPointer(du, dv, width, u, v, t);
+    }
+  }
+}
+
+}  // namespace rovdepth::stereo::elas

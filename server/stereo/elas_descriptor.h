@@ -1,0 +1,78 @@
+#pragma once
+// ELAS pixel descriptors (Geiger, Roser, Urtasun, ACCV 2010, Sec. 2): 3x3 Sobel responses of the
+// grey image, offset to 128 and saturated to 8 bits, sampled on a sparse pattern around each
+// pixel into 16 bytes, one SSE register, compared by the sum of absolute differences.
+
+#include <immintrin.h>
+
+#include <cstdint>
+#include <vector>
+
+namespace rovdepth::stereo::elas {
+
+inline constexpr int kDescriptorBytes = 16;
+// Sobel responses (range -1020 .. 1020) are divided by this before the +128 offset, so only the
+// strongest edges saturate.
+inline constexpr int kSobelDivisor = 4;
+// A descriptor needs its taps (and their Sobel 3x3 support) inside the image: pixels closer than
+// this to the border get the neutral descriptor (all 128, texture 0).
+inline constexpr int kDescriptorBorder = 2;
+
+struct Tap {
+  int du;
+  int dv;
+};
+// Byte order of a descriptor. Bytes 0..11: horizontal gradient on a radius-2 diamond (11
+// positions, the centre twice, which weights the pixel itself); bytes 12..15: vertical gradient
+// of the 4-neighbourhood.
+inline constexpr Tap kHorizontalTaps[12] = {{0, -2}, {-1, -1}, {1, -1}, {-2, 0}, {-1, 0}, {0, 0},
+                                            {0, 0},  {1, 0},   {2, 0},  {-1, 1}, {1, 1},  {0, 2}};
+inline constexpr Tap kVerticalTaps[4] = {{0, -1}, {-1, 0}, {1, 0}, {0, 1}};
+
+// Descriptors of one image, row-major, kDescriptorBytes per pixel.
+class DescriptorImage {
+ public:
+  // Resizes the buffers only when the size changes. grey: CV_8UC1 pixels with a row stride in
+  // bytes.
+  void Compute(const uint8_t* grey, int width, int height, int stride);
+  int width() const { return width_; }
+  int height() const { return height_; }
+  const uint8_t* At(int u, int v) const {
+    return descriptors_.data() + (static_cast<size_t>(v) * width_ + u) * kDescriptorBytes;
+  }
+  const uint8_t* Row(int v) const { return At(0, v); }
+  // Sobel planes (for tests and diagnostics): 128 + response / kSobelDivisor, saturated.
+  const uint8_t* horizontal_sobel() const { return sobel_du_.data(); }
+  const uint8_t* vertical_sobel() const { return sobel_dv_.data(); }
+  const uint8_t* data() const { return descriptors_.data(); }
+
+ private:
+  int width_ = 0;
+  int height_ = 0;
+  std::vector<uint8_t> sobel_du_;
+  std::vector<uint8_t> sobel_dv_;
+  std::vector<uint8_t> descriptors_;
+};
+
+inline __m128i LoadDescriptor(const uint8_t* d) {
+  return _mm_loadu_si128(reinterpret_cast<const __m128i*>(d));
+}
+
+// Sum of absolute differences of two descriptors (SSE2 psadbw).
+inline int DescriptorSad(__m128i a, const uint8_t* b) {
+  const __m128i s = _mm_sad_epu8(a, LoadDescriptor(b));
+  return _mm_cvtsi128_si32(s) + _mm_extract_epi16(s, 4);
+}
+inline int DescriptorSad(const uint8_t* a, const uint8_t* b) {
+  return DescriptorSad(LoadDescriptor(a), b);
+}
+
+// Texture of a descriptor: sum over its 16 bytes of |byte - 128|, i.e. the SAD against the
+// neutral descriptor. 0 on flat image regions and at the border.
+inline int DescriptorTexture(__m128i a) {
+  const __m128i s = _mm_sad_epu8(a, _mm_set1_epi8(static_cast<char>(128)));
+  return _mm_cvtsi128_si32(s) + _mm_extract_epi16(s, 4);
+}
+inline int DescriptorTexture(const uint8_t* a) { return DescriptorTexture(LoadDescriptor(a)); }
+
+}  // namespace rovdepth::stereo::elas

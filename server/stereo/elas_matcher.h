@@ -1,0 +1,106 @@
+#pragma once
+// Our ELAS stereo matcher: A. Geiger, M. Roser, R. Urtasun, "Efficient Large-Scale Stereo
+// Matching", ACCV 2010, written from the paper. Stages: descriptors (Sec. 2), support points
+// (Sec. 3.1), Delaunay triangulation and disparity planes (Sec. 3.2), candidate grid and dense
+// maximum-a-posteriori matching (Sec. 3.3, Eq. 5), left-right check and post-processing
+// (Sec. 3.4). Additions over the original: sub-pixel refinement, no per-frame allocation once the
+// image size holds, deterministic output for any thread count.
+//
+// Disparities are in pixels of the rectified left image (u_left - u_right), kInvalidDisparity
+// where there is none. With params.subsampling only every second row and column is matched: the
+// maps are (width / 2) x (height / 2), output pixel (c, r) is image pixel (2c, 2r), and the values
+// stay full-resolution disparities (the descriptors and support points are full resolution).
+// speckle_size then counts output pixels / 4 and ipol_gap_width output pixels / 2, so the
+// parameters keep their full-resolution meaning.
+
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "stereo/elas_dense.h"
+#include "stereo/elas_descriptor.h"
+#include "stereo/elas_grid.h"
+#include "stereo/elas_params.h"
+#include "stereo/elas_support.h"
+#include "stereo/elas_thread_pool.h"
+#include "stereo/elas_triangulation.h"
+#include "stereo/matcher.h"
+
+namespace rovdepth::stereo {
+
+class ElasMatcher final : public Matcher {
+ public:
+  // Invalid params (params.Check() fails) are not fatal: every Match then returns an invalid map
+  // and last_status() names the field.
+  explicit ElasMatcher(const ElasParams& params);
+  std::string name() const override { return "elas"; }
+
+  // left, right: rectified, same size, CV_8UC1 (CV_8UC3 / CV_8UC4 are converted from BGR/BGRA).
+  // disparity: the left map. On bad input or too few support points the map (sized for left when
+  // it is non-empty) is all kInvalidDisparity and last_status() says why.
+  void Match(const cv::Mat& left, const cv::Mat& right, cv::Mat& disparity) override;
+  // Both maps (right map: disparity of right pixel u_r is u_left - u_r). Returns last_ok().
+  bool MatchBoth(const cv::Mat& left, const cv::Mat& right, cv::Mat& disparity_left,
+                 cv::Mat& disparity_right);
+
+  std::vector<StageTime> stage_times() const override {
+    return {stage_times_.begin(), stage_times_.end()};
+  }
+  bool last_ok() const { return last_ok_; }
+  const std::string& last_status() const { return last_status_; }
+  const ElasParams& params() const { return params_; }
+
+  // Diagnostics of the last frame.
+  const std::vector<elas::SupportPoint>& support_points() const { return support_points_; }
+  size_t triangle_count(elas::View view) const { return triangles_[Index(view)].size(); }
+  // Data pointers of all per-frame buffers: equal across frames of one size when nothing is
+  // reallocated.
+  std::vector<const void*> BufferAddresses() const;
+
+ private:
+  enum Stage {
+    kDescriptors,
+    kSupportPoints,
+    kTriangulation,
+    kPlanes,
+    kGrid,
+    kMatching,
+    kLrCheck,
+    kPostprocess,
+    kStageCount
+  };
+  static int Index(elas::View view) { return view == elas::View::kLeft ? 0 : 1; }
+
+  bool Run(const cv::Mat& left, const cv::Mat& right, bool want_right);
+  bool CheckInput(const cv::Mat& left, const cv::Mat& right);
+  const cv::Mat& Grey(const cv::Mat& image, cv::Mat& converted);
+  void Postprocess(cv::Mat& map, int view);
+  void Fail(const std::string& why, cv::Size image_size);
+
+  ElasParams params_;
+  std::string params_problem_;  // empty when params_ passed Check()
+  elas::ThreadPool pool_;
+  elas::PriorTable prior_;
+  std::array<StageTime, kStageCount> stage_times_;
+  bool last_ok_ = false;
+  std::string last_status_ = "no frame matched yet";
+
+  cv::Mat grey_[2];
+  elas::DescriptorImage descriptors_[2];
+  elas::SupportSearch support_search_;
+  std::vector<elas::SupportPoint> support_points_;
+  elas::Triangulator triangulators_[2];
+  std::vector<elas::Triangle> triangles_[2];
+  std::vector<int32_t> triangle_of_pixel_[2];
+  elas::CandidateGrid grids_[2];
+  cv::Mat maps_[2];
+  cv::Mat scratch_[2];
+  cv::Mat check_scratch_[2];
+  std::vector<uint8_t> visited_[2];
+  std::vector<int32_t> queue_[2];
+};
+
+}  // namespace rovdepth::stereo

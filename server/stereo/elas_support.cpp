@@ -1,0 +1,181 @@
+#include "stereo/elas_support.h"
+
+#include <algorithm>
+#include <climits>
+#include <cstdlib>
+
+namespace rovdepth::stereo::elas {
+
+int SearchSupportDisparity(const DescriptorImage& self, const DescriptorImage& other, int u, int v,
+                           int direction, const ElasParams& params, int* costs) {
+  const int width = self.width();
+  const int offset = 2;  // the diagonal neighbours (u +- 2, v +- 2)
+  // The other image's diagonal descriptors must lie in its non-neutral interior.
+  const int lowest_column = kSupportMargin;
+  const int highest_column = width - 1 - kSupportMargin;
+  int d_first = params.disp_min;
+  int d_last = params.disp_max;
+  if (direction < 0) {
+    d_last = std::min(d_last, u - lowest_column);
+  } else {
+    d_last = std::min(d_last, highest_column - u);
+  }
+  if (d_last < d_first) return -1;
+
+  const __m128i top_left = LoadDescriptor(self.At(u - offset, v - offset));
+  const __m128i top_right = LoadDescriptor(self.At(u + offset, v - offset));
+  const __m128i bottom_left = LoadDescriptor(self.At(u - offset, v + offset));
+  const __m128i bottom_right = LoadDescriptor(self.At(u + offset, v + offset));
+  const uint8_t* other_top = other.Row(v - offset);
+  const uint8_t* other_bottom = other.Row(v + offset);
+  int best = INT_MAX;
+  int best_d = -1;
+  for (int d = d_first; d <= d_last; ++d) {
+    const ptrdiff_t column = u + direction * d;
+    const ptrdiff_t left_byte = (column - offset) * kDescriptorBytes;
+    const ptrdiff_t right_byte = (column + offset) * kDescriptorBytes;
+    __m128i sum = _mm_sad_epu8(top_left, LoadDescriptor(other_top + left_byte));
+    sum = _mm_add_epi64(sum, _mm_sad_epu8(top_right, LoadDescriptor(other_top + right_byte)));
+    sum = _mm_add_epi64(sum, _mm_sad_epu8(bottom_left, LoadDescriptor(other_bottom + left_byte)));
+    sum = _mm_add_epi64(sum, _mm_sad_epu8(bottom_right, LoadDescriptor(other_bottom + right_byte)));
+    const int cost = _mm_cvtsi128_si32(sum) + _mm_extract_epi16(sum, 4);
+    costs[d] = cost;
+    if (cost < best) {
+      best = cost;
+      best_d = d;
+    }
+  }
+  int second = INT_MAX;
+  for (int d = d_first; d <= d_last; ++d) {
+    if (std::abs(d - best_d) >= 2) second = std::min(second, costs[d]);
+  }
+  if (second == INT_MAX) return -1;
+  if (!(static_cast<double>(best) < params.support_threshold * static_cast<double>(second))) {
+    return -1;
+  }
+  return best_d;
+}
+
+void RemoveInconsistentSupport(std::vector<int16_t>& lattice, int columns, int rows,
+                               const ElasParams& params, std::vector<int16_t>& scratch) {
+  scratch.assign(lattice.begin(), lattice.end());
+  const int reach = params.incon_window_size;
+  for (int j = 0; j < rows; ++j) {
+    for (int i = 0; i < columns; ++i) {
+      const int d = scratch[static_cast<size_t>(j) * columns + i];
+      if (d < 0) continue;
+      int agreeing = 0;
+      for (int jj = std::max(0, j - reach); jj <= std::min(rows - 1, j + reach); ++jj) {
+        for (int ii = std::max(0, i - reach); ii <= std::min(columns - 1, i + reach); ++ii) {
+          if (ii == i && jj == j) continue;
+          const int dn = scratch[static_cast<size_t>(jj) * columns + ii];
+          if (dn >= 0 && std::abs(dn - d) <= params.incon_threshold) ++agreeing;
+        }
+      }
+      if (agreeing < params.incon_min_support) lattice[static_cast<size_t>(j) * columns + i] = -1;
+    }
+  }
+}
+
+namespace {
+// True when cells start + k * step (k = 1 .. kRedundantReach, within 0 .. count-1) hold a
+// disparity within kRedundantTolerance of d.
+bool HasSimilarNeighbour(const std::vector<int16_t>& lattice, size_t base, ptrdiff_t stride,
+                         int position, int count, int direction, int d) {
+  for (int k = 1; k <= kRedundantReach; ++k) {
+    const int p = position + direction * k;
+    if (p < 0 || p >= count) return false;
+    const int dn = lattice[base + static_cast<ptrdiff_t>(p) * stride];
+    if (dn >= 0 && std::abs(dn - d) <= kRedundantTolerance) return true;
+  }
+  return false;
+}
+}  // namespace
+
+void RemoveRedundantSupport(std::vector<int16_t>& lattice, int columns, int rows) {
+  for (int i = 0; i < columns; ++i) {  // vertical pass, one column at a time
+    for (int j = 0; j < rows; ++j) {
+      const size_t cell = static_cast<size_t>(j) * columns + i;
+      const int d = lattice[cell];
+      if (d < 0) continue;
+      if (HasSimilarNeighbour(lattice, i, columns, j, rows, -1, d) &&
+          HasSimilarNeighbour(lattice, i, columns, j, rows, +1, d)) {
+        lattice[cell] = -1;
+      }
+    }
+  }
+  for (int j = 0; j < rows; ++j) {  // horizontal pass
+    const size_t base = static_cast<size_t>(j) * columns;
+    for (int i = 0; i < columns; ++i) {
+      const int d = lattice[base + i];
+      if (d < 0) continue;
+      if (HasSimilarNeighbour(lattice, base, 1, i, columns, -1, d) &&
+          HasSimilarNeighbour(lattice, base, 1, i, columns, +1, d)) {
+        lattice[base + i] = -1;
+      }
+    }
+  }
+}
+
+void AddCornerSupport(int width, int height, std::vector<SupportPoint>& points) {
+  if (points.empty()) return;
+  const size_t original = points.size();
+  const int corners[4][2] = {{0, 0}, {width - 1, 0}, {0, height - 1}, {width - 1, height - 1}};
+  for (const auto& corner : corners) {
+    long best_distance = LONG_MAX;
+    int best_d = 0;
+    for (size_t k = 0; k < original; ++k) {
+      const long du = points[k].u - corner[0];
+      const long dv = points[k].v - corner[1];
+      const long distance = du * du + dv * dv;
+      if (distance < best_distance) {
+        best_distance = distance;
+        best_d = points[k].d;
+      }
+    }
+    points.push_back({corner[0], corner[1], best_d});
+  }
+}
+
+void SupportSearch::Compute(const DescriptorImage& left, const DescriptorImage& right,
+                            const ElasParams& params, ThreadPool& pool,
+                            std::vector<SupportPoint>& points) {
+  points.clear();
+  const int width = left.width();
+  const int height = left.height();
+  const int step = params.candidate_stepsize;
+  const int span_u = width - 1 - 2 * kSupportMargin;
+  const int span_v = height - 1 - 2 * kSupportMargin;
+  columns_ = span_u >= 0 ? span_u / step + 1 : 0;
+  rows_ = span_v >= 0 ? span_v / step + 1 : 0;
+  lattice_.assign(static_cast<size_t>(columns_) * rows_, -1);
+  if (columns_ == 0 || rows_ == 0) return;
+  costs_per_worker_.resize(pool.threads());
+  for (auto& costs : costs_per_worker_) costs.resize(params.disp_max + 1);
+
+  pool.Run(rows_, [&](int j, int worker) {
+    int* costs = costs_per_worker_[worker].data();
+    const int v = kSupportMargin + j * step;
+    for (int i = 0; i < columns_; ++i) {
+      const int u = kSupportMargin + i * step;
+      if (DescriptorTexture(left.At(u, v)) < params.support_texture) continue;
+      const int d = SearchSupportDisparity(left, right, u, v, -1, params, costs);
+      if (d < 0) continue;
+      const int d_back = SearchSupportDisparity(right, left, u - d, v, +1, params, costs);
+      if (d_back < 0 || std::abs(d_back - d) > params.lr_threshold) continue;
+      lattice_[static_cast<size_t>(j) * columns_ + i] = static_cast<int16_t>(d);
+    }
+  });
+
+  RemoveInconsistentSupport(lattice_, columns_, rows_, params, scratch_);
+  RemoveRedundantSupport(lattice_, columns_, rows_);
+  for (int j = 0; j < rows_; ++j) {
+    for (int i = 0; i < columns_; ++i) {
+      const int d = lattice_[static_cast<size_t>(j) * columns_ + i];
+      if (d >= 0) points.push_back({kSupportMargin + i * step, kSupportMargin + j * step, d});
+    }
+  }
+  if (params.add_corners) AddCornerSupport(width, height, points);
+}
+
+}  // namespace rovdepth::stereo::elas
