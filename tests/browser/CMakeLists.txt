@@ -1,0 +1,23 @@
+# Browser tests: the pilot page's logic under node, and the page itself in headless Chromium
+# against the real server. Chromium missing → the page test is reported as skipped (exit 77).
+find_program(ROVDEPTH_NODE node)
+if(NOT ROVDEPTH_NODE)
+  message(STATUS "browser tests: node not found, not registered")
+  return()
+endif()
+
+add_test(NAME browser/pilot_logic
+  COMMAND ${ROVDEPTH_NODE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/pilot_logic.test.mjs)
+set_tests_properties(browser/pilot_logic PROPERTIES TIMEOUT 60)
+
+if(TARGET rovdepth)
+  add_test(NAME browser/pilot_page
+    COMMAND ${ROVDEPTH_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/with_chromium.mjs
+            --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/pilot_page.test.mjs)
+  set_tests_properties(browser/pilot_page PROPERTIES
+    ENVIRONMENT "ROVDEPTH_BIN=$<TARGET_FILE:rovdepth>;ARTIFACT_DIR=${CMAKE_BINARY_DIR}/artifacts/browser"
+    TIMEOUT 120
+    SKIP_RETURN_CODE 77
+    # One Chromium at a time: two would fight over the machine's two cores.
+    RESOURCE_LOCK chromium)
+endif()

@@ -1,0 +1,270 @@
+// The pilot page in headless Chromium against the real server: live video, legend, distance,
+// rates; stale inputs visibly distrusted; a stopped server reported within 2 s.
+// Env: ROVDEPTH_BIN (the server binary), ARTIFACT_DIR (screenshots; default beside the binary).
+import assert from 'node:assert/strict';
+import {spawn} from 'node:child_process';
+import {mkdirSync, mkdtempSync, readFileSync, rmSync, statSync} from 'node:fs';
+import {tmpdir} from 'node:os';
+import path from 'node:path';
+import {createInterface} from 'node:readline';
+import test, {after, before} from 'node:test';
+
+let chromium;
+try {
+  ({chromium} = await import('playwright-core'));
+} catch (error) {
+  throw new Error(`playwright-core is not installed: run "cd tests && npm ci" (${error.message})`);
+}
+
+const CHROMIUM = process.env.CHROMIUM_BIN || '/usr/bin/chromium';
+const CHROMIUM_ARGS = [
+  '--headless=new', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+  '--disable-background-networking', '--disable-component-update', '--disable-sync'
+];
+const BIN = process.env.ROVDEPTH_BIN;
+assert.ok(BIN, 'ROVDEPTH_BIN must name the rovdepth binary');
+const ARTIFACTS =
+    process.env.ARTIFACT_DIR || path.join(path.dirname(path.resolve(BIN)), 'artifacts', 'browser');
+const SHARED = new URL('../../shared/', import.meta.url);
+const colormapFile = JSON.parse(readFileSync(new URL('colormap.json', SHARED), 'utf8'));
+
+let server;   // {process, url, exited: Promise<{code, signal}>, stderr: string[]}
+let context;  // the browser context (persistent: its own fresh user-data-dir)
+let page;
+let userDataDir;
+
+/** Starts the server on a free port and resolves with its URL once it printed it. */
+function startServer() {
+  const child =
+      spawn(BIN, ['--port', '0', '--bind', '127.0.0.1'], {stdio: ['ignore', 'pipe', 'pipe']});
+  const stderr = [];
+  createInterface({input: child.stderr}).on('line', (line) => stderr.push(line));
+  const exited =
+      new Promise((resolve) => child.on('exit', (code, signal) => resolve({code, signal})));
+  return new Promise((resolve, reject) => {
+    const timer = setTimeout(
+        () => reject(new Error(`server printed no URL within 30 s; stderr:\n${stderr.join('\n')}`)),
+        30000);
+    createInterface({input: child.stdout}).on('line', (line) => {
+      const match = line.match(/http:\/\/127\.0\.0\.1:\d+\//);
+      if (match) {
+        clearTimeout(timer);
+        resolve({process: child, url: match[0], exited, stderr});
+      }
+    });
+    child.on('error', (error) => {
+      clearTimeout(timer);
+      reject(error);
+    });
+    exited.then(({code, signal}) => {
+      clearTimeout(timer);
+      reject(new Error(`server exited (code ${code}, signal ${
+          signal}) before printing its URL; stderr:\n${stderr.join('\n')}`));
+    });
+  });
+}
+
+async function fetchStatus() {
+  const response = await fetch(new URL('api/v1/status', server.url));
+  assert.equal(response.status, 200);
+  return response.json();
+}
+
+const text = (selector) => page.locator(selector).innerText();
+const mm = (value) => `${Math.round(value)} mm`;
+
+async function screenshot(name) {
+  mkdirSync(ARTIFACTS, {recursive: true});
+  const file = path.join(ARTIFACTS, name);
+  await page.screenshot({path: file});
+  assert.ok(statSync(file).size > 10000, `${file} is suspiciously small`);
+  return file;
+}
+
+before(async () => {
+  server = await startServer();
+  userDataDir = mkdtempSync(path.join(tmpdir(), 'rovdepth-chromium-'));
+  context = await chromium.launchPersistentContext(userDataDir, {
+    executablePath: CHROMIUM,
+    args: CHROMIUM_ARGS,
+    viewport: {width: 1600, height: 900},
+  });
+  page = context.pages()[0] ?? (await context.newPage());
+  page.on('pageerror', (error) => console.log(`page error: ${error.message}`));
+});
+
+after(async () => {
+  await context?.close();
+  if (server && server.process.exitCode === null && server.process.signalCode === null) {
+    server.process.kill('SIGTERM');
+    await server.exited;
+  }
+  if (userDataDir) rmSync(userDataDir, {recursive: true, force: true});
+});
+
+test('the page shows the live video, the legend range, the distance, fps and latency', async () => {
+  await page.goto(server.url);
+  // The MJPEG stream has decoded at least one full-size frame.
+  await page.waitForFunction(() => {
+    const img = document.getElementById('stream');
+    return img.complete && img.naturalWidth === 1280 && img.naturalHeight === 960;
+  }, null, {timeout: 30000});
+  await page.waitForFunction(
+      () => document.body.dataset.level !== 'waiting', null, {timeout: 10000});
+  // Let a few polls through so the page and our status describe nearly the same moment.
+  await page.waitForTimeout(600);
+
+  const status = await fetchStatus();
+  const legend = await text('#legend');
+  assert.ok(
+      legend.includes(mm(status.overlay.min_distance_mm)),
+      `legend "${legend}" lacks the min distance`);
+  assert.ok(
+      legend.includes(mm(status.overlay.max_distance_mm)),
+      `legend "${legend}" lacks the max distance`);
+  assert.equal(
+      await text('.legend-tick[data-role="min"] .legend-mm'), mm(status.overlay.min_distance_mm));
+  assert.equal(
+      await text('.legend-tick[data-role="max"] .legend-mm'), mm(status.overlay.max_distance_mm));
+
+  // The nearest distance changes from frame to frame, and may come and go: check its form, and
+  // that a dash is shown only when the server has no reading either.
+  const distance = (await page.locator('#distance').textContent()).trim();
+  if (distance === '—') {
+    const again = await fetchStatus();
+    assert.ok(
+        status.nearest_surface_mm === null || again.nearest_surface_mm === null,
+        'the page shows no distance although the server has one');
+  } else {
+    assert.match(distance, /^\d+ mm$/);
+  }
+  assert.match(await text('#fps'), /^\d+\.\d$/);
+  assert.match(await text('#latency'), /^\d+ ms$/);
+  assert.notEqual(await text('#alert-title'), 'CONNECTION LOST');
+  await screenshot('pilot.png');
+});
+
+test('the legend is drawn with the stops of shared/colormap.json', async () => {
+  const gradient =
+      await page.locator('.legend-bar').evaluate((bar) => getComputedStyle(bar).backgroundImage);
+  const colours = [...gradient.matchAll(/rgb\((\d+), (\d+), (\d+)\) ([\d.]+)%/g)].map(
+      (m) => ({position: Number(m[4]) / 100, rgb: [Number(m[1]), Number(m[2]), Number(m[3])]}));
+  assert.deepEqual(
+      colours, colormapFile.stops.map(({position, rgb}) => ({position, rgb})), gradient);
+  // Near (the first stop) is drawn at the top of the vertical bar.
+  assert.match(
+      gradient, /^linear-gradient\(rgb/, 'the gradient should run top (near) to bottom (far)');
+});
+
+/** Serves the real server's status to the page with `patch(status)` applied. */
+async function patchStatus(patch) {
+  await page.route('**/api/v1/status', async (route) => {
+    const response = await route.fetch();
+    const status = await response.json();
+    patch(status);
+    await route.fulfill({response, json: status});
+  });
+}
+async function unpatchStatus() {
+  await page.unrouteAll({behavior: 'wait'});
+}
+const currentInputs = (s) => Object.assign(
+    s.fresh, {stereo: true, arm: true, stereo_age_ms: 100, arm_age_ms: 10, arm_offset_ms: 10});
+
+test('an old arm pose strikes the distance and says STALE with its age', async () => {
+  await patchStatus((s) => {
+    Object.assign(
+        s.fresh,
+        {stereo: true, stereo_age_ms: 100, arm: false, arm_age_ms: 812, arm_offset_ms: null});
+    s.nearest_surface_mm = 142;
+  });
+  try {
+    await page.waitForFunction(
+        () => document.getElementById('alert-title').textContent === 'STALE', null,
+        {timeout: 3000});
+    assert.equal(await text('#alert-detail'), 'arm pose 0.8 s old');
+    assert.equal(await page.locator('#readout').getAttribute('class'), 'readout untrusted');
+    assert.match(await text('#distance-state'), /NOT CURRENT/i);
+    const style = await page.locator('#distance-number')
+                      .evaluate((e) => getComputedStyle(e).textDecorationLine);
+    assert.equal(style, 'line-through');
+    await screenshot('pilot_stale.png');
+  } finally {
+    await unpatchStatus();
+  }
+});
+
+test(
+    'an old stereo frame says NO SIGNAL; joints outside limits warn; no reading shows a dash',
+    async () => {
+      await patchStatus((s) => Object.assign(s.fresh, {stereo: false, stereo_age_ms: 2300}));
+      try {
+        await page.waitForFunction(
+            () => document.getElementById('alert-title').textContent === 'NO SIGNAL', null,
+            {timeout: 3000});
+        assert.match(await text('#alert-detail'), /^stereo frame 2\.\d s old$/);
+        assert.equal(
+            await page.evaluate(() => document.body.classList.contains('untrusted')), true);
+      } finally {
+        await unpatchStatus();
+      }
+
+      await patchStatus((s) => {
+        currentInputs(s);
+        s.joints_deg = [-30, 35, 22, 90, 45];
+        s.joints_outside_limits = [1];
+        s.nearest_surface_mm = null;
+      });
+      try {
+        await page.waitForFunction(
+            () => document.getElementById('alert-title').textContent === 'JOINT LIMITS', null,
+            {timeout: 3000});
+        assert.match(await text('#alert-detail'), /J2 outside its limits/);
+        assert.equal(await page.locator('#joints tr.outside th').innerText(), 'J2');
+        assert.equal((await page.locator('#distance').textContent()).trim(), '—');
+        assert.match(await text('#distance-state'), /no reading/i);
+      } finally {
+        await unpatchStatus();
+      }
+    });
+
+test(
+    'a narrow (phone) viewport stacks the readout above the video without sideways scrolling',
+    async () => {
+      await page.setViewportSize({width: 390, height: 844});
+      try {
+        await page.waitForTimeout(500);
+        const layout = await page.evaluate(
+            () => ({
+              overflow: document.scrollingElement.scrollWidth - window.innerWidth,
+              readoutBottom: document.getElementById('readout').getBoundingClientRect().bottom,
+              videoTop: document.getElementById('video').getBoundingClientRect().top,
+            }));
+        assert.ok(layout.overflow <= 0, `page is ${layout.overflow} px wider than the viewport`);
+        assert.ok(
+            layout.readoutBottom <= layout.videoTop,
+            'the distance readout should come before the video');
+        mkdirSync(ARTIFACTS, {recursive: true});
+        await page.screenshot({path: path.join(ARTIFACTS, 'pilot_narrow.png'), fullPage: true});
+      } finally {
+        await page.setViewportSize({width: 1600, height: 900});
+      }
+    });
+
+test('stopping the server shows CONNECTION LOST within 2 s', async () => {
+  await page.waitForFunction(
+      () => document.getElementById('alert-title').textContent !== 'CONNECTION LOST');
+  const stoppedAt = Date.now();
+  server.process.kill('SIGTERM');
+  await page.waitForFunction(
+      () => document.getElementById('alert-title').textContent === 'CONNECTION LOST', null,
+      {timeout: 2000});
+  const elapsedMs = Date.now() - stoppedAt;
+  console.log(`CONNECTION LOST shown ${elapsedMs} ms after SIGTERM`);
+  assert.equal(
+      await page.evaluate(() => document.getElementById('readout').classList.contains('untrusted')),
+      true);
+  await screenshot('pilot_connection_lost.png');
+  const {code, signal} = await server.exited;
+  assert.ok(code === 0 || signal === 'SIGTERM', `server ended with code ${code}, signal ${signal}`);
+});
