@@ -188,8 +188,11 @@ function drawDistance(status, verdict, now) {
   const t = scalePosition(mm, overlay.min_distance_mm, overlay.max_distance_mm);
   const swatch =
       verdict.trusted && Number.isFinite(t) ? cssColour(colourAt(stops, t)) : 'transparent';
-  if (ui.distanceSwatch.style.backgroundColor !== swatch)
+  // Compared with our own last value: the style property reads back in another notation.
+  if (ui.distanceSwatch.dataset.colour !== swatch) {
+    ui.distanceSwatch.dataset.colour = swatch;
     ui.distanceSwatch.style.backgroundColor = swatch;
+  }
 
   let state;
   if (status === null)

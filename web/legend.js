@@ -1,7 +1,7 @@
 // The colour legend: the distance scale of the overlay, near (red) to far (blue), labelled in
 // millimetres with a cm/m reading, and a marker at the current nearest-surface distance.
 
-import {colourAt, cssColour, cssGradient, scalePosition} from './colormap.js';
+import {cssGradient, scalePosition} from './colormap.js';
 import {make, setAttr, setClass, setText} from './dom.js';
 import {formatMm, formatReadable} from './format.js';
 
@@ -16,8 +16,6 @@ export class Legend {
     this.bar = make('div', 'legend-bar');
     this.ticks = make('div', 'legend-ticks');
     this.marker = make('div', 'legend-marker');
-    this.markerLabel = make('span', 'legend-marker-label');
-    this.marker.append(this.markerLabel);
     this.scale.append(this.bar, this.ticks, this.marker);
     this.note = make('p', 'legend-note');
     this.warning = make('p', 'legend-warning');
@@ -31,7 +29,6 @@ export class Legend {
     const key = JSON.stringify([minMm, maxMm, alpha, stops, error]);
     if (key === this.key) return;
     this.key = key;
-    this.stops = stops;
     const valid = Number.isFinite(minMm) && Number.isFinite(maxMm) && maxMm > minMm;
     this.range = valid ? {minMm, maxMm} : null;
     // Both orientations are prepared; the stylesheet picks one for the viewport.
@@ -76,9 +73,5 @@ export class Legend {
     const at = `${(t * 100).toFixed(1)}%`;
     if (this.marker.style.getPropertyValue('--at') !== at)
       this.marker.style.setProperty('--at', at);
-    const colour = cssColour(colourAt(this.stops, t));
-    if (this.marker.style.getPropertyValue('--colour') !== colour)
-      this.marker.style.setProperty('--colour', colour);
-    setText(this.markerLabel, formatMm(distanceMm));
   }
 }
