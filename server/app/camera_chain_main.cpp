@@ -328,7 +328,7 @@ int Run(int argc, char** argv) {
   json document;
   try {
     document = json::parse(contents.str());
-  } catch (const json::parse_error& error) {
+  } catch (const json::exception& error) {  // parse_error, or out_of_range for 1e999
     std::cerr << "rovdepth-camera-chain: " << path << ": malformed JSON: " << error.what() << "\n";
     return kExitBadInput;
   }

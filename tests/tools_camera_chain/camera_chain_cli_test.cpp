@@ -254,6 +254,14 @@ TEST_F(CameraChainTool, RefusesMalformedJson) {
   const RunResult empty = Run({Write("empty.json", "").string()});
   EXPECT_EQ(empty.exit_status, 2);
   EXPECT_THAT(empty.err, HasSubstr("empty.json: malformed JSON"));
+  // A number no double can hold is refused the same way, not as an unexpected error.
+  json with_marker = RandomSurvey(7).Measurements();
+  with_marker["tracker_from_world"]["translation_mm"][0] = 123456.5;
+  std::string huge = with_marker.dump();
+  huge.replace(huge.find("123456.5"), 8, "1e999");
+  const RunResult overflow = Run({Write("huge.json", huge).string()});
+  EXPECT_EQ(overflow.exit_status, 2);
+  EXPECT_THAT(overflow.err, HasSubstr("huge.json: malformed JSON"));
 }
 
 TEST_F(CameraChainTool, RefusesMissingAndUnknownKeys) {
