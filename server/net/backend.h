@@ -16,8 +16,8 @@ namespace rovdepth::net {
 // One encoded image, shared read-only by every client that sends it.
 struct EncodedImage {
   std::vector<uint8_t> bytes;
-  uint64_t sequence = 0;        // frame sequence number; a new one means a new frame
-  int64_t capture_unix_us = 0;  // capture time of the stereo pair it was made from
+  uint64_t sequence = 0;          // frame sequence number; a new one means a new frame
+  int64_t capture_unix_us = 0;    // capture time of the stereo pair it was made from
   int64_t capture_steady_ns = 0;  // the same instant on the monotonic clock (for latency)
 };
 
@@ -33,8 +33,15 @@ class Backend {
   virtual nlohmann::json Status() = 0;
   // How many clients watch the overlay stream, so nothing is encoded for nobody.
   virtual void SetOverlayViewers(int count) = 0;
+  // Asks for a snapshot: make the overlay JPEG and the distance PNG of at least one frame
+  // captured after this call, even when nobody watches the stream, and call `wake` when they are
+  // the latest. Calls made before that frame is ready count as one request. The server calls it
+  // for each /api/v1/snapshot/* request that has no fresh image to answer with, and waits for a
+  // newer sequence (ServerOptions::snapshot_timeout_ms).
+  virtual void RequestSnapshot() = 0;
   // Called by the server once, before it starts: `wake` may be called from any thread to say
-  // that a new frame is available (it calls lws_cancel_service).
+  // that a new frame is available (it calls lws_cancel_service). It stays safe to call after the
+  // server is gone (it then does nothing), so the backend may keep it.
   virtual void SetWakeCallback(std::function<void()> wake) = 0;
 };
 

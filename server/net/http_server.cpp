@@ -1,0 +1,898 @@
+#include "net/http_server.h"
+
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <exception>
+#include <mutex>
+#include <span>
+#include <sstream>
+#include <string_view>
+#include <tuple>
+#include <utility>
+#include <vector>
+
+#include <libwebsockets.h>
+
+#include "net/http_format.h"
+#include "net/static_files.h"
+
+namespace rovdepth::net {
+namespace {
+
+enum class Method { kGet, kHead, kPost, kPut, kPatch, kDelete, kOptions, kOther };
+
+constexpr unsigned Bit(Method method) { return 1u << static_cast<unsigned>(method); }
+constexpr unsigned kGetOrHead = Bit(Method::kGet) | Bit(Method::kHead);
+
+struct MethodToken {
+  lws_token_indexes token;
+  Method method;
+  std::string_view name;
+};
+constexpr MethodToken kMethods[] = {
+    {WSI_TOKEN_GET_URI, Method::kGet, "GET"},
+    {WSI_TOKEN_HEAD_URI, Method::kHead, "HEAD"},
+    {WSI_TOKEN_POST_URI, Method::kPost, "POST"},
+    {WSI_TOKEN_PUT_URI, Method::kPut, "PUT"},
+    {WSI_TOKEN_PATCH_URI, Method::kPatch, "PATCH"},
+    {WSI_TOKEN_DELETE_URI, Method::kDelete, "DELETE"},
+    {WSI_TOKEN_OPTIONS_URI, Method::kOptions, "OPTIONS"},
+};
+
+Method MethodOf(lws* wsi) {
+  for (const MethodToken& entry : kMethods)
+    if (lws_hdr_total_length(wsi, entry.token) > 0) return entry.method;
+  return Method::kOther;
+}
+
+std::string_view MethodName(Method method) {
+  for (const MethodToken& entry : kMethods)
+    if (entry.method == method) return entry.name;
+  return "?";
+}
+
+std::string AllowHeader(unsigned methods) {
+  std::string allow;
+  for (const MethodToken& entry : kMethods) {
+    if (!(methods & Bit(entry.method))) continue;
+    if (!allow.empty()) allow += ", ";
+    allow += entry.name;
+  }
+  return allow;
+}
+
+// The address to bind, parsed once; `any` means the wildcard address of its family.
+struct BindAddress {
+  int family = AF_INET;
+  sockaddr_storage storage{};
+  socklen_t length = 0;
+  bool any = false;
+};
+
+std::optional<BindAddress> ParseBindAddress(const std::string& text, int port) {
+  BindAddress address;
+  auto* v4 = reinterpret_cast<sockaddr_in*>(&address.storage);
+  auto* v6 = reinterpret_cast<sockaddr_in6*>(&address.storage);
+  if (inet_pton(AF_INET, text.c_str(), &v4->sin_addr) == 1) {
+    v4->sin_family = AF_INET;
+    v4->sin_port = htons(static_cast<uint16_t>(port));
+    address.length = sizeof(sockaddr_in);
+    address.any = v4->sin_addr.s_addr == htonl(INADDR_ANY);
+    return address;
+  }
+  if (inet_pton(AF_INET6, text.c_str(), &v6->sin6_addr) == 1) {
+    address.family = v6->sin6_family = AF_INET6;
+    v6->sin6_port = htons(static_cast<uint16_t>(port));
+    address.length = sizeof(sockaddr_in6);
+    address.any = IN6_IS_ADDR_UNSPECIFIED(&v6->sin6_addr);
+    return address;
+  }
+  return std::nullopt;
+}
+
+std::string HostPort(const std::string& address, int port) {
+  const bool v6 = address.find(':') != std::string::npos;
+  return (v6 ? "[" + address + "]" : address) + ":" + std::to_string(port);
+}
+
+// lws reports a taken port only as "init server failed" on stderr, so the same bind is tried
+// first here (SO_REUSEADDR like lws) to give the caller a reason.
+std::optional<std::string> ProbeBind(const BindAddress& address, const std::string& text,
+                                     int port) {
+  const int fd = ::socket(address.family, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return "cannot create a socket: " + std::string(std::strerror(errno));
+  const int one = 1;
+  ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+  const int result =
+      ::bind(fd, reinterpret_cast<const sockaddr*>(&address.storage), address.length);
+  const int error = errno;
+  ::close(fd);
+  if (result == 0) return std::nullopt;
+  std::string why = "cannot listen on " + HostPort(text, port) + ": " + std::strerror(error);
+  if (error == EADDRINUSE)
+    why += " (another program listens there; choose another port, or 0 for any free port)";
+  else if (error == EADDRNOTAVAIL)
+    why += " (bind_address is not an address of this machine)";
+  return why;
+}
+
+// The context pointer that the backend's wake function reaches; shared so that the function
+// stays harmless after the server is destroyed.
+struct WakeTarget {
+  std::mutex mutex;
+  lws_context* context = nullptr;
+  void Wake() {
+    std::lock_guard lock(mutex);
+    if (context) lws_cancel_service(context);
+  }
+};
+
+enum class SnapshotKind { kOverlay, kDistance };
+
+// A view of bytes a response body is gathered from.
+struct Segment {
+  const unsigned char* data;
+  size_t size;
+};
+
+// Copies up to `capacity` bytes of the concatenated segments, starting at `offset`.
+size_t Gather(std::span<const Segment> segments, size_t offset, unsigned char* out,
+              size_t capacity) {
+  size_t written = 0;
+  for (const Segment& segment : segments) {
+    if (offset >= segment.size) {
+      offset -= segment.size;
+      continue;
+    }
+    const size_t n = std::min(segment.size - offset, capacity - written);
+    std::memcpy(out + written, segment.data + offset, n);
+    written += n;
+    offset = 0;
+    if (written == capacity) break;
+  }
+  return written;
+}
+
+const unsigned char kCrLf[] = {'\r', '\n'};
+
+// How often a stream or a waiting snapshot looks for its client having closed [us].
+constexpr lws_usec_t kPeerCheckPeriodUs = 100 * 1000;
+
+// True when the client has closed its end (or the socket failed). lws 4.1 does not read while a
+// response is open, so it would notice only when a write fails; meanwhile poll reports the
+// socket readable at once each time (a busy loop until then).
+bool PeerClosed(lws* wsi) {
+  char byte;
+  const ssize_t n = ::recv(lws_get_socket_fd(wsi), &byte, 1, MSG_PEEK | MSG_DONTWAIT);
+  return n == 0 || (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR);
+}
+
+// One HTTP connection, kept across its keep-alive transactions.
+struct Session {
+  Session(lws* connection, size_t chunk_bytes) : wsi(connection), buffer(LWS_PRE + chunk_bytes) {}
+  ~Session() { CloseFile(); }
+
+  enum class State { kIdle, kWaitingForFrame, kSendingHeaders, kSendingBody, kStreaming };
+  enum class Body { kNone, kText, kImage, kFile, kStream };
+
+  void BeginRequest(Method request_method) {
+    method = request_method;
+    close_after = false;
+    is_api = false;
+    state = State::kIdle;
+    status = 200;
+    content_type.clear();
+    content_length = 0;
+    headers.clear();
+    body = Body::kNone;
+    text.clear();
+    image.reset();
+    CloseFile();
+    body_sent = 0;
+  }
+  void CloseFile() {
+    if (file_fd >= 0) ::close(file_fd);
+    file_fd = -1;
+  }
+  void AddHeader(const char* name, std::string value) {
+    headers.emplace_back(name, std::move(value));
+  }
+  unsigned char* start() { return buffer.data() + LWS_PRE; }
+  size_t chunk_capacity() const { return buffer.size() - LWS_PRE; }
+
+  lws* wsi;
+  std::vector<unsigned char> buffer;  // LWS_PRE + one chunk, allocated once per connection
+
+  // The request being answered.
+  Method method = Method::kOther;
+  bool close_after = false;  // it may carry a body that is not read: close after the answer
+  bool is_api = false;
+
+  // The response.
+  State state = State::kIdle;
+  int status = 200;
+  std::string content_type;
+  int64_t content_length = 0;  // -1: none (the MJPEG stream ends with the connection)
+  std::vector<std::pair<const char*, std::string>> headers;  // names end in ':' as lws wants
+  Body body = Body::kNone;
+  std::string text;                           // kText
+  std::shared_ptr<const EncodedImage> image;  // kImage, and the part being sent for kStream
+  int file_fd = -1;                           // kFile
+  uint64_t body_sent = 0;
+
+  // MJPEG: the part in flight and the last frame sent.
+  bool part_in_progress = false;
+  char part_header[256] = {};
+  size_t part_header_size = 0;
+  size_t part_offset = 0;
+  bool sent_any_part = false;
+  uint64_t last_sent_sequence = 0;
+
+  // Snapshot waiting for a frame newer than the one current at the request.
+  SnapshotKind snapshot_kind = SnapshotKind::kOverlay;
+  bool snapshot_had_image = false;
+  uint64_t snapshot_after_sequence = 0;
+  lws_usec_t snapshot_deadline_us = 0;  // on lws_now_usecs()
+};
+
+// What lws allocates (zeroed) per connection.
+struct PerSessionData {
+  Session* session;
+};
+
+}  // namespace
+
+class HttpServer::Impl {
+ public:
+  Impl(const ServerOptions& options, Backend& backend)
+      : options_(options), backend_(backend), wake_target_(std::make_shared<WakeTarget>()) {}
+
+  ~Impl() {
+    {
+      std::lock_guard lock(wake_target_->mutex);
+      wake_target_->context = nullptr;
+    }
+    // Closing the connections calls OnClosed for each: sessions are freed, viewers drop to 0.
+    if (context_) lws_context_destroy(context_);
+  }
+
+  std::optional<std::string> Start();
+  int port() const { return port_; }
+  void Run() {
+    if (!context_) return;
+    while (!stop_requested_.load()) {
+      if (lws_service(context_, 0) < 0) break;
+    }
+  }
+  void RequestStop() {
+    stop_requested_.store(true);
+    wake_target_->Wake();
+  }
+
+  static int Callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, size_t len);
+
+ private:
+  using Handler = void (Impl::*)(Session&, std::string_view rest);
+  enum class Match { kExact, kPrefix };
+  struct Route {
+    std::string_view path;
+    Match match;
+    unsigned methods;  // 0 with no handler: the prefix has no such route (404)
+    Handler handler;
+  };
+  // Every URL path the server answers, first match wins. REST parameter routes (PUT with a
+  // JSON body) and WebSocket paths join this table as they come.
+  static const Route kRoutes[];
+
+  static const Route* FindRoute(std::string_view path);
+
+  // lws callbacks.
+  int OnRequest(lws* wsi, PerSessionData* data, std::string_view path);
+  int OnWritable(Session& session);
+  int OnTimer(Session& session);
+  void OnSnapshotTimeout(Session& session);
+  void OnWake();
+  void OnClosed(PerSessionData* data);
+
+  // Route handlers.
+  void ServeStatus(Session& session, std::string_view rest);
+  void ServeOverlaySnapshot(Session& session, std::string_view) {
+    ServeSnapshot(session, SnapshotKind::kOverlay);
+  }
+  void ServeDistanceSnapshot(Session& session, std::string_view) {
+    ServeSnapshot(session, SnapshotKind::kDistance);
+  }
+  void ServeOverlayStream(Session& session, std::string_view rest);
+  void ServeWebFile(Session& session, std::string_view rest) {
+    ServeFile(session, web_root_, rest);
+  }
+  void ServeSharedFile(Session& session, std::string_view rest) {
+    ServeFile(session, shared_root_, rest);
+  }
+
+  // Responses.
+  void ServeSnapshot(Session& session, SnapshotKind kind);
+  void ServeFile(Session& session, const std::filesystem::path& root, std::string_view rest);
+  void RespondImage(Session& session, SnapshotKind kind, std::shared_ptr<const EncodedImage> image);
+  void RespondError(Session& session, int status, std::string_view code, std::string_view message);
+  void BeginResponse(Session& session);
+  int WriteHeaders(Session& session);
+  int WriteBody(Session& session);
+  int WriteStream(Session& session);
+  void StartStreaming(Session& session);
+  bool BeginPart(Session& session);
+  int FinishTransaction(Session& session);
+
+  std::shared_ptr<const EncodedImage> LatestOf(SnapshotKind kind) {
+    return kind == SnapshotKind::kOverlay ? backend_.LatestOverlayJpeg()
+                                          : backend_.LatestDistancePng();
+  }
+  void RemoveStream(Session* session);
+  void RemoveWaiter(Session* session);
+
+  const ServerOptions options_;
+  Backend& backend_;
+  std::shared_ptr<WakeTarget> wake_target_;
+  std::atomic<bool> stop_requested_{false};
+  lws_protocols protocols_[2] = {};
+  lws_context* context_ = nullptr;
+  lws_vhost* vhost_ = nullptr;
+  int port_ = 0;
+  std::filesystem::path web_root_, shared_root_;  // canonical, or empty
+  std::vector<Session*> streams_;                 // MJPEG viewers
+  std::vector<Session*> snapshot_waiters_;
+};
+
+const HttpServer::Impl::Route HttpServer::Impl::kRoutes[] = {
+    {"/api/v1/status", Match::kExact, kGetOrHead, &Impl::ServeStatus},
+    {"/api/v1/snapshot/overlay.jpg", Match::kExact, kGetOrHead, &Impl::ServeOverlaySnapshot},
+    {"/api/v1/snapshot/distance.png", Match::kExact, kGetOrHead, &Impl::ServeDistanceSnapshot},
+    {"/stream/overlay.mjpg", Match::kExact, kGetOrHead, &Impl::ServeOverlayStream},
+    // Other API and stream paths are unknown routes, never file look-ups.
+    {"/api/", Match::kPrefix, 0, nullptr},
+    {"/stream/", Match::kPrefix, 0, nullptr},
+    {"/shared/", Match::kPrefix, kGetOrHead, &Impl::ServeSharedFile},
+    {"/", Match::kPrefix, kGetOrHead, &Impl::ServeWebFile},
+};
+
+const HttpServer::Impl::Route* HttpServer::Impl::FindRoute(std::string_view path) {
+  for (const Route& route : kRoutes) {
+    if (route.match == Match::kExact ? path == route.path : path.starts_with(route.path))
+      return &route;
+  }
+  return nullptr;
+}
+
+std::optional<std::string> HttpServer::Impl::Start() {
+  if (context_) return "HttpServer::Start was already called";
+  if (auto why = options_.Check()) return why;
+  for (auto [root, canonical, field] :
+       {std::tuple{&options_.web_root, &web_root_, "web_root"},
+        std::tuple{&options_.shared_root, &shared_root_, "shared_root"}}) {
+    if (root->empty()) continue;
+    std::error_code error;
+    *canonical = std::filesystem::canonical(*root, error);
+    if (error) return std::string(field) + " = \"" + root->string() + "\": " + error.message();
+  }
+  const std::optional<BindAddress> address = ParseBindAddress(options_.bind_address, options_.port);
+  if (!address) return "bind_address = \"" + options_.bind_address + "\" is not an IP address";
+  if (auto why = ProbeBind(*address, options_.bind_address, options_.port)) return why;
+
+  lws_set_log_level(LLL_ERR | LLL_WARN, nullptr);
+  // tx_packet_size: lws would otherwise cut each write into 4 KiB sends and buffer the rest.
+  protocols_[0] = {"http",
+                   &Impl::Callback,
+                   sizeof(PerSessionData),
+                   0,
+                   0,
+                   nullptr,
+                   static_cast<size_t>(options_.write_chunk_bytes)};
+  protocols_[1] = {};
+
+  lws_context_creation_info info;
+  std::memset(&info, 0, sizeof info);
+  // lws maps an IPv4 bind address wrongly onto an IPv6 socket: keep IPv4 addresses on IPv4.
+  info.options = LWS_SERVER_OPTION_EXPLICIT_VHOSTS |
+                 (address->family == AF_INET ? LWS_SERVER_OPTION_DISABLE_IPV6 : 0);
+  info.user = this;
+  info.max_http_header_data = static_cast<unsigned short>(options_.max_header_bytes);
+  info.timeout_secs = static_cast<unsigned>(options_.stream_stall_timeout_s);
+  info.port = CONTEXT_PORT_NO_LISTEN;
+  context_ = lws_create_context(&info);
+  if (!context_) return std::string("libwebsockets could not create its context");
+
+  info.port = options_.port;
+  info.iface = address->any ? nullptr : options_.bind_address.c_str();
+  info.protocols = protocols_;
+  info.vhost_name = "rovdepth";
+  info.server_string = "rovdepth";
+  vhost_ = lws_create_vhost(context_, &info);
+  if (!vhost_) {
+    lws_context_destroy(context_);
+    context_ = nullptr;
+    return "cannot listen on " + HostPort(options_.bind_address, options_.port) +
+           " (libwebsockets failed to create the listening socket)";
+  }
+  port_ = lws_get_vhost_listen_port(vhost_);
+  {
+    std::lock_guard lock(wake_target_->mutex);
+    wake_target_->context = context_;
+  }
+  backend_.SetWakeCallback([target = wake_target_] { target->Wake(); });
+  return std::nullopt;
+}
+
+int HttpServer::Impl::Callback(lws* wsi, lws_callback_reasons reason, void* user, void* in,
+                               size_t len) {
+  if (!wsi) return 0;
+  auto* data = static_cast<PerSessionData*>(user);
+  Impl* self = static_cast<Impl*>(lws_context_user(lws_get_context(wsi)));
+  if (!self) return lws_callback_http_dummy(wsi, reason, user, in, len);
+  Session* session = data ? data->session : nullptr;
+  // No exception may unwind through lws: one that escapes a handler closes that connection.
+  try {
+    switch (reason) {
+      case LWS_CALLBACK_HTTP:
+        return self->OnRequest(wsi, data, std::string_view(static_cast<const char*>(in), len));
+      case LWS_CALLBACK_HTTP_WRITEABLE:
+        return session ? self->OnWritable(*session) : 0;
+      case LWS_CALLBACK_TIMER:
+        return session ? self->OnTimer(*session) : 0;
+      case LWS_CALLBACK_HTTP_BODY:
+      case LWS_CALLBACK_HTTP_BODY_COMPLETION:
+        // No route reads a body yet: such requests are answered and their connection closed.
+        return 0;
+      case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION:
+        return 1;  // no WebSocket protocol yet: refuse upgrades
+      case LWS_CALLBACK_EVENT_WAIT_CANCELLED:
+        self->OnWake();
+        return 0;
+      case LWS_CALLBACK_CLOSED_HTTP:
+      case LWS_CALLBACK_HTTP_DROP_PROTOCOL:
+        self->OnClosed(data);
+        return 0;
+      default:
+        return lws_callback_http_dummy(wsi, reason, user, in, len);
+    }
+  } catch (const std::exception& error) {
+    lwsl_err("rovdepth net: %s\n", error.what());
+  } catch (...) {
+    lwsl_err("rovdepth net: unknown exception\n");
+  }
+  return -1;
+}
+
+int HttpServer::Impl::OnRequest(lws* wsi, PerSessionData* data, std::string_view path) {
+  if (!data) return -1;
+  if (!data->session)
+    data->session = new Session(wsi, static_cast<size_t>(options_.write_chunk_bytes));
+  Session& session = *data->session;
+  session.BeginRequest(MethodOf(wsi));
+  const Method method = session.method;
+  // A body that is not read would be parsed as the next request: close after answering.
+  session.close_after = method == Method::kPost || method == Method::kPut ||
+                        method == Method::kPatch ||
+                        lws_hdr_total_length(wsi, WSI_TOKEN_HTTP_CONTENT_LENGTH) > 0 ||
+                        lws_hdr_total_length(wsi, WSI_TOKEN_HTTP_TRANSFER_ENCODING) > 0;
+  session.is_api = path.starts_with("/api/");
+  const std::string shown_path(path.substr(0, 200));
+  const size_t url_bytes =
+      path.size() +
+      static_cast<size_t>(std::max(0, lws_hdr_total_length(wsi, WSI_TOKEN_HTTP_URI_ARGS)));
+  if (url_bytes > static_cast<size_t>(options_.max_url_bytes)) {
+    RespondError(session, 414, "uri_too_long",
+                 "request URL has " + std::to_string(url_bytes) + " bytes, the limit is " +
+                     std::to_string(options_.max_url_bytes));
+    return 0;
+  }
+  const Route* route = FindRoute(path);
+  if (!route || !route->handler) {
+    RespondError(session, 404, "not_found",
+                 "no route " + std::string(MethodName(method)) + " " + shown_path);
+    return 0;
+  }
+  if (!(route->methods & Bit(method))) {
+    session.AddHeader("allow:", AllowHeader(route->methods));
+    RespondError(session, 405, "method_not_allowed",
+                 std::string(MethodName(method)) + " is not allowed on " + shown_path +
+                     " (allowed: " + AllowHeader(route->methods) + ")");
+    return 0;
+  }
+  const std::string_view rest =
+      route->match == Match::kPrefix ? path.substr(route->path.size()) : std::string_view();
+  (this->*route->handler)(session, rest);
+  return 0;
+}
+
+void HttpServer::Impl::ServeStatus(Session& session, std::string_view) {
+  session.text = backend_.Status().dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  session.body = Session::Body::kText;
+  session.content_type = "application/json";
+  session.content_length = static_cast<int64_t>(session.text.size());
+  session.AddHeader("cache-control:", "no-store");
+  BeginResponse(session);
+}
+
+void HttpServer::Impl::ServeSnapshot(Session& session, SnapshotKind kind) {
+  std::shared_ptr<const EncodedImage> image = LatestOf(kind);
+  // While the stream has viewers every frame's overlay is encoded: the latest is current.
+  const bool current = kind == SnapshotKind::kOverlay && !streams_.empty();
+  if (image && (current || session.method == Method::kHead)) {
+    RespondImage(session, kind, std::move(image));
+    return;
+  }
+  if (session.method == Method::kHead) {
+    RespondError(session, 503, "no_frame", "no frame has been made yet");
+    return;
+  }
+  session.snapshot_kind = kind;
+  session.snapshot_had_image = image != nullptr;
+  session.snapshot_after_sequence = image ? image->sequence : 0;
+  session.state = Session::State::kWaitingForFrame;
+  snapshot_waiters_.push_back(&session);
+  lws_set_timeout(session.wsi, NO_PENDING_TIMEOUT, 0);  // the snapshot timer below is the limit
+  session.snapshot_deadline_us =
+      lws_now_usecs() + static_cast<lws_usec_t>(options_.snapshot_timeout_ms) * 1000;
+  lws_set_timer_usecs(session.wsi,
+                      std::min(kPeerCheckPeriodUs, session.snapshot_deadline_us - lws_now_usecs()));
+  backend_.RequestSnapshot();
+}
+
+int HttpServer::Impl::OnTimer(Session& session) {
+  const bool waiting = session.state == Session::State::kWaitingForFrame;
+  if (!waiting && session.state != Session::State::kStreaming) return 0;
+  const lws_usec_t now = lws_now_usecs();
+  if (waiting && now >= session.snapshot_deadline_us) {
+    OnSnapshotTimeout(session);
+    return 0;
+  }
+  if (PeerClosed(session.wsi)) return -1;
+  lws_set_timer_usecs(session.wsi,
+                      waiting ? std::min(kPeerCheckPeriodUs, session.snapshot_deadline_us - now)
+                              : kPeerCheckPeriodUs);
+  return 0;
+}
+
+void HttpServer::Impl::OnSnapshotTimeout(Session& session) {
+  if (session.state != Session::State::kWaitingForFrame) return;
+  RemoveWaiter(&session);
+  std::shared_ptr<const EncodedImage> image = LatestOf(session.snapshot_kind);
+  // No newer frame in time: the latest one is still the best answer; X-Timestamp tells its age.
+  if (image) {
+    RespondImage(session, session.snapshot_kind, std::move(image));
+    return;
+  }
+  RespondError(session, 503, "no_frame",
+               std::string("no ") +
+                   (session.snapshot_kind == SnapshotKind::kOverlay ? "overlay" : "distance") +
+                   " frame within " + std::to_string(options_.snapshot_timeout_ms) + " ms");
+}
+
+void HttpServer::Impl::RespondImage(Session& session, SnapshotKind kind,
+                                    std::shared_ptr<const EncodedImage> image) {
+  char timestamp[32];
+  FormatUnixSeconds(image->capture_unix_us, timestamp, sizeof timestamp);
+  session.content_type = kind == SnapshotKind::kOverlay ? "image/jpeg" : "image/png";
+  session.content_length = static_cast<int64_t>(image->bytes.size());
+  session.AddHeader("cache-control:", "no-store");
+  session.AddHeader("x-timestamp:", timestamp);
+  session.AddHeader("x-frame-sequence:", std::to_string(image->sequence));
+  session.image = std::move(image);
+  session.body = Session::Body::kImage;
+  BeginResponse(session);
+}
+
+void HttpServer::Impl::ServeOverlayStream(Session& session, std::string_view) {
+  session.content_type = "multipart/x-mixed-replace;boundary=" + std::string(kMjpegBoundary);
+  session.content_length = -1;
+  session.AddHeader("cache-control:", "no-store, no-cache, must-revalidate");
+  session.body = Session::Body::kStream;
+  session.part_in_progress = false;
+  session.sent_any_part = false;
+  if (session.method == Method::kGet) {
+    streams_.push_back(&session);
+    backend_.SetOverlayViewers(static_cast<int>(streams_.size()));
+  }
+  BeginResponse(session);
+}
+
+void HttpServer::Impl::ServeFile(Session& session, const std::filesystem::path& root,
+                                 std::string_view rest) {
+  if (root.empty()) {
+    RespondError(session, 404, "not_found", "no files are served here");
+    return;
+  }
+  auto resolved = ResolveFileUnder(root, rest);
+  if (auto* error = std::get_if<HttpError>(&resolved)) {
+    RespondError(session, error->status, error->code, error->message);
+    return;
+  }
+  const std::filesystem::path& file = std::get<std::filesystem::path>(resolved);
+  const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
+  struct stat info {};
+  if (fd < 0 || ::fstat(fd, &info) != 0 || !S_ISREG(info.st_mode)) {
+    if (fd >= 0) ::close(fd);
+    RespondError(session, 404, "not_found", "cannot open /" + std::string(rest.substr(0, 200)));
+    return;
+  }
+  session.file_fd = fd;
+  session.body = Session::Body::kFile;
+  session.content_type = ContentTypeFor(file);
+  session.content_length = static_cast<int64_t>(info.st_size);
+  // The page must follow the server's version at once: revalidate every time.
+  session.AddHeader("cache-control:", "no-cache");
+  BeginResponse(session);
+}
+
+void HttpServer::Impl::RespondError(Session& session, int status, std::string_view code,
+                                    std::string_view message) {
+  session.status = status;
+  session.text = ErrorEnvelope(status, code, message);
+  session.body = Session::Body::kText;
+  session.content_type = "application/json";
+  session.content_length = static_cast<int64_t>(session.text.size());
+  session.AddHeader("cache-control:", "no-store");
+  BeginResponse(session);
+}
+
+void HttpServer::Impl::BeginResponse(Session& session) {
+  if (session.is_api) session.AddHeader("access-control-allow-origin:", "*");
+  session.state = Session::State::kSendingHeaders;
+  lws_callback_on_writable(session.wsi);
+}
+
+int HttpServer::Impl::OnWritable(Session& session) {
+  switch (session.state) {
+    case Session::State::kSendingHeaders:
+      return WriteHeaders(session);
+    case Session::State::kSendingBody:
+      return WriteBody(session);
+    case Session::State::kStreaming:
+      return WriteStream(session);
+    case Session::State::kIdle:
+    case Session::State::kWaitingForFrame:
+      return 0;  // a writeable callback nobody asked for
+  }
+  return 0;
+}
+
+int HttpServer::Impl::WriteHeaders(Session& session) {
+  unsigned char* start = session.start();
+  unsigned char* p = start;
+  unsigned char* end = start + session.chunk_capacity();
+  const lws_filepos_t length = session.content_length < 0
+                                   ? LWS_ILLEGAL_HTTP_CONTENT_LEN
+                                   : static_cast<lws_filepos_t>(session.content_length);
+  if (lws_add_http_common_headers(session.wsi, static_cast<unsigned>(session.status),
+                                  session.content_type.c_str(), length, &p, end))
+    return -1;
+  for (const auto& [name, value] : session.headers) {
+    if (lws_add_http_header_by_name(session.wsi, reinterpret_cast<const unsigned char*>(name),
+                                    reinterpret_cast<const unsigned char*>(value.data()),
+                                    static_cast<int>(value.size()), &p, end))
+      return -1;
+  }
+  // Without a length lws already says "connection: close".
+  if (session.close_after && length != LWS_ILLEGAL_HTTP_CONTENT_LEN &&
+      lws_add_http_header_by_token(session.wsi, WSI_TOKEN_CONNECTION,
+                                   reinterpret_cast<const unsigned char*>("close"), 5, &p, end))
+    return -1;
+  if (lws_finalize_write_http_header(session.wsi, start, &p, end)) return -1;
+
+  if (session.body == Session::Body::kStream) {
+    if (session.method == Method::kHead) return -1;  // headers only; the stream has no end
+    StartStreaming(session);
+    return 0;
+  }
+  if (session.method == Method::kHead || session.content_length == 0)
+    return FinishTransaction(session);
+  session.state = Session::State::kSendingBody;
+  lws_callback_on_writable(session.wsi);
+  return 0;
+}
+
+int HttpServer::Impl::WriteBody(Session& session) {
+  unsigned char* out = session.start();
+  const uint64_t remaining = static_cast<uint64_t>(session.content_length) - session.body_sent;
+  const size_t capacity =
+      static_cast<size_t>(std::min<uint64_t>(remaining, session.chunk_capacity()));
+  size_t n = 0;
+  switch (session.body) {
+    case Session::Body::kText: {
+      const Segment text{reinterpret_cast<const unsigned char*>(session.text.data()),
+                         session.text.size()};
+      n = Gather({&text, 1}, session.body_sent, out, capacity);
+      break;
+    }
+    case Session::Body::kImage: {
+      const Segment bytes{session.image->bytes.data(), session.image->bytes.size()};
+      n = Gather({&bytes, 1}, session.body_sent, out, capacity);
+      break;
+    }
+    case Session::Body::kFile: {
+      const ssize_t got = ::read(session.file_fd, out, capacity);
+      n = got > 0 ? static_cast<size_t>(got) : 0;
+      break;
+    }
+    case Session::Body::kNone:
+    case Session::Body::kStream:
+      break;
+  }
+  if (n == 0) return -1;  // the file shrank or failed: the promised length cannot be kept
+  session.body_sent += n;
+  const bool last = session.body_sent == static_cast<uint64_t>(session.content_length);
+  if (lws_write(session.wsi, out, n, last ? LWS_WRITE_HTTP_FINAL : LWS_WRITE_HTTP) <
+      static_cast<int>(n))
+    return -1;
+  if (last) return FinishTransaction(session);
+  lws_set_timeout(session.wsi, PENDING_TIMEOUT_HTTP_CONTENT, options_.stream_stall_timeout_s);
+  lws_callback_on_writable(session.wsi);
+  return 0;
+}
+
+void HttpServer::Impl::StartStreaming(Session& session) {
+  session.state = Session::State::kStreaming;
+  // lws 4.1 does not read while a response is open, so it notices a viewer's close only when a
+  // write fails (and polls the readable socket busily till then): a timer looks for the close.
+  lws_set_timer_usecs(session.wsi, kPeerCheckPeriodUs);
+  // Poll says writable only while less than this is unsent: the kernel would otherwise queue
+  // megabytes (seconds of old frames) for a slow viewer, defeating "latest frame wins".
+  const int unsent_limit = options_.stream_unsent_limit_bytes;
+  ::setsockopt(lws_get_socket_fd(session.wsi), IPPROTO_TCP, TCP_NOTSENT_LOWAT, &unsent_limit,
+               sizeof unsent_limit);
+  lws_callback_on_writable(session.wsi);
+}
+
+bool HttpServer::Impl::BeginPart(Session& session) {
+  std::shared_ptr<const EncodedImage> latest = backend_.LatestOverlayJpeg();
+  if (!latest || (session.sent_any_part && latest->sequence == session.last_sent_sequence))
+    return false;
+  session.part_header_size =
+      FormatMjpegPartHeader(*latest, session.part_header, sizeof session.part_header);
+  if (session.part_header_size == 0) return false;
+  session.image = std::move(latest);
+  session.part_offset = 0;
+  session.part_in_progress = true;
+  return true;
+}
+
+int HttpServer::Impl::WriteStream(Session& session) {
+  if (!session.part_in_progress && !BeginPart(session)) {
+    // Nothing new: wait (without a timeout) for OnWake to say a frame is there.
+    lws_set_timeout(session.wsi, NO_PENDING_TIMEOUT, 0);
+    return 0;
+  }
+  const Segment part[] = {
+      {reinterpret_cast<const unsigned char*>(session.part_header), session.part_header_size},
+      {session.image->bytes.data(), session.image->bytes.size()},
+      {kCrLf, sizeof kCrLf}};
+  const size_t total = part[0].size + part[1].size + part[2].size;
+  unsigned char* out = session.start();
+  const size_t n = Gather(part, session.part_offset, out, session.chunk_capacity());
+  if (lws_write(session.wsi, out, n, LWS_WRITE_HTTP) < static_cast<int>(n)) return -1;
+  session.part_offset += n;
+  lws_set_timeout(session.wsi, PENDING_TIMEOUT_HTTP_CONTENT, options_.stream_stall_timeout_s);
+  if (session.part_offset < total) {
+    lws_callback_on_writable(session.wsi);
+    return 0;
+  }
+  // Part done: let go of the frame; a newer one (if any) goes next, skipping those in between.
+  session.part_in_progress = false;
+  session.sent_any_part = true;
+  session.last_sent_sequence = session.image->sequence;
+  session.image.reset();
+  const std::shared_ptr<const EncodedImage> latest = backend_.LatestOverlayJpeg();
+  if (latest && latest->sequence != session.last_sent_sequence)
+    lws_callback_on_writable(session.wsi);
+  else
+    lws_set_timeout(session.wsi, NO_PENDING_TIMEOUT, 0);
+  return 0;
+}
+
+int HttpServer::Impl::FinishTransaction(Session& session) {
+  const bool close = session.close_after;
+  session.BeginRequest(Method::kOther);  // releases the image and the file
+  if (close) return -1;
+  return lws_http_transaction_completed(session.wsi) ? -1 : 0;
+}
+
+void HttpServer::Impl::OnWake() {
+  if (!streams_.empty()) {
+    const std::shared_ptr<const EncodedImage> latest = backend_.LatestOverlayJpeg();
+    if (latest) {
+      for (Session* session : streams_) {
+        const bool is_new =
+            !session->sent_any_part || latest->sequence != session->last_sent_sequence;
+        if (session->state == Session::State::kStreaming && !session->part_in_progress && is_new)
+          lws_callback_on_writable(session->wsi);
+      }
+    }
+  }
+  if (snapshot_waiters_.empty()) return;
+  std::shared_ptr<const EncodedImage> latest[2];
+  for (size_t i = 0; i < snapshot_waiters_.size();) {
+    Session& session = *snapshot_waiters_[i];
+    auto& image = latest[static_cast<int>(session.snapshot_kind)];
+    if (!image) image = LatestOf(session.snapshot_kind);
+    if (!image ||
+        (session.snapshot_had_image && image->sequence == session.snapshot_after_sequence)) {
+      ++i;
+      continue;
+    }
+    snapshot_waiters_.erase(snapshot_waiters_.begin() + static_cast<std::ptrdiff_t>(i));
+    lws_set_timer_usecs(session.wsi, LWS_SET_TIMER_USEC_CANCEL);
+    RespondImage(session, session.snapshot_kind, image);
+  }
+}
+
+void HttpServer::Impl::RemoveStream(Session* session) {
+  auto it = std::find(streams_.begin(), streams_.end(), session);
+  if (it == streams_.end()) return;
+  streams_.erase(it);
+  backend_.SetOverlayViewers(static_cast<int>(streams_.size()));
+}
+
+void HttpServer::Impl::RemoveWaiter(Session* session) {
+  auto it = std::find(snapshot_waiters_.begin(), snapshot_waiters_.end(), session);
+  if (it != snapshot_waiters_.end()) snapshot_waiters_.erase(it);
+}
+
+void HttpServer::Impl::OnClosed(PerSessionData* data) {
+  if (!data || !data->session) return;
+  RemoveStream(data->session);
+  RemoveWaiter(data->session);
+  delete data->session;
+  data->session = nullptr;
+}
+
+std::optional<std::string> ServerOptions::Check() const {
+  std::ostringstream why;
+  in6_addr address6{};
+  in_addr address4{};
+  if (inet_pton(AF_INET, bind_address.c_str(), &address4) != 1 &&
+      inet_pton(AF_INET6, bind_address.c_str(), &address6) != 1)
+    why << "bind_address = \"" << bind_address
+        << "\" is not an IPv4 or IPv6 address (e.g. 127.0.0.1, 0.0.0.0, ::1)";
+  else if (port < 0 || port > 65535)
+    why << "port = " << port << " is outside 0 .. 65535 (0 = any free port)";
+  else if (!web_root.empty() && !std::filesystem::is_directory(web_root))
+    why << "web_root = \"" << web_root.string() << "\" is not a folder";
+  else if (!shared_root.empty() && !std::filesystem::is_directory(shared_root))
+    why << "shared_root = \"" << shared_root.string() << "\" is not a folder";
+  else if (max_header_bytes < 1024 || max_header_bytes > 32768)
+    why << "max_header_bytes = " << max_header_bytes << " is outside 1024 .. 32768";
+  else if (max_url_bytes < 16 || max_url_bytes > max_header_bytes / 2)
+    why << "max_url_bytes = " << max_url_bytes << " is outside 16 .. max_header_bytes / 2 ("
+        << max_header_bytes / 2 << ")";
+  else if (snapshot_timeout_ms < 10 || snapshot_timeout_ms > 60000)
+    why << "snapshot_timeout_ms = " << snapshot_timeout_ms << " is outside 10 .. 60000";
+  else if (stream_stall_timeout_s < 1 || stream_stall_timeout_s > 3600)
+    why << "stream_stall_timeout_s = " << stream_stall_timeout_s << " is outside 1 .. 3600";
+  else if (write_chunk_bytes < 4096 || write_chunk_bytes > (1 << 20))
+    why << "write_chunk_bytes = " << write_chunk_bytes << " is outside 4096 .. 1048576";
+  else if (stream_unsent_limit_bytes < 4096 || stream_unsent_limit_bytes > (16 << 20))
+    why << "stream_unsent_limit_bytes = " << stream_unsent_limit_bytes
+        << " is outside 4096 .. 16777216";
+  else
+    return std::nullopt;
+  return why.str();
+}
+
+HttpServer::HttpServer(const ServerOptions& options, Backend& backend)
+    : impl_(std::make_unique<Impl>(options, backend)) {}
+HttpServer::~HttpServer() = default;
+std::optional<std::string> HttpServer::Start() { return impl_->Start(); }
+int HttpServer::port() const { return impl_->port(); }
+void HttpServer::Run() { impl_->Run(); }
+void HttpServer::RequestStop() { impl_->RequestStop(); }
+
+}  // namespace rovdepth::net
