@@ -1,0 +1,11 @@
+# HTTP-level tests of the real server binary with node's test runner (Node 20: fetch, http,
+# jpeg-js and pngjs from tests/node_modules; `cd tests && npm ci` installs them). The binary
+# is started on 127.0.0.1 port 0 by server.mjs; ROVDEPTH_CONFIG, if set, is passed on.
+if(TARGET rovdepth)
+  find_program(NODE_EXECUTABLE node REQUIRED)
+  add_test(NAME integration/http
+    COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(integration/http PROPERTIES
+    ENVIRONMENT "ROVDEPTH_BIN=$<TARGET_FILE:rovdepth>"
+    TIMEOUT 300)
+endif()

@@ -1,0 +1,215 @@
+// The real rovdepth binary over HTTP: status, overlay MJPEG, snapshots, errors, path traversal,
+// and the glass-to-browser latency of the stream (printed, loosely bounded).
+
+import { after, before, describe, it } from 'node:test';
+import assert from 'node:assert/strict';
+import jpeg from 'jpeg-js';
+import { PNG } from 'pngjs';
+
+import { startServer } from './server.mjs';
+import { percentile, rawGet, readMjpegParts, unixNowMs } from './http_client.mjs';
+
+const WIDTH = 1280;
+const HEIGHT = 960;
+
+let server;
+before(async () => { server = await startServer(); });
+after(async () => { await server?.stop(); });
+
+// Polls the status document until the pipeline reports a frame (or `timeoutMs` passes).
+async function statusWithAFrame(timeoutMs = 20000) {
+  const deadline = Date.now() + timeoutMs;
+  let status;
+  while (Date.now() < deadline) {
+    const response = await fetch(`${server.baseUrl}/api/v1/status`);
+    status = await response.json();
+    if ((status.frame?.sequence ?? 0) > 0) return status;
+    await new Promise((resolve) => setTimeout(resolve, 100));
+  }
+  assert.fail(`no frame within ${timeoutMs} ms: ${JSON.stringify(status)}`);
+}
+
+function assertErrorEnvelope(response, body, status, code) {
+  assert.equal(response.status, status);
+  assert.match(response.headers.get?.('content-type') ?? response.headers['content-type'],
+               /^application\/json/);
+  assert.equal(body.error.status, status);
+  assert.equal(body.error.code, code);
+  assert.equal(typeof body.error.message, 'string');
+}
+
+describe('status', () => {
+  it('reports source, matcher, frame, rates, arm pose and freshness', async () => {
+    const response = await fetch(`${server.baseUrl}/api/v1/status`);
+    assert.equal(response.status, 200);
+    assert.match(response.headers.get('content-type'), /^application\/json/);
+    assert.equal(response.headers.get('access-control-allow-origin'), '*');
+    const status = await statusWithAFrame();
+    assert.equal(typeof status.source, 'string');
+    assert.ok(status.source.length > 0);
+    assert.equal(typeof status.matcher, 'string');
+    assert.equal(status.frame.width, WIDTH);
+    assert.equal(status.frame.height, HEIGHT);
+    assert.equal(typeof status.fps, 'number');
+    assert.ok(status.fps >= 0);
+    for (const key of ['last', 'p50', 'p95']) assert.equal(typeof status.latency_ms[key], 'number');
+    for (const key of ['capture', 'match', 'encode']) assert.equal(typeof status.drops[key], 'number');
+    assert.equal(status.joints_deg.length, 5);
+    for (const q of status.joints_deg) assert.ok(Number.isFinite(q), `joint ${q}`);
+    assert.equal(status.tool_in_base.position_mm.length, 3);
+    assert.equal(status.tool_in_base.rotation.length, 3);
+    for (const row of status.tool_in_base.rotation) assert.equal(row.length, 3);
+    assert.ok(status.nearest_surface_mm === null || typeof status.nearest_surface_mm === 'number');
+    assert.equal(typeof status.fresh.stereo, 'boolean');
+    assert.equal(typeof status.fresh.arm, 'boolean');
+  });
+});
+
+describe('overlay stream', () => {
+  it('sends decodable 1280x960 JPEG parts with increasing timestamps; prints latency', async (t) => {
+    const count = 20;
+    const { responseHeaders, parts } =
+        await readMjpegParts(server.host, server.port, '/stream/overlay.mjpg', count);
+    assert.match(responseHeaders['content-type'], /^multipart\/x-mixed-replace;\s*boundary=/);
+    let previousTimestamp = 0;
+    let previousSequence = -1;
+    const latencies = [];
+    parts.forEach((part, i) => {
+      assert.equal(part.headers['content-type'], 'image/jpeg');
+      assert.equal(Number(part.headers['content-length']), part.body.length);
+      const stamp = part.headers['x-timestamp'];
+      assert.match(stamp, /^\d+\.\d{6}$/, `part ${i} X-Timestamp ${stamp}`);
+      const seconds = Number(stamp);
+      assert.ok(seconds > previousTimestamp, `timestamps increase at part ${i}`);
+      previousTimestamp = seconds;
+      const sequence = Number(part.headers['x-frame-sequence']);
+      assert.ok(sequence > previousSequence, `sequences increase at part ${i}`);
+      previousSequence = sequence;
+      // The first parts may be frames made before we connected; measure the live ones.
+      if (i >= 2) latencies.push(part.receivedMs - seconds * 1000);
+    });
+    // Decoding all of them takes a while in JavaScript: every one must decode all the same.
+    for (const [i, part] of parts.entries()) {
+      const image = jpeg.decode(part.body, { useTArray: true, formatAsRGBA: false });
+      assert.equal(image.width, WIDTH, `part ${i} width`);
+      assert.equal(image.height, HEIGHT, `part ${i} height`);
+    }
+    const p50 = percentile(latencies, 50);
+    const p95 = percentile(latencies, 95);
+    const note = `glass-to-browser latency over ${latencies.length} parts: ` +
+                 `p50 ${p50.toFixed(1)} ms, p95 ${p95.toFixed(1)} ms`;
+    t.diagnostic(note);
+    console.log(note);
+    assert.ok(p50 > 0 && p95 < 10000, note);
+  });
+
+  it('answers HEAD with the stream headers only', async () => {
+    const response = await rawGet(server.host, server.port, '/stream/overlay.mjpg',
+                                  { method: 'HEAD' });
+    assert.equal(response.status, 200);
+    assert.match(response.headers['content-type'], /^multipart\/x-mixed-replace/);
+    assert.equal(response.body.length, 0);
+  });
+});
+
+describe('snapshots', () => {
+  it('overlay.jpg is the latest overlay frame', async () => {
+    const before = unixNowMs();
+    const response = await fetch(`${server.baseUrl}/api/v1/snapshot/overlay.jpg`);
+    assert.equal(response.status, 200);
+    assert.equal(response.headers.get('content-type'), 'image/jpeg');
+    assert.equal(response.headers.get('cache-control'), 'no-store');
+    const stamp = response.headers.get('x-timestamp');
+    assert.match(stamp, /^\d+\.\d{6}$/);
+    assert.ok(Math.abs(Number(stamp) * 1000 - before) < 60000, `X-Timestamp ${stamp} is recent`);
+    const image = jpeg.decode(Buffer.from(await response.arrayBuffer()), { useTArray: true });
+    assert.equal(image.width, WIDTH);
+    assert.equal(image.height, HEIGHT);
+  });
+
+  it('distance.png is a 16-bit 1280x960 map in millimetres with data', async () => {
+    const response = await fetch(`${server.baseUrl}/api/v1/snapshot/distance.png`);
+    assert.equal(response.status, 200);
+    assert.equal(response.headers.get('content-type'), 'image/png');
+    assert.equal(response.headers.get('cache-control'), 'no-store');
+    assert.match(response.headers.get('x-timestamp'), /^\d+\.\d{6}$/);
+    const png = PNG.sync.read(Buffer.from(await response.arrayBuffer()), { skipRescale: true });
+    assert.equal(png.depth, 16);
+    assert.equal(png.width, WIDTH);
+    assert.equal(png.height, HEIGHT);
+    let valid = 0;
+    let maximum = 0;
+    for (let i = 0; i < png.width * png.height; i++) {
+      const millimetres = png.data[i * 4];
+      if (millimetres > 0) valid++;
+      if (millimetres > maximum) maximum = millimetres;
+    }
+    assert.ok(valid > 0, 'some pixels carry a distance');
+    assert.ok(maximum > 100, `largest distance ${maximum} mm`);
+  });
+});
+
+describe('errors', () => {
+  for (const path of ['/nope', '/api/v1/nope', '/stream/nope.mjpg', '/shared/nope.json']) {
+    it(`404 with the JSON envelope for ${path}`, async () => {
+      const response = await fetch(`${server.baseUrl}${path}`);
+      assertErrorEnvelope(response, await response.json(), 404, 'not_found');
+    });
+  }
+
+  it('405 with Allow for a method the route does not take', async () => {
+    const response = await fetch(`${server.baseUrl}/api/v1/status`, { method: 'DELETE' });
+    assertErrorEnvelope(response, await response.json(), 405, 'method_not_allowed');
+    assert.equal(response.headers.get('allow'), 'GET, HEAD');
+  });
+
+  it('414 for a very long URL', async () => {
+    const response = await fetch(`${server.baseUrl}/${'a'.repeat(3000)}`);
+    assertErrorEnvelope(response, await response.json(), 414, 'uri_too_long');
+  });
+
+  it('serves the shared folder read-only', async () => {
+    const response = await fetch(`${server.baseUrl}/shared/status.example.json`);
+    assert.equal(response.status, 200);
+    assert.equal(response.headers.get('content-type'), 'application/json');
+    assert.equal(typeof (await response.json()).source, 'string');
+    const put = await fetch(`${server.baseUrl}/shared/status.example.json`,
+                            { method: 'PUT', body: '{}' });
+    assert.equal(put.status, 405);
+  });
+});
+
+describe('path traversal', () => {
+  // Sent byte for byte (fetch would normalise them). Outside the served folders lie the
+  // repository's CMakeLists.txt and the system's /etc/passwd.
+  const attempts = [
+    '/../CMakeLists.txt', '/../../../../../etc/passwd', '/%2e%2e/CMakeLists.txt',
+    '/%2e%2e/%2e%2e/%2e%2e/etc/passwd', '/..%2fCMakeLists.txt', '/..%2f', '/%2e%2e/',
+    '//etc/passwd', '/web/../../CMakeLists.txt', '/web/../../', '/shared/../CMakeLists.txt',
+    '/shared/%2e%2e/CMakeLists.txt', '/shared/..%2f..%2fCMakeLists.txt',
+    '/..%5cCMakeLists.txt', '/..\\CMakeLists.txt', '/%252e%252e/CMakeLists.txt',
+    '/shared/../../etc/passwd',
+  ];
+  let rootPage;
+  before(async () => { rootPage = await rawGet(server.host, server.port, '/'); });
+
+  for (const path of attempts) {
+    it(`refuses ${path}`, async () => {
+      let response;
+      try {
+        response = await rawGet(server.host, server.port, path);
+      } catch (error) {
+        return;  // the connection was refused or closed: nothing leaked
+      }
+      const text = response.body.toString('latin1');
+      assert.ok(!text.includes('cmake_minimum_required'), 'leaked CMakeLists.txt');
+      assert.ok(!/root:.*:0:0:/.test(text), 'leaked /etc/passwd');
+      if (response.status === 200) {
+        // libwebsockets collapses dot segments above "/" to "/": only the page itself.
+        assert.deepEqual(response.body, rootPage.body);
+      } else {
+        assert.ok([400, 404].includes(response.status), `status ${response.status}`);
+      }
+    });
+  }
+});

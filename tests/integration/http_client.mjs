@@ -1,0 +1,96 @@
+// Raw HTTP helpers: requests whose path is sent exactly as given (fetch normalises "/../"),
+// and a multipart/x-mixed-replace (MJPEG) reader.
+
+import http from 'node:http';
+
+// Unix time now in milliseconds with sub-millisecond resolution.
+export function unixNowMs() {
+  return performance.timeOrigin + performance.now();
+}
+
+// GET with the path untouched. Resolves { status, headers, body: Buffer }.
+export function rawGet(host, port, path, { method = 'GET', timeoutMs = 5000 } = {}) {
+  return new Promise((resolve, reject) => {
+    const request = http.request({ host, port, path, method, agent: false }, (response) => {
+      const chunks = [];
+      response.on('data', (chunk) => chunks.push(chunk));
+      response.on('end', () => resolve({
+        status: response.statusCode, headers: response.headers, body: Buffer.concat(chunks),
+      }));
+      response.on('error', reject);
+    });
+    request.setTimeout(timeoutMs, () => request.destroy(new Error(`timeout on ${path}`)));
+    request.on('error', reject);
+    request.end();
+  });
+}
+
+// Reads `count` parts of an MJPEG stream. Each part: { headers (lower-case), body, receivedMs }.
+// Resolves { responseHeaders, parts }.
+export function readMjpegParts(host, port, path, count, { timeoutMs = 20000 } = {}) {
+  return new Promise((resolve, reject) => {
+    const parts = [];
+    let responseHeaders = null;
+    let buffer = Buffer.alloc(0);
+    const request = http.get({ host, port, path, agent: false }, (response) => {
+      responseHeaders = response.headers;
+      if (response.statusCode !== 200) {
+        reject(new Error(`status ${response.statusCode} for ${path}`));
+        request.destroy();
+        return;
+      }
+      const boundary = /boundary=([^;]+)/.exec(response.headers['content-type'] ?? '')?.[1];
+      if (!boundary) {
+        reject(new Error(`no boundary in ${response.headers['content-type']}`));
+        request.destroy();
+        return;
+      }
+      const delimiter = Buffer.from(`--${boundary}\r\n`);
+      response.on('data', (chunk) => {
+        buffer = Buffer.concat([buffer, chunk]);
+        while (parts.length < count) {
+          const start = buffer.indexOf(delimiter);
+          if (start < 0) break;
+          const headerEnd = buffer.indexOf('\r\n\r\n', start);
+          if (headerEnd < 0) break;
+          const headers = {};
+          for (const line of buffer.subarray(start + delimiter.length, headerEnd)
+                                   .toString('latin1').split('\r\n')) {
+            const colon = line.indexOf(':');
+            headers[line.slice(0, colon).trim().toLowerCase()] = line.slice(colon + 1).trim();
+          }
+          const length = Number(headers['content-length']);
+          if (!Number.isInteger(length)) {
+            reject(new Error(`part without Content-Length: ${JSON.stringify(headers)}`));
+            request.destroy();
+            return;
+          }
+          const bodyStart = headerEnd + 4;
+          if (buffer.length < bodyStart + length) break;
+          parts.push({ headers, body: Buffer.from(buffer.subarray(bodyStart, bodyStart + length)),
+                       receivedMs: unixNowMs() });
+          buffer = buffer.subarray(bodyStart + length);
+        }
+        if (parts.length >= count) {
+          clearTimeout(timer);
+          request.destroy();
+          resolve({ responseHeaders, parts });
+        }
+      });
+    });
+    const timer = setTimeout(() => {
+      request.destroy();
+      reject(new Error(`only ${parts.length} of ${count} parts within ${timeoutMs} ms`));
+    }, timeoutMs);
+    request.on('error', (error) => {
+      if (parts.length < count) { clearTimeout(timer); reject(error); }
+    });
+  });
+}
+
+// The p-th percentile (0..100) of numbers, nearest rank.
+export function percentile(values, p) {
+  const sorted = [...values].sort((a, b) => a - b);
+  const rank = Math.min(sorted.length - 1, Math.max(0, Math.ceil((p / 100) * sorted.length) - 1));
+  return sorted[rank];
+}

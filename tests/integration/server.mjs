@@ -1,0 +1,58 @@
+// Starts the real rovdepth binary (env ROVDEPTH_BIN) on 127.0.0.1, port 0, for one test file,
+// and stops it with SIGTERM, insisting on a clean exit within a second.
+
+import { spawn } from 'node:child_process';
+import assert from 'node:assert/strict';
+
+const START_TIMEOUT_MS = 30_000;
+const STOP_TIMEOUT_MS = 1_000;
+
+// Resolves to { baseUrl, host, port, stop, output } once the server printed its URL line.
+export async function startServer({ extraArgs = [] } = {}) {
+  const binary = process.env.ROVDEPTH_BIN;
+  assert.ok(binary, 'ROVDEPTH_BIN must name the rovdepth binary');
+  const args = ['--port', '0', '--bind', '127.0.0.1', ...extraArgs];
+  if (process.env.ROVDEPTH_CONFIG) args.push('--config', process.env.ROVDEPTH_CONFIG);
+  const child = spawn(binary, args, { stdio: ['ignore', 'pipe', 'pipe'] });
+  const output = { stdout: '', stderr: '' };
+  child.stderr.on('data', (chunk) => { output.stderr += chunk; });
+
+  const exited = new Promise((resolve) => {
+    child.on('exit', (code, signal) => resolve({ code, signal }));
+  });
+  const url = await new Promise((resolve, reject) => {
+    const timer = setTimeout(() => reject(new Error(
+        `no http://HOST:PORT/ line within ${START_TIMEOUT_MS} ms\n${output.stderr}`)),
+        START_TIMEOUT_MS);
+    child.stdout.on('data', (chunk) => {
+      output.stdout += chunk;
+      const match = output.stdout.match(/http:\/\/([0-9.]+|\[[0-9a-f:]+\]|[a-z0-9.-]+):(\d+)\//i);
+      if (match) {
+        clearTimeout(timer);
+        resolve({ host: match[1], port: Number(match[2]) });
+      }
+    });
+    child.on('exit', (code, signal) => {
+      clearTimeout(timer);
+      reject(new Error(`rovdepth exited (code ${code}, signal ${signal}) before listening\n` +
+                       output.stderr));
+    });
+    child.on('error', (error) => { clearTimeout(timer); reject(error); });
+  });
+
+  async function stop() {
+    child.kill('SIGTERM');
+    const timeout = new Promise((resolve) =>
+      setTimeout(() => resolve('timeout'), STOP_TIMEOUT_MS));
+    const result = await Promise.race([exited, timeout]);
+    if (result === 'timeout') {
+      child.kill('SIGKILL');
+      await exited;
+      assert.fail(`rovdepth did not exit within ${STOP_TIMEOUT_MS} ms of SIGTERM`);
+    }
+    assert.equal(result.signal, null, `rovdepth died of ${result.signal}\n${output.stderr}`);
+    assert.equal(result.code, 0, `rovdepth exited with ${result.code}\n${output.stderr}`);
+  }
+
+  return { ...url, baseUrl: `http://${url.host}:${url.port}`, stop, output };
+}
