@@ -167,13 +167,17 @@ const unsigned char kCrLf[] = {'\r', '\n'};
 // How often a stream or a waiting snapshot looks for its client having closed [us].
 constexpr lws_usec_t kPeerCheckPeriodUs = 100 * 1000;
 
-// True when the client has closed its end (or the socket failed). lws 4.1 does not read while a
-// response is open, so it would notice only when a write fails; meanwhile poll reports the
-// socket readable at once each time (a busy loop until then).
-bool PeerClosed(lws* wsi) {
+// What a client whose response is still open has done to its socket. lws 4.1 does not read
+// while a response is open, so it would notice a close only when a write fails; meanwhile poll
+// reports the socket readable at once each time (a busy loop until then).
+enum class PeerState { kQuiet, kSentData, kClosed };
+PeerState PeekPeer(lws* wsi) {
   char byte;
   const ssize_t n = ::recv(lws_get_socket_fd(wsi), &byte, 1, MSG_PEEK | MSG_DONTWAIT);
-  return n == 0 || (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR);
+  if (n > 0) return PeerState::kSentData;
+  if (n == 0 || (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR))
+    return PeerState::kClosed;
+  return PeerState::kQuiet;
 }
 
 // One HTTP connection, kept across its keep-alive transactions.
@@ -555,7 +559,10 @@ int HttpServer::Impl::OnTimer(Session& session) {
     OnSnapshotTimeout(session);
     return 0;
   }
-  if (PeerClosed(session.wsi)) return -1;
+  // A viewer has nothing more to say: unread input (which lws would spin on) ends the stream.
+  // A pipelined request behind a waiting snapshot is read once the snapshot is answered.
+  const PeerState peer = PeekPeer(session.wsi);
+  if (peer == PeerState::kClosed || (peer == PeerState::kSentData && !waiting)) return -1;
   lws_set_timer_usecs(session.wsi,
                       waiting ? std::min(kPeerCheckPeriodUs, session.snapshot_deadline_us - now)
                               : kPeerCheckPeriodUs);

@@ -269,6 +269,16 @@ TEST_F(ServerTest, SnapshotFallsBackToTheLatestFrameWhenNoNewOneComes) {
   EXPECT_EQ(response->Header("x-frame-sequence"), "1");
 }
 
+TEST_F(ServerTest, ViewerThatSendsMoreIsDropped) {
+  StartServer();
+  auto stream = OpenStream(port());
+  ASSERT_TRUE(WaitFor([&] { return backend_.viewers() == 1; }));
+  // lws would not read this while the stream is open; the server ends the stream instead.
+  ASSERT_TRUE(stream->Send("GET /api/v1/status HTTP/1.1\r\nHost: x\r\n\r\n"));
+  EXPECT_TRUE(WaitFor([&] { return backend_.viewers() == 0; }, milliseconds(2000)));
+  EXPECT_TRUE(stream->ClosedByServer());
+}
+
 TEST_F(ServerTest, ClosingAViewerMidPartIsHarmless) {
   StartServer();
   {
