@@ -166,6 +166,8 @@ function drawVideoState(verdict) {
     title = 'NOT LIVE';
     text = verdict.banners[0].title.toLowerCase();
   }
+  // A picture that is there but not current gets a corner badge: the pilot may still look at it.
+  setClass(byId('video-state'), 'corner', title === 'NOT LIVE');
   setText(ui.videoStateTitle, title);
   setText(ui.videoStateDetail, title ? text : '');
   setAttr(byId('video'), 'data-stream', state);
@@ -196,11 +198,11 @@ function drawDistance(status, verdict, now) {
 
   let state;
   if (status === null)
-    state = 'no data';
+    state = 'NO DATA';
   else if (verdict.trusted)
-    state = hasNumber ? 'live' : 'no reading — too few valid points';
+    state = hasNumber ? 'LIVE' : 'NO READING — too few valid points';
   else
-    state = `not current — ${verdict.banners[0].short}`;
+    state = `NOT CURRENT — ${verdict.banners[0].short}`;
   setText(ui.distanceState, state);
 
   // Screen readers: say state changes at once, distance changes at a calm pace.

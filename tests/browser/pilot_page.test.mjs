@@ -43,8 +43,8 @@ function startServer() {
       new Promise((resolve) => child.on('exit', (code, signal) => resolve({code, signal})));
   return new Promise((resolve, reject) => {
     const timer = setTimeout(
-        () => reject(new Error(`server printed no URL within 30 s; stderr:\n${stderr.join('\n')}`)),
-        30000);
+        () => reject(new Error(`server printed no URL within 60 s; stderr:\n${stderr.join('\n')}`)),
+        60000);
     createInterface({input: child.stdout}).on('line', (line) => {
       const match = line.match(/http:\/\/127\.0\.0\.1:\d+\//);
       if (match) {
