@@ -1,0 +1,340 @@
+#include "config/json_schema.h"
+
+#include <cassert>
+#include <cmath>
+#include <set>
+#include <sstream>
+#include <string_view>
+
+namespace rovdepth::config {
+
+using nlohmann::json;
+
+namespace {
+
+constexpr std::string_view kInstanceTypes[] = {"object",  "array",   "string", "number",
+                                               "integer", "boolean", "null"};
+
+bool IsInstanceTypeName(const json& name) {
+  if (!name.is_string()) return false;
+  for (std::string_view type : kInstanceTypes) {
+    if (name.get_ref<const std::string&>() == type) return true;
+  }
+  return false;
+}
+
+bool IsNonNegativeInteger(const json& value) {
+  return value.is_number_unsigned() || (value.is_number_integer() && value.get<int64_t>() >= 0);
+}
+
+// Where in the schema document a problem is, for Compile's messages.
+std::string SchemaWhere(const std::string& schema_path) {
+  return "schema " + (schema_path.empty() ? std::string("(root)") : schema_path);
+}
+
+// The JSON pointer a local "$ref" names, or nullopt when it is not local ("#" or "#/...").
+std::optional<json::json_pointer> LocalRefPointer(const std::string& ref) {
+  if (ref.empty() || ref[0] != '#') return std::nullopt;
+  try {
+    return json::json_pointer(ref.substr(1));
+  } catch (const json::exception&) {
+    return std::nullopt;
+  }
+}
+
+// Compile-time check of one schema object and everything below it.
+std::optional<std::string> CheckSchemaNode(const json& node, const std::string& path,
+                                           const json& document) {
+  if (!node.is_object()) {
+    return SchemaWhere(path) + ": a schema must be an object here, got " + node.dump();
+  }
+  for (const auto& [keyword, value] : node.items()) {
+    const std::string where = SchemaWhere(path) + ": \"" + keyword + "\" ";
+    if (keyword == "$schema" || keyword == "$id" || keyword == "title" ||
+        keyword == "description") {
+      if (!value.is_string()) return where + "must be a string";
+    } else if (keyword == "$defs" || keyword == "properties") {
+      if (!value.is_object()) return where + "must be an object of schemas";
+      for (const auto& [name, child] : value.items()) {
+        const std::string child_path = JsonPointerAppend(JsonPointerAppend(path, keyword), name);
+        if (auto why = CheckSchemaNode(child, child_path, document)) return why;
+      }
+    } else if (keyword == "$ref") {
+      if (!value.is_string()) return where + "must be a string";
+      const auto pointer = LocalRefPointer(value.get<std::string>());
+      if (!pointer) return where + "must be a local reference \"#/...\", got " + value.dump();
+      if (!document.contains(*pointer) || !document.at(*pointer).is_object()) {
+        return where + value.dump() + " does not name a schema in this document";
+      }
+      // A chain of references that returns to itself would never finish validating.
+      std::set<std::string> seen = {path};
+      const json* target = &node;
+      while (target->contains("$ref")) {
+        const std::string ref = target->at("$ref").get<std::string>();
+        const auto target_pointer = LocalRefPointer(ref);
+        if (!target_pointer || !document.contains(*target_pointer)) break;  // reported elsewhere
+        if (!seen.insert(target_pointer->to_string()).second) {
+          return where + "starts a cycle of references through " + ref;
+        }
+        target = &document.at(*target_pointer);
+      }
+    } else if (keyword == "type") {
+      if (value.is_array()) {
+        if (value.empty()) return where + "must not be an empty list";
+        std::set<std::string> names;
+        for (const json& name : value) {
+          if (!IsInstanceTypeName(name)) return where + "lists an unknown type " + name.dump();
+          if (!names.insert(name.get<std::string>()).second) {
+            return where + "lists " + name.dump() + " twice";
+          }
+        }
+      } else if (!IsInstanceTypeName(value)) {
+        return where + "names an unknown type " + value.dump();
+      }
+    } else if (keyword == "required") {
+      if (!value.is_array()) return where + "must be a list of key names";
+      std::set<std::string> names;
+      for (const json& name : value) {
+        if (!name.is_string()) return where + "must list strings, got " + name.dump();
+        if (!names.insert(name.get<std::string>()).second) {
+          return where + "lists " + name.dump() + " twice";
+        }
+      }
+    } else if (keyword == "additionalProperties") {
+      if (!value.is_boolean()) return where + "must be true or false (schemas are not supported)";
+    } else if (keyword == "items") {
+      if (auto why = CheckSchemaNode(value, JsonPointerAppend(path, "items"), document)) {
+        return why;
+      }
+    } else if (keyword == "minItems" || keyword == "maxItems" || keyword == "minLength") {
+      if (!IsNonNegativeInteger(value)) return where + "must be a non-negative integer";
+    } else if (keyword == "minimum" || keyword == "maximum" || keyword == "exclusiveMinimum" ||
+               keyword == "exclusiveMaximum") {
+      if (!value.is_number()) return where + "must be a number";
+    } else if (keyword == "enum") {
+      if (!value.is_array() || value.empty()) return where + "must be a non-empty list";
+    } else {
+      return SchemaWhere(path) + ": unknown keyword \"" + keyword +
+             "\" (this validator supports only the subset listed in config/json_schema.h)";
+    }
+  }
+  // With no additional properties allowed, a required key missing from "properties" could
+  // never be satisfied.
+  if (node.contains("required") && node.value("additionalProperties", true) == false) {
+    for (const json& name : node.at("required")) {
+      const std::string key = name.get<std::string>();
+      if (!node.contains("properties") || !node.at("properties").contains(key)) {
+        return SchemaWhere(path) + ": requires \"" + key +
+               "\" but does not allow it (missing from \"properties\")";
+      }
+    }
+  }
+  return std::nullopt;
+}
+
+std::string TypeWords(const std::string& type) {
+  if (type == "object") return "an object";
+  if (type == "array") return "an array";
+  if (type == "string") return "a string";
+  if (type == "number") return "a number";
+  if (type == "integer") return "an integer";
+  if (type == "boolean") return "true or false";
+  return "null";
+}
+
+bool HasType(const json& instance, const std::string& type) {
+  if (type == "object") return instance.is_object();
+  if (type == "array") return instance.is_array();
+  if (type == "string") return instance.is_string();
+  if (type == "number") return instance.is_number();
+  if (type == "boolean") return instance.is_boolean();
+  if (type == "null") return instance.is_null();
+  assert(type == "integer");
+  if (instance.is_number_integer()) return true;  // signed and unsigned
+  if (!instance.is_number_float()) return false;
+  const double value = instance.get<double>();
+  return std::isfinite(value) && std::floor(value) == value;  // 5.0 is an integer too
+}
+
+// Compact JSON of a value for a message, cut (at a UTF-8 character boundary) when long.
+std::string ShortDump(const json& value) {
+  constexpr size_t kMaxChars = 80;
+  std::string text = value.dump();
+  if (text.size() <= kMaxChars) return text;
+  size_t cut = kMaxChars - 3;
+  while (cut > 0 && (static_cast<unsigned char>(text[cut]) & 0xC0) == 0x80) --cut;
+  return text.substr(0, cut) + "...";
+}
+
+std::string NumberText(const json& number) { return number.dump(); }
+
+size_t CodePointCount(const std::string& utf8) {
+  size_t count = 0;
+  for (unsigned char byte : utf8) count += (byte & 0xC0) != 0x80;
+  return count;
+}
+
+}  // namespace
+
+std::string JsonPointerAppend(const std::string& pointer, const std::string& key) {
+  std::string out = pointer + "/";
+  for (char c : key) {
+    if (c == '~') {
+      out += "~0";
+    } else if (c == '/') {
+      out += "~1";
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
+std::string SchemaViolation::ToString() const {
+  const std::string where = instance_path.empty() ? std::string("(document)") : instance_path;
+  if (keyword == "required") return where + " is missing: expected " + expected;
+  return where + " = " + value + ": expected " + expected;
+}
+
+std::variant<JsonSchema, std::string> JsonSchema::Compile(json document) {
+  if (auto why = CheckSchemaNode(document, "", document)) return *why;
+  return JsonSchema(std::move(document));
+}
+
+bool JsonSchema::HasSchemaAt(const std::string& schema_pointer) const {
+  try {
+    const json::json_pointer pointer(schema_pointer);
+    return document_.contains(pointer) && document_.at(pointer).is_object();
+  } catch (const json::exception&) {
+    return false;
+  }
+}
+
+std::vector<SchemaViolation> JsonSchema::Validate(const json& instance,
+                                                  const std::string& schema_pointer) const {
+  assert(HasSchemaAt(schema_pointer));
+  std::vector<SchemaViolation> violations;
+  ValidateNode(document_.at(json::json_pointer(schema_pointer)), instance, "", violations);
+  return violations;
+}
+
+void JsonSchema::ValidateNode(const json& schema, const json& instance,
+                              const std::string& instance_path,
+                              std::vector<SchemaViolation>& out) const {
+  const auto violation = [&](std::string path, const char* keyword, std::string expected) {
+    out.push_back(
+        SchemaViolation{std::move(path), keyword, ShortDump(instance), std::move(expected)});
+  };
+
+  if (const auto ref = schema.find("$ref"); ref != schema.end()) {
+    // Compile made sure it is local and resolves.
+    ValidateNode(document_.at(*LocalRefPointer(ref->get<std::string>())), instance, instance_path,
+                 out);
+  }
+
+  if (const auto type = schema.find("type"); type != schema.end()) {
+    std::vector<std::string> allowed;
+    if (type->is_array()) {
+      for (const json& name : *type) allowed.push_back(name.get<std::string>());
+    } else {
+      allowed.push_back(type->get<std::string>());
+    }
+    bool matches = false;
+    for (const std::string& name : allowed) matches = matches || HasType(instance, name);
+    if (!matches) {
+      std::string words;
+      for (size_t i = 0; i < allowed.size(); ++i) {
+        words += (i == 0 ? "" : " or ") + TypeWords(allowed[i]);
+      }
+      violation(instance_path, "type", words);
+    }
+  }
+
+  if (const auto values = schema.find("enum"); values != schema.end()) {
+    bool listed = false;
+    for (const json& value : *values) listed = listed || value == instance;
+    if (!listed) {
+      std::string words = "one of ";
+      for (size_t i = 0; i < values->size(); ++i) {
+        words += (i == 0 ? "" : ", ") + values->at(i).dump();
+      }
+      violation(instance_path, "enum", words);
+    }
+  }
+
+  if (instance.is_number()) {
+    const double value = instance.get<double>();
+    if (const auto bound = schema.find("minimum");
+        bound != schema.end() && !(value >= bound->get<double>())) {
+      violation(instance_path, "minimum", "at least " + NumberText(*bound));
+    }
+    if (const auto bound = schema.find("maximum");
+        bound != schema.end() && !(value <= bound->get<double>())) {
+      violation(instance_path, "maximum", "at most " + NumberText(*bound));
+    }
+    if (const auto bound = schema.find("exclusiveMinimum");
+        bound != schema.end() && !(value > bound->get<double>())) {
+      violation(instance_path, "exclusiveMinimum", "more than " + NumberText(*bound));
+    }
+    if (const auto bound = schema.find("exclusiveMaximum");
+        bound != schema.end() && !(value < bound->get<double>())) {
+      violation(instance_path, "exclusiveMaximum", "less than " + NumberText(*bound));
+    }
+  }
+
+  if (instance.is_string()) {
+    if (const auto bound = schema.find("minLength");
+        bound != schema.end() &&
+        CodePointCount(instance.get_ref<const std::string&>()) < bound->get<size_t>()) {
+      violation(instance_path, "minLength", "at least " + bound->dump() + " character(s)");
+    }
+  }
+
+  if (instance.is_array()) {
+    if (const auto bound = schema.find("minItems");
+        bound != schema.end() && instance.size() < bound->get<size_t>()) {
+      violation(instance_path, "minItems", "at least " + bound->dump() + " item(s)");
+    }
+    if (const auto bound = schema.find("maxItems");
+        bound != schema.end() && instance.size() > bound->get<size_t>()) {
+      violation(instance_path, "maxItems", "at most " + bound->dump() + " item(s)");
+    }
+    if (const auto items = schema.find("items"); items != schema.end()) {
+      for (size_t i = 0; i < instance.size(); ++i) {
+        ValidateNode(*items, instance[i], instance_path + "/" + std::to_string(i), out);
+      }
+    }
+  }
+
+  if (instance.is_object()) {
+    if (const auto required = schema.find("required"); required != schema.end()) {
+      for (const json& name : *required) {
+        const std::string& key = name.get_ref<const std::string&>();
+        if (!instance.contains(key)) {
+          out.push_back(SchemaViolation{JsonPointerAppend(instance_path, key), "required", "",
+                                        "a value (this key is required)"});
+        }
+      }
+    }
+    const auto properties = schema.find("properties");
+    const bool closed = schema.value("additionalProperties", true) == false;
+    for (const auto& [key, value] : instance.items()) {
+      const std::string path = JsonPointerAppend(instance_path, key);
+      if (properties != schema.end() && properties->contains(key)) {
+        ValidateNode(properties->at(key), value, path, out);
+      } else if (closed) {
+        std::string allowed;
+        if (properties != schema.end()) {
+          for (auto property = properties->begin(); property != properties->end(); ++property) {
+            allowed += (allowed.empty() ? "" : ", ") + property.key();
+          }
+        }
+        out.push_back(SchemaViolation{
+            path, "additionalProperties", ShortDump(value),
+            "no such key here (allowed: " + (allowed.empty() ? "none" : allowed) + ")"});
+      }
+    }
+  }
+}
+
+}  // namespace rovdepth::config

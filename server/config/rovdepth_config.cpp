@@ -1,0 +1,766 @@
+#include "config/rovdepth_config.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <array>
+#include <cassert>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <iomanip>
+#include <numbers>
+#include <set>
+#include <sstream>
+#include <type_traits>
+#include <variant>
+
+#include "geometry/camera_chain.h"
+
+namespace rovdepth::config {
+
+// shared/config.schema.json, embedded by CMake (config_schema_text.cpp.in).
+const char* ConfigSchemaText();
+
+namespace {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+constexpr double kRadPerDeg = std::numbers::pi / 180;
+// Degrees written back are rounded to this, so that 90 deg -> rad -> deg prints as 90.
+constexpr double kDegreeQuantum = 1e-9;
+
+double Radians(double degrees) { return degrees * kRadPerDeg; }
+double Degrees(double radians) {
+  return std::round(radians / kRadPerDeg / kDegreeQuantum) * kDegreeQuantum;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The one place where JSON keys meet struct fields. Each table lists every field of its struct;
+// a compile-time count makes a field added to a header (and not bound here) fail the build.
+
+// A JointVector field is radians inside and written as degrees (its key ends in "_deg").
+template <class Options>
+using Member = std::variant<double Options::*, int Options::*, uint32_t Options::*, bool Options::*,
+                            std::string Options::*, geometry::JointVector Options::*>;
+
+template <class Options>
+struct Field {
+  const char* key;
+  Member<Options> member;
+};
+
+// Converts to anything; only ever used unevaluated, to count an aggregate's fields.
+struct AnyMember {
+  template <class T>
+  operator T() const;  // NOLINT: implicit on purpose
+};
+
+template <class Aggregate, class... Members>
+consteval size_t FieldCount() {
+  if constexpr (requires { Aggregate{Members{}..., AnyMember{}}; }) {
+    return FieldCount<Aggregate, Members..., AnyMember>();
+  } else {
+    return sizeof...(Members);
+  }
+}
+
+template <class Options, size_t N>
+consteval bool BindsEveryField(const std::array<Field<Options>, N>&) {
+  return N == FieldCount<Options>();
+}
+
+using sources::SimulatedArmOptions;
+using sources::SyntheticDiveOptions;
+using stereo::ElasParams;
+using stereo::SgbmParams;
+using Intrinsics = camera::CameraIntrinsics;
+using depth::NearestSurfaceOptions;
+using depth::OverlayOptions;
+using pipeline::StalenessOptions;
+
+constexpr std::array<Field<SyntheticDiveOptions>, 11> kSyntheticDiveFields = {{
+    {"fps", &SyntheticDiveOptions::fps},
+    {"seed", &SyntheticDiveOptions::seed},
+    {"noise_sigma_dn", &SyntheticDiveOptions::noise_sigma_dn},
+    {"haze", &SyntheticDiveOptions::haze},
+    {"marine_snow", &SyntheticDiveOptions::marine_snow},
+    {"approach_clearance_mm", &SyntheticDiveOptions::approach_clearance_mm},
+    {"max_range_mm", &SyntheticDiveOptions::max_range_mm},
+    {"texture_samples_per_axis", &SyntheticDiveOptions::texture_samples_per_axis},
+    {"render_threads", &SyntheticDiveOptions::render_threads},
+    {"marine_snow_specks", &SyntheticDiveOptions::marine_snow_specks},
+    {"vignetting", &SyntheticDiveOptions::vignetting},
+}};
+static_assert(
+    BindsEveryField(kSyntheticDiveFields),
+    "SyntheticDiveOptions changed: bind every field here and in shared/config.schema.json");
+
+constexpr std::array<Field<SimulatedArmOptions>, 7> kSimulatedArmFields = {{
+    {"rate_hz", &SimulatedArmOptions::rate_hz},
+    {"encoder_bits", &SimulatedArmOptions::encoder_bits},
+    {"period_s", &SimulatedArmOptions::period_s},
+    {"approach_q_deg", &SimulatedArmOptions::approach_q_rad},
+    {"retracted_q_deg", &SimulatedArmOptions::retracted_q_rad},
+    {"sway_amplitude_deg", &SimulatedArmOptions::sway_amplitude_rad},
+    {"sway_cycles_per_period", &SimulatedArmOptions::sway_cycles_per_period},
+}};
+static_assert(
+    BindsEveryField(kSimulatedArmFields),
+    "SimulatedArmOptions changed: bind every field here and in shared/config.schema.json");
+
+constexpr std::array<Field<SgbmParams>, 10> kSgbmFields = {{
+    {"disp_min", &SgbmParams::disp_min},
+    {"disp_max", &SgbmParams::disp_max},
+    {"block_size", &SgbmParams::block_size},
+    {"three_way", &SgbmParams::three_way},
+    {"uniqueness_ratio", &SgbmParams::uniqueness_ratio},
+    {"speckle_window_size", &SgbmParams::speckle_window_size},
+    {"speckle_range", &SgbmParams::speckle_range},
+    {"disp12_max_diff", &SgbmParams::disp12_max_diff},
+    {"subpixel", &SgbmParams::subpixel},
+    {"threads", &SgbmParams::threads},
+}};
+static_assert(BindsEveryField(kSgbmFields),
+              "SgbmParams changed: bind every field here and in shared/config.schema.json");
+
+constexpr std::array<Field<ElasParams>, 25> kElasFields = {{
+    {"disp_min", &ElasParams::disp_min},
+    {"disp_max", &ElasParams::disp_max},
+    {"support_threshold", &ElasParams::support_threshold},
+    {"support_texture", &ElasParams::support_texture},
+    {"candidate_stepsize", &ElasParams::candidate_stepsize},
+    {"incon_window_size", &ElasParams::incon_window_size},
+    {"incon_threshold", &ElasParams::incon_threshold},
+    {"incon_min_support", &ElasParams::incon_min_support},
+    {"add_corners", &ElasParams::add_corners},
+    {"grid_size", &ElasParams::grid_size},
+    {"beta", &ElasParams::beta},
+    {"gamma", &ElasParams::gamma},
+    {"sigma", &ElasParams::sigma},
+    {"sradius", &ElasParams::sradius},
+    {"match_texture", &ElasParams::match_texture},
+    {"lr_threshold", &ElasParams::lr_threshold},
+    {"speckle_sim_threshold", &ElasParams::speckle_sim_threshold},
+    {"speckle_size", &ElasParams::speckle_size},
+    {"ipol_gap_width", &ElasParams::ipol_gap_width},
+    {"filter_median", &ElasParams::filter_median},
+    {"filter_adaptive_mean", &ElasParams::filter_adaptive_mean},
+    {"postprocess_only_left", &ElasParams::postprocess_only_left},
+    {"subsampling", &ElasParams::subsampling},
+    {"subpixel", &ElasParams::subpixel},
+    {"threads", &ElasParams::threads},
+}};
+static_assert(BindsEveryField(kElasFields),
+              "ElasParams changed: bind every field here and in shared/config.schema.json");
+
+constexpr std::array<Field<OverlayOptions>, 4> kOverlayFields = {{
+    {"min_distance_mm", &OverlayOptions::min_distance_mm},
+    {"max_distance_mm", &OverlayOptions::max_distance_mm},
+    {"alpha", &OverlayOptions::alpha},
+    {"jpeg_quality", &OverlayOptions::jpeg_quality},
+}};
+static_assert(BindsEveryField(kOverlayFields),
+              "OverlayOptions changed: bind every field here and in shared/config.schema.json");
+
+constexpr std::array<Field<NearestSurfaceOptions>, 2> kNearestSurfaceFields = {{
+    {"percentile", &NearestSurfaceOptions::percentile},
+    {"min_points", &NearestSurfaceOptions::min_points},
+}};
+static_assert(BindsEveryField(kNearestSurfaceFields),
+              "NearestSurfaceOptions changed: bind every field here and in "
+              "shared/config.schema.json");
+
+constexpr std::array<Field<StalenessOptions>, 2> kStalenessFields = {{
+    {"stereo_limit_ms", &StalenessOptions::stereo_limit_ms},
+    {"arm_limit_ms", &StalenessOptions::arm_limit_ms},
+}};
+static_assert(BindsEveryField(kStalenessFields),
+              "StalenessOptions changed: bind every field here and in shared/config.schema.json");
+
+constexpr std::array<Field<Intrinsics>, 10> kIntrinsicsFields = {{
+    {"fx_px", &Intrinsics::fx_px},
+    {"fy_px", &Intrinsics::fy_px},
+    {"cx_px", &Intrinsics::cx_px},
+    {"cy_px", &Intrinsics::cy_px},
+    {"skew", &Intrinsics::skew},
+    {"k1", &Intrinsics::k1},
+    {"k2", &Intrinsics::k2},
+    {"p1", &Intrinsics::p1},
+    {"p2", &Intrinsics::p2},
+    {"k3", &Intrinsics::k3},
+}};
+static_assert(BindsEveryField(kIntrinsicsFields),
+              "CameraIntrinsics changed: bind every field here and in shared/config.schema.json");
+
+// Copies the fields present in `section` into `options` (absent ones keep their defaults).
+// `extra_keys` are the section's keys that are not fields ("type", "preset", "status").
+// Precondition: `section` passed the schema, so types and ranges are right.
+template <class Options, size_t N>
+void ReadFields(const json& section, const std::array<Field<Options>, N>& fields,
+                std::initializer_list<std::string_view> extra_keys, Options& options) {
+  for (auto entry = section.begin(); entry != section.end(); ++entry) {
+    const std::string& key = entry.key();
+    bool known = false;
+    for (std::string_view extra : extra_keys) known = known || key == extra;
+    for (const Field<Options>& field : fields) {
+      if (key != field.key) continue;
+      known = true;
+      std::visit(
+          [&](auto member) {
+            using T = std::remove_cvref_t<decltype(options.*member)>;
+            if constexpr (std::is_same_v<T, geometry::JointVector>) {
+              for (size_t i = 0; i < (options.*member).size(); ++i) {
+                (options.*member)[i] = Radians(entry->at(i).template get<double>());
+              }
+            } else {
+              options.*member = entry->template get<T>();
+            }
+          },
+          field.member);
+    }
+    // The schema allowed a key that no table binds: the schema and this file disagree.
+    assert(known && "a schema property is not bound in rovdepth_config.cpp");
+    (void)known;
+  }
+}
+
+template <class Options, size_t N>
+json WriteFields(const std::array<Field<Options>, N>& fields, const Options& options) {
+  json section = json::object();
+  for (const Field<Options>& field : fields) {
+    std::visit(
+        [&](auto member) {
+          using T = std::remove_cvref_t<decltype(options.*member)>;
+          if constexpr (std::is_same_v<T, geometry::JointVector>) {
+            json degrees = json::array();
+            for (double radians : options.*member) degrees.push_back(Degrees(radians));
+            section[field.key] = degrees;
+          } else {
+            section[field.key] = options.*member;
+          }
+        },
+        field.member);
+  }
+  return section;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reading files.
+
+// Thrown inside this file only, caught by ConfigFromJson/LoadConfig: the one message to return.
+struct Refusal {
+  std::string message;
+};
+
+std::string Quoted(const fs::path& path) { return path.string(); }
+
+std::optional<std::string> ReadText(const fs::path& file, std::string& text) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return std::strerror(errno);
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  if (in.bad()) return "read error";
+  text = buffer.str();
+  return std::nullopt;
+}
+
+// Parses JSON, refusing what nlohmann would silently accept: a key given twice in one object
+// (the last one would win, and an edit to the first would seem to do nothing).
+json ParseJson(const std::string& text, const fs::path& file) {
+  struct Container {
+    bool is_array = false;
+    std::set<std::string> keys;
+    std::string current_key;
+    size_t element_count = 0;
+  };
+  std::vector<Container> open;
+  std::optional<std::string> duplicate_path;
+  const auto container_path = [&] {
+    std::string path;
+    for (size_t i = 0; i + 1 < open.size(); ++i) {
+      path = open[i].is_array ? path + "/" + std::to_string(open[i].element_count - 1)
+                              : JsonPointerAppend(path, open[i].current_key);
+    }
+    return path;
+  };
+  const json::parser_callback_t track = [&](int, json::parse_event_t event, json& parsed) {
+    using Event = json::parse_event_t;
+    const bool starts_element =
+        event == Event::object_start || event == Event::array_start || event == Event::value;
+    if (starts_element && !open.empty() && open.back().is_array) ++open.back().element_count;
+    if (event == Event::object_start || event == Event::array_start) {
+      open.push_back(Container{event == Event::array_start, {}, {}, 0});
+    } else if (event == Event::object_end || event == Event::array_end) {
+      open.pop_back();
+    } else if (event == Event::key) {
+      const std::string key = parsed.get<std::string>();
+      if (!open.back().keys.insert(key).second && !duplicate_path) {
+        duplicate_path = JsonPointerAppend(container_path(), key);
+      }
+      open.back().current_key = key;
+    }
+    return true;
+  };
+  json document;
+  try {
+    document = json::parse(text, track);
+  } catch (const json::parse_error& error) {
+    // what() is "[json.exception.parse_error.101] parse error at line L, column C: ...".
+    std::string message = error.what();
+    if (const size_t end_of_id = message.find("] "); end_of_id != std::string::npos) {
+      message = message.substr(end_of_id + 2);
+    }
+    throw Refusal{Quoted(file) + ": malformed JSON (byte " + std::to_string(error.byte) +
+                  "): " + message};
+  }
+  if (duplicate_path) {
+    throw Refusal{Quoted(file) + ": " + *duplicate_path +
+                  " is given twice: expected each key once per object"};
+  }
+  return document;
+}
+
+json ReadJsonFile(const fs::path& file) {
+  std::string text;
+  if (auto why = ReadText(file, text)) throw Refusal{Quoted(file) + ": cannot read: " + *why};
+  return ParseJson(text, file);
+}
+
+// `where` prefixes every message: the file (and for an arm file, whose arm it is).
+void Validate(const json& document, const char* schema_pointer, const std::string& where) {
+  const std::vector<SchemaViolation> violations = ConfigSchema().Validate(document, schema_pointer);
+  if (!violations.empty()) throw Refusal{where + ": " + violations.front().ToString()};
+}
+
+void CollectStatuses(const json& node, const std::string& pointer,
+                     std::map<std::string, std::string>& statuses) {
+  if (node.is_object()) {
+    if (const auto status = node.find("status"); status != node.end() && status->is_string()) {
+      statuses[pointer] = status->get<std::string>();
+    }
+    for (auto child = node.begin(); child != node.end(); ++child) {
+      CollectStatuses(*child, JsonPointerAppend(pointer, child.key()), statuses);
+    }
+  } else if (node.is_array()) {
+    for (size_t i = 0; i < node.size(); ++i) {
+      CollectStatuses(node[i], pointer + "/" + std::to_string(i), statuses);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Binding the validated documents.
+
+std::string FormatNumber(double value, int significant_digits = 6) {
+  std::ostringstream text;
+  text << std::setprecision(significant_digits) << value;
+  return text.str();
+}
+
+// A transform object {"rotation", "translation_mm"}, checked as rigid. `name` is its JSON path
+// in its file, `where` the file, both used in messages.
+geometry::RigidTransform ReadTransform(const json& node, const std::string& name,
+                                       const std::string& where, std::vector<std::string>& notes) {
+  Eigen::Matrix4d matrix = Eigen::Matrix4d::Identity();
+  for (int row = 0; row < 3; ++row) {
+    for (int column = 0; column < 3; ++column) {
+      matrix(row, column) = node.at("rotation").at(row).at(column).get<double>();
+    }
+    matrix(row, 3) = node.at("translation_mm").at(row).get<double>();
+  }
+  const geometry::MeasuredTransform measured = geometry::AcceptMeasuredTransform(name, matrix);
+  if (!measured.error.empty()) throw Refusal{where + ": " + measured.error};
+  if (measured.reorthonormalized) {
+    const Eigen::Matrix3d rotation = matrix.topLeftCorner<3, 3>();
+    const double orthogonality =
+        (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+    notes.push_back("re-orthonormalised " + name + " of " + where + " (det " +
+                    FormatNumber(rotation.determinant()) + ", max |RᵀR−I| " +
+                    FormatNumber(orthogonality, 2) + ", largest entry change " +
+                    FormatNumber(measured.max_rotation_change, 2) +
+                    "): rigid only to its printed decimals");
+  }
+  return *measured.transform;
+}
+
+json WriteTransform(const geometry::RigidTransform& transform) {
+  json rotation = json::array();
+  for (int row = 0; row < 3; ++row) {
+    rotation.push_back(
+        {transform.rotation()(row, 0), transform.rotation()(row, 1), transform.rotation()(row, 2)});
+  }
+  const Eigen::Vector3d& t = transform.translation_mm();
+  return {{"rotation", rotation}, {"translation_mm", {t.x(), t.y(), t.z()}}};
+}
+
+// `arm_document` passed the arm schema. `prefix` is its JSON path in its file ("" for an arm
+// file, "/arm" inline) and `where` the file, for messages.
+ArmConfig ReadArm(const json& arm_document, const std::string& prefix, const std::string& where,
+                  std::vector<std::string>& notes) {
+  ArmConfig arm;
+  arm.name = arm_document.at("name").get<std::string>();
+  geometry::ArmParameters& p = arm.parameters;
+  const json& dh = arm_document.at("dh");
+  for (size_t i = 0; i < p.dh.size(); ++i) {
+    p.dh[i].theta_offset_rad = Radians(dh[i].at("theta_offset_deg").get<double>());
+    p.dh[i].d_mm = dh[i].at("d_mm").get<double>();
+    p.dh[i].a_mm = dh[i].at("a_mm").get<double>();
+    p.dh[i].alpha_rad = Radians(dh[i].at("alpha_deg").get<double>());
+  }
+  const json& limits = arm_document.at("joint_limits");
+  for (size_t i = 0; i < p.limits.size(); ++i) {
+    const double min_deg = limits[i].at("min_deg").get<double>();
+    const double max_deg = limits[i].at("max_deg").get<double>();
+    if (!(min_deg <= max_deg)) {
+      throw Refusal{where + ": " + prefix + "/joint_limits/" + std::to_string(i) +
+                    "/min_deg = " + FormatNumber(min_deg) +
+                    ": expected at most max_deg = " + FormatNumber(max_deg)};
+    }
+    p.limits[i] = {Radians(min_deg), Radians(max_deg)};
+  }
+  const json& four_bar = arm_document.at("four_bar");
+  p.four_bar.b_mm = four_bar.at("b_mm").get<double>();
+  p.four_bar.delta_rad = Radians(four_bar.at("delta_deg").get<double>());
+  p.four_bar.c_mm = four_bar.at("c_mm").get<double>();
+  p.four_bar.phi_rad = Radians(four_bar.at("phi_deg").get<double>());
+  p.tool.d_e_mm = arm_document.at("tool").at("d_e_mm").get<double>();
+  p.tool.a_e_mm = arm_document.at("tool").at("a_e_mm").get<double>();
+  if (auto why = p.Check()) throw Refusal{where + ": " + prefix + ": arm parameters: " + *why};
+  arm.base_from_housing = ReadTransform(arm_document.at("base_from_housing"),
+                                        prefix + "/base_from_housing", where, notes);
+  return arm;
+}
+
+json WriteArm(const ArmConfig& arm) {
+  const geometry::ArmParameters& p = arm.parameters;
+  json dh = json::array();
+  for (const geometry::DhLink& link : p.dh) {
+    dh.push_back({{"theta_offset_deg", Degrees(link.theta_offset_rad)},
+                  {"d_mm", link.d_mm},
+                  {"a_mm", link.a_mm},
+                  {"alpha_deg", Degrees(link.alpha_rad)}});
+  }
+  json limits = json::array();
+  for (const geometry::JointLimit& limit : p.limits) {
+    limits.push_back({{"min_deg", Degrees(limit.min_rad)}, {"max_deg", Degrees(limit.max_rad)}});
+  }
+  return {{"name", arm.name},
+          {"dh", dh},
+          {"joint_limits", limits},
+          {"four_bar",
+           {{"b_mm", p.four_bar.b_mm},
+            {"delta_deg", Degrees(p.four_bar.delta_rad)},
+            {"c_mm", p.four_bar.c_mm},
+            {"phi_deg", Degrees(p.four_bar.phi_rad)}}},
+          {"tool", {{"d_e_mm", p.tool.d_e_mm}, {"a_e_mm", p.tool.a_e_mm}}},
+          {"base_from_housing", WriteTransform(arm.base_from_housing)}};
+}
+
+camera::StereoRig ReadRig(const json& rig_json, const std::string& where,
+                          std::vector<std::string>& notes) {
+  camera::StereoRig rig;
+  rig.image_size =
+      cv::Size(rig_json.at("image_width_px").get<int>(), rig_json.at("image_height_px").get<int>());
+  for (const char* side : {"left", "right"}) {
+    camera::CameraIntrinsics& camera = std::string_view(side) == "left" ? rig.left : rig.right;
+    ReadFields(rig_json.at(side), kIntrinsicsFields, {}, camera);
+    const std::string path = std::string("/rig/") + side;
+    if (!(camera.cx_px < rig.image_size.width)) {
+      throw Refusal{where + ": " + path + "/cx_px = " + FormatNumber(camera.cx_px) +
+                    ": expected a principal point inside the image, 0 .. " +
+                    std::to_string(rig.image_size.width) + " px"};
+    }
+    if (!(camera.cy_px < rig.image_size.height)) {
+      throw Refusal{where + ": " + path + "/cy_px = " + FormatNumber(camera.cy_px) +
+                    ": expected a principal point inside the image, 0 .. " +
+                    std::to_string(rig.image_size.height) + " px"};
+    }
+  }
+  rig.right_from_left =
+      ReadTransform(rig_json.at("right_from_left"), "/rig/right_from_left", where, notes);
+  // Without a baseline there is no disparity, hence no depth (1 mm: far below any real rig).
+  constexpr double kMinBaselineMm = 1;
+  if (!(rig.baseline_mm() >= kMinBaselineMm)) {
+    throw Refusal{where + ": /rig/right_from_left/translation_mm = " +
+                  rig_json.at("right_from_left").at("translation_mm").dump() +
+                  ": expected the cameras apart (baseline " + FormatNumber(rig.baseline_mm()) +
+                  " mm, at least " + FormatNumber(kMinBaselineMm) + " mm)"};
+  }
+  return rig;
+}
+
+json WriteRig(const camera::StereoRig& rig) {
+  return {{"image_width_px", rig.image_size.width},
+          {"image_height_px", rig.image_size.height},
+          {"left", WriteFields(kIntrinsicsFields, rig.left)},
+          {"right", WriteFields(kIntrinsicsFields, rig.right)},
+          {"right_from_left", WriteTransform(rig.right_from_left)}};
+}
+
+// Reports a failed Check() with the file and the section's JSON path.
+void Require(const std::optional<std::string>& why, const std::string& where, const char* section) {
+  if (why) throw Refusal{where + ": " + section + ": " + *why};
+}
+
+template <class Enum, size_t N>
+Enum EnumFromName(const std::string& name, const std::array<Enum, N>& values) {
+  for (Enum value : values) {
+    if (Name(value) == name) return value;
+  }
+  assert(false && "the schema's enum lists a name that this file does not know");
+  return values[0];
+}
+
+RovdepthConfig Bind(const json& document, const fs::path& file) {
+  const std::string where = Quoted(file);
+  Validate(document, kConfigFileSchema, where);
+
+  RovdepthConfig config;
+  config.name = document.at("name").get<std::string>();
+  config.file = file;
+
+  const json& arm_entry = document.at("arm");
+  if (arm_entry.is_string()) {
+    config.arm_reference = arm_entry.get<std::string>();
+    const fs::path reference(config.arm_reference);
+    const fs::path arm_file = reference.is_absolute() ? reference : file.parent_path() / reference;
+    const std::string arm_where = Quoted(arm_file) + " (the arm of " + where + ")";
+    std::string text;
+    if (auto why = ReadText(arm_file, text)) {
+      throw Refusal{where + ": /arm = " + arm_entry.dump() + ": cannot read the arm file " +
+                    Quoted(arm_file) + ": " + *why};
+    }
+    json arm_document;
+    try {
+      arm_document = ParseJson(text, arm_file);
+    } catch (const Refusal& refusal) {
+      throw Refusal{refusal.message + " (the arm of " + where + ")"};
+    }
+    Validate(arm_document, kArmFileSchema, arm_where);
+    config.arm = ReadArm(arm_document, "", arm_where, config.notes);
+    config.arm.file = arm_file;
+    CollectStatuses(arm_document, "/arm", config.statuses);
+    config.notes.push_back("arm \"" + config.arm.name + "\" from " + Quoted(arm_file));
+  } else {
+    config.arm = ReadArm(arm_entry, "/arm", where, config.notes);
+  }
+  CollectStatuses(document, "", config.statuses);
+
+  config.housing_from_camera = ReadTransform(document.at("housing_from_camera"),
+                                             "/housing_from_camera", where, config.notes);
+  config.rig = ReadRig(document.at("rig"), where, config.notes);
+
+  const json& source = document.at("source");
+  config.source_type =
+      EnumFromName(source.at("type").get<std::string>(), std::array{SourceType::kSynthetic});
+  ReadFields(source, kSyntheticDiveFields, {"type"}, config.synthetic_dive);
+  Require(config.synthetic_dive.Check(), where, "/source");
+
+  const json& joints = document.at("joints");
+  config.joints_type =
+      EnumFromName(joints.at("type").get<std::string>(), std::array{JointsType::kSimulated});
+  ReadFields(joints, kSimulatedArmFields, {"type"}, config.simulated_arm);
+  Require(config.simulated_arm.Check(), where, "/joints");
+  // The scripted dive must stay inside this arm's joint limits.
+  Require(config.simulated_arm.CheckAgainst(config.arm.parameters), where, "/joints");
+
+  const json& matcher = document.at("matcher");
+  config.matcher_type = EnumFromName(matcher.at("type").get<std::string>(),
+                                     std::array{MatcherType::kSgbm, MatcherType::kElas});
+  if (const auto sgbm = matcher.find("sgbm"); sgbm != matcher.end()) {
+    ReadFields(*sgbm, kSgbmFields, {}, config.sgbm);
+  }
+  Require(config.sgbm.Check(), where, "/matcher/sgbm");
+  config.elas = ElasParams::Robotics();
+  if (const auto elas = matcher.find("elas"); elas != matcher.end()) {
+    config.elas_preset = EnumFromName(elas->at("preset").get<std::string>(),
+                                      std::array{ElasPreset::kRobotics, ElasPreset::kMiddlebury});
+    config.elas = config.elas_preset == ElasPreset::kMiddlebury ? ElasParams::Middlebury()
+                                                                : ElasParams::Robotics();
+    ReadFields(*elas, kElasFields, {"preset"}, config.elas);
+  }
+  Require(config.elas.Check(), where, "/matcher/elas");
+
+  if (const auto overlay = document.find("overlay"); overlay != document.end()) {
+    ReadFields(*overlay, kOverlayFields, {}, config.overlay);
+  }
+  Require(config.overlay.Check(), where, "/overlay");
+  if (const auto nearest = document.find("nearest_surface"); nearest != document.end()) {
+    ReadFields(*nearest, kNearestSurfaceFields, {}, config.nearest_surface);
+  }
+  Require(config.nearest_surface.Check(), where, "/nearest_surface");
+  if (const auto staleness = document.find("staleness"); staleness != document.end()) {
+    ReadFields(*staleness, kStalenessFields, {}, config.staleness);
+  }
+  Require(config.staleness.Check(), where, "/staleness");
+
+  if (const auto server = document.find("server"); server != document.end()) {
+    config.server.bind = server->value("bind", config.server.bind);
+    config.server.port = server->value("port", config.server.port);
+  }
+
+  for (const auto& [pointer, status] : config.statuses) {
+    config.notes.push_back(pointer + ": " + status);
+  }
+  return config;
+}
+
+}  // namespace
+
+std::string_view Name(SourceType type) {
+  switch (type) {
+    case SourceType::kSynthetic:
+      return "synthetic";
+  }
+  std::abort();
+}
+
+std::string_view Name(JointsType type) {
+  switch (type) {
+    case JointsType::kSimulated:
+      return "simulated";
+  }
+  std::abort();
+}
+
+std::string_view Name(MatcherType type) {
+  switch (type) {
+    case MatcherType::kSgbm:
+      return "sgbm";
+    case MatcherType::kElas:
+      return "elas";
+  }
+  std::abort();
+}
+
+std::string_view Name(ElasPreset preset) {
+  switch (preset) {
+    case ElasPreset::kRobotics:
+      return "robotics";
+    case ElasPreset::kMiddlebury:
+      return "middlebury";
+  }
+  std::abort();
+}
+
+std::optional<MatcherType> MatcherTypeFromName(std::string_view name) {
+  for (MatcherType type : {MatcherType::kSgbm, MatcherType::kElas}) {
+    if (Name(type) == name) return type;
+  }
+  return std::nullopt;
+}
+
+const JsonSchema& ConfigSchema() {
+  static const JsonSchema schema = [] {
+    std::variant<JsonSchema, std::string> compiled = std::string("not parsed");
+    try {
+      compiled = JsonSchema::Compile(json::parse(ConfigSchemaText()));
+    } catch (const json::exception& error) {
+      compiled = std::string("shared/config.schema.json is not valid JSON: ") + error.what();
+    }
+    if (const auto* why = std::get_if<std::string>(&compiled)) {
+      std::fprintf(stderr, "rovdepth: the embedded config schema is unusable: %s\n", why->c_str());
+      std::abort();
+    }
+    return std::get<JsonSchema>(std::move(compiled));
+  }();
+  return schema;
+}
+
+LoadResult ConfigFromJson(const json& document, const fs::path& file) {
+  try {
+    return LoadResult{Bind(document, file), {}};
+  } catch (const Refusal& refusal) {
+    return LoadResult{std::nullopt, refusal.message};
+  }
+}
+
+LoadResult LoadConfig(const fs::path& file) {
+  try {
+    return LoadResult{Bind(ReadJsonFile(file), file), {}};
+  } catch (const Refusal& refusal) {
+    return LoadResult{std::nullopt, refusal.message};
+  }
+}
+
+json ToJson(const RovdepthConfig& config, ArmInJson arm) {
+  const bool arm_by_reference = arm == ArmInJson::kReference && !config.arm_reference.empty();
+  json sgbm = WriteFields(kSgbmFields, config.sgbm);
+  json elas = WriteFields(kElasFields, config.elas);
+  elas["preset"] = Name(config.elas_preset);
+  json source = WriteFields(kSyntheticDiveFields, config.synthetic_dive);
+  source["type"] = Name(config.source_type);
+  json joints = WriteFields(kSimulatedArmFields, config.simulated_arm);
+  joints["type"] = Name(config.joints_type);
+
+  json document = {
+      {"name", config.name},
+      {"arm", arm_by_reference ? json(config.arm_reference) : WriteArm(config.arm)},
+      {"housing_from_camera", WriteTransform(config.housing_from_camera)},
+      {"rig", WriteRig(config.rig)},
+      {"source", source},
+      {"joints", joints},
+      {"matcher", {{"type", Name(config.matcher_type)}, {"sgbm", sgbm}, {"elas", elas}}},
+      {"overlay", WriteFields(kOverlayFields, config.overlay)},
+      {"nearest_surface", WriteFields(kNearestSurfaceFields, config.nearest_surface)},
+      {"staleness", WriteFields(kStalenessFields, config.staleness)},
+      {"server", {{"bind", config.server.bind}, {"port", config.server.port}}},
+  };
+  for (const auto& [pointer, status] : config.statuses) {
+    if (arm_by_reference && pointer.rfind("/arm", 0) == 0) continue;
+    const json::json_pointer place(pointer);
+    if (document.contains(place) && document.at(place).is_object()) {
+      document.at(place)["status"] = status;
+    }
+  }
+  return document;
+}
+
+std::optional<std::string> SaveConfigAtomically(const fs::path& file, const json& document) {
+  const fs::path folder = file.has_parent_path() ? file.parent_path() : fs::path(".");
+  std::string temp_name = (folder / ("." + file.filename().string() + ".tmp-XXXXXX")).string();
+  const int fd = ::mkstemp(temp_name.data());
+  if (fd < 0) {
+    return "cannot create a temporary file in " + folder.string() + ": " + std::strerror(errno);
+  }
+  const auto fail = [&](const std::string& what) -> std::optional<std::string> {
+    const std::string why = what + ": " + std::strerror(errno);
+    ::unlink(temp_name.c_str());
+    return why;
+  };
+  const std::string text = document.dump(2) + "\n";
+  size_t written = 0;
+  while (written < text.size()) {
+    const ssize_t n = ::write(fd, text.data() + written, text.size() - written);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      ::close(fd);
+      return fail("cannot write " + temp_name);
+    }
+    written += static_cast<size_t>(n);
+  }
+  // mkstemp makes the file 0600; a config is not a secret and others may read it.
+  if (::fchmod(fd, 0644) != 0 || ::fsync(fd) != 0) {
+    ::close(fd);
+    return fail("cannot flush " + temp_name);
+  }
+  if (::close(fd) != 0) return fail("cannot close " + temp_name);
+  if (::rename(temp_name.c_str(), file.c_str()) != 0) {
+    return fail("cannot rename " + temp_name + " to " + file.string());
+  }
+  // The rename itself is durable only once the folder is flushed.
+  const int folder_fd = ::open(folder.c_str(), O_RDONLY | O_DIRECTORY);
+  if (folder_fd < 0) return "saved, but cannot open " + folder.string() + " to flush it";
+  const bool flushed = ::fsync(folder_fd) == 0;
+  ::close(folder_fd);
+  if (!flushed) return "saved, but cannot flush " + folder.string() + ": " + std::strerror(errno);
+  return std::nullopt;
+}
+
+}  // namespace rovdepth::config

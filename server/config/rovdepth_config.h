@@ -1,0 +1,123 @@
+#pragma once
+// The configuration of one rig, read from JSON files that follow shared/config.schema.json, and
+// bound here (and only here) to the modules' options structs.
+//
+// A config file names its arm file ("arm": "comas-arm.json", relative to the config file) or
+// writes the arm inline. Degrees in the files become radians here, once. Every transform is
+// checked as rigid (geometry::kPrintedMatrixTolerance = 1e-3): one rigid only to its printed
+// decimals, like the paper's ⁰T_C′ (det 1.00006), is re-orthonormalised and a note says so; one
+// that is not rigid, like the paper's printed ᶜ′T_C (det ≈ −1.03), is refused.
+
+#include <filesystem>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "camera/stereo_rig.h"
+#include "config/json_schema.h"
+#include "depth/depth_options.h"
+#include "geometry/arm_model.h"
+#include "geometry/rigid_transform.h"
+#include "pipeline/pipeline_options.h"
+#include "sources/synthetic_dive_options.h"
+#include "stereo/elas_params.h"
+#include "stereo/sgbm_matcher.h"
+
+namespace rovdepth::config {
+
+enum class SourceType { kSynthetic };
+enum class JointsType { kSimulated };
+enum class MatcherType { kSgbm, kElas };
+enum class ElasPreset { kRobotics, kMiddlebury };
+
+// The names used in the files ("synthetic", "simulated", "sgbm"/"elas", "robotics"/"middlebury").
+std::string_view Name(SourceType type);
+std::string_view Name(JointsType type);
+std::string_view Name(MatcherType type);
+std::string_view Name(ElasPreset preset);
+std::optional<MatcherType> MatcherTypeFromName(std::string_view name);
+
+struct ArmConfig {
+  std::string name;
+  std::filesystem::path file;  // the arm file it was read from; empty when written inline
+  geometry::ArmParameters parameters;
+  geometry::RigidTransform base_from_housing;  // paper ⁰T_C′ (§5.1)
+};
+
+struct ServerEndpoint {
+  std::string bind = "0.0.0.0";
+  int port = 8080;  // 0 = any free port
+};
+
+struct RovdepthConfig {
+  std::string name;
+  std::filesystem::path file;  // the config file it was read from
+  std::string arm_reference;   // "arm" as written in the file ("comas-arm.json"); empty if inline
+  ArmConfig arm;
+  geometry::RigidTransform housing_from_camera;  // paper ᶜ′T_C
+  camera::StereoRig rig;
+  SourceType source_type = SourceType::kSynthetic;
+  sources::SyntheticDiveOptions synthetic_dive;
+  JointsType joints_type = JointsType::kSimulated;
+  sources::SimulatedArmOptions simulated_arm;
+  MatcherType matcher_type = MatcherType::kSgbm;
+  stereo::SgbmParams sgbm;
+  ElasPreset elas_preset = ElasPreset::kRobotics;
+  stereo::ElasParams elas;  // the preset with the file's overrides applied
+  depth::OverlayOptions overlay;
+  depth::NearestSurfaceOptions nearest_surface;
+  pipeline::StalenessOptions staleness;
+  ServerEndpoint server;
+  // Free-text "status" annotations found in the files, by JSON pointer of the annotated object
+  // in the effective document (arm ones under "/arm"), e.g. "/arm/four_bar" -> "to be measured".
+  std::map<std::string, std::string> statuses;
+  // Lines for the startup log: re-orthonormalised transforms, where the arm came from, statuses.
+  std::vector<std::string> notes;
+
+  // Paper eq. (5).
+  geometry::RigidTransform base_from_camera() const {
+    return arm.base_from_housing * housing_from_camera;
+  }
+};
+
+struct LoadResult {
+  std::optional<RovdepthConfig> config;  // set on success
+  // On failure, ONE message naming the file, the JSON path, the value and what was expected.
+  std::string error;
+  bool ok() const { return config.has_value(); }
+};
+
+// Reads, validates and binds a config file (and the arm file it names).
+LoadResult LoadConfig(const std::filesystem::path& file);
+
+// The same from an already parsed document; `file` is used in messages and to resolve a relative
+// arm path (for REST updates: ToJson, change, ConfigFromJson).
+LoadResult ConfigFromJson(const nlohmann::json& document, const std::filesystem::path& file);
+
+enum class ArmInJson {
+  kInline,     // the effective arm, written out (the result loads on its own)
+  kReference,  // "arm": the reference as written in the file (falls back to inline if none)
+};
+
+// The effective configuration in the file format; it validates against the schema, and
+// ConfigFromJson of it gives back the same configuration. For the startup log, /status and
+// persistence.
+nlohmann::json ToJson(const RovdepthConfig& config, ArmInJson arm = ArmInJson::kInline);
+
+// Writes `document` (pretty-printed) to `file` so that a crash leaves either the old or the new
+// file, never a torn one: temporary file in the same folder, fsync, rename, fsync of the folder.
+// Returns why it failed, or nullopt.
+std::optional<std::string> SaveConfigAtomically(const std::filesystem::path& file,
+                                                const nlohmann::json& document);
+
+// shared/config.schema.json as compiled into this library. Aborts if the schema uses keywords
+// the validator does not support (a programmer error, caught by the tests).
+const JsonSchema& ConfigSchema();
+// JSON pointers into ConfigSchema() of the two kinds of file.
+inline constexpr const char* kConfigFileSchema = "";
+inline constexpr const char* kArmFileSchema = "/$defs/arm_file";
+
+}  // namespace rovdepth::config

@@ -1,0 +1,12 @@
+rovdepth_test(config config_test
+  SOURCES json_schema_test.cpp rovdepth_config_test.cpp
+  DEPS rovdepth_config)
+
+# Our validator as a command, for the comparison with ajv (an independent implementation).
+add_executable(config_schema_check schema_check_main.cpp)
+target_link_libraries(config_schema_check PRIVATE rovdepth_config)
+
+# Needs node and tests/node_modules (npm ci in tests/).
+add_test(NAME config/ajv_schema COMMAND node --test ${CMAKE_CURRENT_SOURCE_DIR}/schema.test.mjs)
+set_tests_properties(config/ajv_schema PROPERTIES ENVIRONMENT
+  "ROVDEPTH_SOURCE_DIR=${ROVDEPTH_SOURCE_ROOT};ROVDEPTH_SCHEMA_CHECK=$<TARGET_FILE:config_schema_check>")
