@@ -156,17 +156,31 @@ test('the legend is drawn with the stops of shared/colormap.json', async () => {
       gradient, /^linear-gradient\(rgb/, 'the gradient should run top (near) to bottom (far)');
 });
 
-/** Serves the real server's status to the page with `patch(status)` applied. */
+/**
+ * Serves the real server's status to the page with `patch(status)` applied. The frame sequence
+ * is advanced on every answer, so that only the patched condition is seen, whatever pace the
+ * server keeps on a loaded machine (a slow one stops its sequence, which is NO SIGNAL too).
+ */
+let patchedSequence = 1e6;
 async function patchStatus(patch) {
   await page.route('**/api/v1/status', async (route) => {
     const response = await route.fetch();
     const status = await response.json();
+    status.frame.sequence = ++patchedSequence;
     patch(status);
     await route.fulfill({response, json: status});
   });
 }
 async function unpatchStatus() {
   await page.unrouteAll({behavior: 'wait'});
+}
+/** Waits until the top banner reads `title` with a detail matching the regular expression. */
+async function waitForAlert(title, detail) {
+  await page.waitForFunction(([title, source]) => {
+    const shown = document.getElementById('alert-title').textContent;
+    return shown === title &&
+        new RegExp(source).test(document.getElementById('alert-detail').textContent);
+  }, [title, detail.source], {timeout: 3000});
 }
 const currentInputs = (s) => Object.assign(
     s.fresh, {stereo: true, arm: true, stereo_age_ms: 100, arm_age_ms: 10, arm_offset_ms: 10});
@@ -179,10 +193,7 @@ test('an old arm pose strikes the distance and says STALE with its age', async (
     s.nearest_surface_mm = 142;
   });
   try {
-    await page.waitForFunction(
-        () => document.getElementById('alert-title').textContent === 'STALE', null,
-        {timeout: 3000});
-    assert.equal(await text('#alert-detail'), 'arm pose 0.8 s old');
+    await waitForAlert('STALE', /^arm pose 0\.8 s old$/);
     assert.equal(await page.locator('#readout').getAttribute('class'), 'readout untrusted');
     assert.match(await text('#distance-state'), /NOT CURRENT/i);
     const style = await page.locator('#distance-number')
@@ -199,10 +210,7 @@ test(
     async () => {
       await patchStatus((s) => Object.assign(s.fresh, {stereo: false, stereo_age_ms: 2300}));
       try {
-        await page.waitForFunction(
-            () => document.getElementById('alert-title').textContent === 'NO SIGNAL', null,
-            {timeout: 3000});
-        assert.match(await text('#alert-detail'), /^stereo frame 2\.\d s old$/);
+        await waitForAlert('NO SIGNAL', /^stereo frame 2\.\d s old$/);
         assert.equal(
             await page.evaluate(() => document.body.classList.contains('untrusted')), true);
       } finally {
@@ -216,10 +224,7 @@ test(
         s.nearest_surface_mm = null;
       });
       try {
-        await page.waitForFunction(
-            () => document.getElementById('alert-title').textContent === 'JOINT LIMITS', null,
-            {timeout: 3000});
-        assert.match(await text('#alert-detail'), /J2 outside its limits/);
+        await waitForAlert('JOINT LIMITS', /J2 outside its limits/);
         assert.equal(await page.locator('#joints tr.outside th').innerText(), 'J2');
         assert.equal((await page.locator('#distance').textContent()).trim(), '—');
         assert.match(await text('#distance-state'), /no reading/i);
