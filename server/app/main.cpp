@@ -1,0 +1,166 @@
+// rovdepth: the server. Composition root: builds the modules from the config, starts the named
+// threads (capture, match, depth in the pipeline; the joint source's; the lws service loop in
+// main's thread; a signal thread), and tears them down in reverse order.
+
+#include <pthread.h>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "app/composition.h"
+#include "app/pipeline_backend.h"
+#include "config/rovdepth_config.h"
+#include "net/http_server.h"
+
+namespace {
+
+constexpr const char* kUsage =
+    R"(usage: rovdepth [--config FILE] [--port N] [--bind ADDR] [--web-root DIR]
+
+Serves the distance overlay of a stereo camera and a robot arm to browsers.
+
+  --config FILE   rig configuration (JSON, see shared/config.schema.json);
+                  default: the built-in synthetic dive, config/synthetic-dive.json
+  --port N        TCP port, 0 = any free port (default: the config's server.port)
+  --bind ADDR     address to listen on (default: the config's server.bind)
+  --web-root DIR  folder of the page (default: the source tree's web/)
+  --help          this text
+  --version       the version
+
+When ready it prints one line with its URL, http://HOST:PORT/. Ctrl-C or SIGTERM stops it.
+)";
+
+struct Arguments {
+  std::filesystem::path config =
+      std::filesystem::path(ROVDEPTH_SOURCE_DIR) / "config/synthetic-dive.json";
+  std::optional<int> port;
+  std::optional<std::string> bind;
+  std::filesystem::path web_root = std::filesystem::path(ROVDEPTH_SOURCE_DIR) / "web";
+};
+
+// Parses the command line; on bad input prints why and returns nullopt with `exit_code` set.
+std::optional<Arguments> ParseArguments(int argc, char** argv, int& exit_code) {
+  Arguments args;
+  for (int i = 1; i < argc; ++i) {
+    const std::string flag = argv[i];
+    auto value = [&]() -> std::optional<std::string> {
+      if (i + 1 >= argc) {
+        std::cerr << "rovdepth: " << flag << " needs a value\n" << kUsage;
+        return std::nullopt;
+      }
+      return std::string(argv[++i]);
+    };
+    if (flag == "--help" || flag == "-h") {
+      std::cout << kUsage;
+      exit_code = 0;
+      return std::nullopt;
+    } else if (flag == "--version") {
+      std::cout << "rovdepth " << ROVDEPTH_VERSION << "\n";
+      exit_code = 0;
+      return std::nullopt;
+    } else if (flag == "--config" || flag == "--bind" || flag == "--web-root" || flag == "--port") {
+      const auto text = value();
+      if (!text) break;
+      if (flag == "--config") {
+        args.config = *text;
+      } else if (flag == "--bind") {
+        args.bind = *text;
+      } else if (flag == "--web-root") {
+        args.web_root = *text;
+      } else {
+        char* end = nullptr;
+        const long port = std::strtol(text->c_str(), &end, 10);
+        if (text->empty() || *end != '\0' || port < 0 || port > 65535) {
+          std::cerr << "rovdepth: --port " << *text << " is not a port number (0 .. 65535)\n";
+          break;
+        }
+        args.port = static_cast<int>(port);
+      }
+      continue;
+    } else {
+      std::cerr << "rovdepth: unknown argument " << flag << "\n" << kUsage;
+    }
+    exit_code = 2;
+    return std::nullopt;
+  }
+  if (exit_code != -1) return std::nullopt;
+  return args;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace rovdepth;
+  int exit_code = -1;
+  const std::optional<Arguments> args = ParseArguments(argc, argv, exit_code);
+  if (!args) return exit_code == -1 ? 2 : exit_code;
+
+  // Signals go to one thread that turns them into a clean stop; block them everywhere else.
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGINT);
+  sigaddset(&stop_signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  std::signal(SIGPIPE, SIG_IGN);  // a browser closing mid-frame is not an error
+
+  config::LoadResult loaded = config::LoadConfig(args->config);
+  if (!loaded.ok()) {
+    std::cerr << "rovdepth: " << loaded.error << "\n";
+    return 2;
+  }
+  const config::RovdepthConfig& config = *loaded.config;
+  std::cerr << "rovdepth " << ROVDEPTH_VERSION << ": config " << config.file.string() << " ("
+            << config.name << ")\n";
+  for (const std::string& note : config.notes) std::cerr << "rovdepth: note: " << note << "\n";
+  std::cerr << "rovdepth: effective configuration: " << config::ToJson(config).dump() << "\n";
+
+  std::string error;
+  std::unique_ptr<app::Rig> rig = app::BuildRig(config, error);
+  if (!rig) {
+    std::cerr << "rovdepth: " << error << "\n";
+    return 2;
+  }
+  app::PipelineBackend backend(*rig->pipeline);
+
+  net::ServerOptions server_options;
+  server_options.bind_address = args->bind.value_or(config.server.bind);
+  server_options.port = args->port.value_or(config.server.port);
+  server_options.web_root = args->web_root;
+  server_options.shared_root = std::filesystem::path(ROVDEPTH_SOURCE_DIR) / "shared";
+  if (auto why = server_options.Check()) {
+    std::cerr << "rovdepth: " << *why << "\n";
+    return 2;
+  }
+  net::HttpServer server(server_options, backend);
+  if (auto why = server.Start()) {
+    std::cerr << "rovdepth: " << *why << "\n";
+    return 1;
+  }
+
+  std::thread signal_thread([&] {
+    int signal_number = 0;
+    sigwait(&stop_signals, &signal_number);
+    std::cerr << "rovdepth: " << strsignal(signal_number) << ", stopping\n";
+    server.RequestStop();
+  });
+
+  rig->Start();
+  const std::string host =
+      server_options.bind_address == "0.0.0.0" || server_options.bind_address.empty()
+          ? "127.0.0.1"
+          : server_options.bind_address;
+  std::cout << "rovdepth: serving " << config.name << " at http://" << host << ":" << server.port()
+            << "/" << std::endl;
+
+  server.Run();
+  rig->Stop();
+  // Release the signal thread if the loop ended for another reason.
+  pthread_kill(signal_thread.native_handle(), SIGTERM);
+  signal_thread.join();
+  std::cerr << "rovdepth: stopped\n";
+  return 0;
+}

@@ -1,0 +1,128 @@
+#include "app/pipeline_backend.h"
+
+#include <cmath>
+#include <numbers>
+
+#include <opencv2/imgcodecs.hpp>
+
+namespace rovdepth::app {
+namespace {
+
+int64_t SteadyNanoseconds(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
+}
+
+// Rounds for the wire: status numbers are for people and plots, not bit-exact.
+double Round(double value, int decimals) {
+  const double scale = std::pow(10.0, decimals);
+  return std::round(value * scale) / scale;
+}
+
+}  // namespace
+
+PipelineBackend::PipelineBackend(pipeline::Pipeline& pipeline)
+    : pipeline_(pipeline), started_(std::chrono::steady_clock::now()) {}
+
+std::shared_ptr<const net::EncodedImage> PipelineBackend::LatestOverlayJpeg() {
+  const std::shared_ptr<const pipeline::EncodedFrame> latest = pipeline_.LatestOverlayJpeg();
+  if (!latest) return nullptr;
+  std::lock_guard lock(mutex_);
+  if (!overlay_cache_ || overlay_cache_->sequence != latest->image_sequence) {
+    auto image = std::make_shared<net::EncodedImage>();
+    image->bytes = latest->bytes;
+    image->sequence = latest->image_sequence;
+    image->capture_unix_us = latest->capture_unix_us;
+    image->capture_steady_ns = SteadyNanoseconds(latest->capture_time);
+    overlay_cache_ = std::move(image);
+  }
+  return overlay_cache_;
+}
+
+std::shared_ptr<const net::EncodedImage> PipelineBackend::LatestDistancePng() {
+  const auto latest = pipeline_.LatestDistance();
+  if (!latest) return nullptr;
+  std::lock_guard lock(mutex_);
+  // PNG encoding is done at most once per frame, and only when someone asks.
+  if (!distance_cache_ || distance_cache_->sequence != latest->frame_sequence) {
+    auto image = std::make_shared<net::EncodedImage>();
+    cv::imencode(".png", latest->millimetres, image->bytes, {cv::IMWRITE_PNG_COMPRESSION, 1});
+    image->sequence = latest->frame_sequence;
+    image->capture_unix_us = latest->capture_unix_us;
+    image->capture_steady_ns = SteadyNanoseconds(latest->capture_time);
+    distance_cache_ = std::move(image);
+  }
+  return distance_cache_;
+}
+
+nlohmann::json PipelineBackend::Status() {
+  const double uptime_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+  nlohmann::json status = StatusJson(pipeline_.Snapshot(), uptime_s);
+  return status;
+}
+
+void PipelineBackend::SetOverlayViewers(int count) { pipeline_.SetOverlayViewers(count); }
+
+void PipelineBackend::RequestSnapshot() { pipeline_.RequestSnapshot(); }
+
+void PipelineBackend::SetWakeCallback(std::function<void()> wake) {
+  pipeline_.SetPublishCallback(std::move(wake));
+}
+
+nlohmann::json StatusJson(const pipeline::PipelineSnapshot& s, double uptime_s) {
+  using nlohmann::json;
+  constexpr double kDegPerRad = 180.0 / std::numbers::pi;
+  json status;
+  status["server"] = {{"version", ROVDEPTH_VERSION}, {"uptime_s", Round(uptime_s, 1)}};
+  status["source"] = s.source_name;
+  status["matcher"] = s.matcher_name;
+  status["frame"] = {{"width", s.width},
+                     {"height", s.height},
+                     {"sequence", s.frame_sequence},
+                     {"capture_unix_s", s.has_frame ? json(s.capture_unix_us / 1e6) : json()}};
+  status["fps"] = Round(s.fps, 2);
+  status["latency_ms"] = {{"last", Round(s.latency_last_ms, 1)},
+                          {"p50", Round(s.latency_p50_ms, 1)},
+                          {"p95", Round(s.latency_p95_ms, 1)}};
+  status["drops"] = {
+      {"capture", s.capture_drops}, {"match", s.match_drops}, {"depth", s.depth_drops}};
+  json stages = json::object();
+  for (const auto& stage : s.stage_times) stages[stage.stage] = Round(stage.ms, 2);
+  status["stage_ms"] = stages;
+  if (s.joints) {
+    json joints = json::array();
+    for (double q : s.joints->q_rad) joints.push_back(Round(q * kDegPerRad, 3));
+    status["joints_deg"] = joints;
+  } else {
+    status["joints_deg"] = nullptr;
+  }
+  status["joints_outside_limits"] = s.joints_outside_limits;
+  const Eigen::Vector3d& p = s.base_from_tool.translation_mm();
+  const Eigen::Matrix3d& r = s.base_from_tool.rotation();
+  json rotation = json::array();
+  for (int i = 0; i < 3; ++i)
+    rotation.push_back({Round(r(i, 0), 6), Round(r(i, 1), 6), Round(r(i, 2), 6)});
+  status["tool_in_base"] = {{"position_mm", {Round(p.x(), 2), Round(p.y(), 2), Round(p.z(), 2)}},
+                            {"rotation", rotation}};
+  status["nearest_surface_mm"] =
+      s.nearest_surface_mm ? json(Round(*s.nearest_surface_mm, 1)) : json();
+  status["valid_pixel_fraction"] = Round(s.valid_pixel_fraction, 4);
+  status["overlay"] = {{"min_distance_mm", s.settings.overlay.min_distance_mm},
+                       {"max_distance_mm", s.settings.overlay.max_distance_mm},
+                       {"alpha", s.settings.overlay.alpha}};
+  status["fresh"] = {
+      {"stereo", s.stereo_fresh},
+      {"arm", s.arm_fresh},
+      {"stereo_age_ms", s.stereo_age_ms >= 0 ? json(Round(s.stereo_age_ms, 1)) : json()},
+      {"arm_age_ms", s.arm_age_ms >= 0 ? json(Round(s.arm_age_ms, 1)) : json()},
+      {"arm_offset_ms", s.arm_offset_ms >= 0 ? json(Round(s.arm_offset_ms, 1)) : json()},
+      {"stereo_limit_ms", s.settings.staleness.stereo_limit_ms},
+      {"arm_limit_ms", s.settings.staleness.arm_limit_ms}};
+  status["viewers"] = {{"overlay", s.overlay_viewers}};
+  if (s.rejected_frames > 0)
+    status["rejected_frames"] = {{"count", s.rejected_frames},
+                                 {"last_reason", s.rejected_frame_reason}};
+  return status;
+}
+
+}  // namespace rovdepth::app
