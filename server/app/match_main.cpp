@@ -222,6 +222,13 @@ int Run(const MatchOptions& options) {
     matcher->Match(left, right, disparity);
     match_ms.push_back(Milliseconds(Clock::now() - before));
   }
+#if ROVDEPTH_MATCH_HAS_ELAS
+  // ELAS reports a frame it could not match (e.g. too few support points) instead of failing.
+  if (const auto* elas = dynamic_cast<const rovdepth::stereo::ElasMatcher*>(matcher.get());
+      elas != nullptr && !elas->last_ok()) {
+    std::cerr << "rovdepth-match: ELAS found no disparities: " << elas->last_status() << "\n";
+  }
+#endif
   for (const auto& stage : matcher->stage_times()) {
     std::cout << "stage " << stage.stage << "_ms=" << stage.ms << "\n";
   }

@@ -80,6 +80,24 @@ double DensityFloor(const Reference& ref) { return ref.density_percent - 2.0; }
 
 const char* const kMatcherNames[] = {"elas_robotics", "elas_middlebury", "sgbm"};
 
+// Sanitizer builds (unoptimised, ~10x slower ELAS) skip the preset nothing asserts on, to keep
+// the CI's sanitizer pass short; they still check ELAS robotics on every scene.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitizedBuild = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kSanitizedBuild = true;
+#else
+constexpr bool kSanitizedBuild = false;
+#endif
+#else
+constexpr bool kSanitizedBuild = false;
+#endif
+
+bool MatcherRuns(const std::string& name) {
+  return !(kSanitizedBuild && name == "elas_middlebury");
+}
+
 struct Row {
   std::string scene, matcher;
   DisparityMetrics metrics;
@@ -222,6 +240,7 @@ std::vector<Row> EvaluateScene(const std::string& scene_name, std::string& error
   }
   std::vector<Row> rows;
   for (const char* matcher_name : kMatcherNames) {
+    if (!MatcherRuns(matcher_name)) continue;
     auto matcher = MakeMatcher(matcher_name, scene.disp_max);
     if (!matcher) continue;
     cv::Mat disparity;
@@ -368,7 +387,11 @@ INSTANTIATE_TEST_SUITE_P(Scenes, SceneAccuracy, ::testing::ValuesIn(SceneNames()
                            return name;
                          });
 
-TEST(AccuracySummary, TableChartAndMediansOverScenes) {
+// A parameterised suite of one case, because GoogleTest lists those after the plain TESTs and in
+// definition order: CTest then runs the summary after the scenes, and it reads their cache.
+class AccuracySummary : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(AccuracySummary, TableChartAndMediansOverScenes) {
   std::vector<std::string> scenes;
   std::vector<Row> rows;
   std::vector<std::string> missing;
@@ -384,6 +407,7 @@ TEST(AccuracySummary, TableChartAndMediansOverScenes) {
     rows.insert(rows.end(), scene_rows.begin(), scene_rows.end());
   }
   for (const auto& why : missing) std::cout << "skipped " << why << "\n";
+  if (kSanitizedBuild) std::cout << "sanitizer build: elas_middlebury is not run\n";
   if (scenes.empty()) GTEST_SKIP() << "no stereo scene with ground truth is available";
 
   std::cout << "\n" << TableHeader() << "\n";
@@ -433,6 +457,9 @@ TEST(AccuracySummary, TableChartAndMediansOverScenes) {
   EXPECT_LE(Median(mae["elas_robotics"]), kMedianMaeLimitPx)
       << "median ELAS robotics MAE (sub-pixel on) over " << scenes.size() << " scenes";
 }
+
+INSTANTIATE_TEST_SUITE_P(Summary, AccuracySummary, ::testing::Values("all_scenes"),
+                         [](const auto& info) { return std::string(info.param); });
 
 }  // namespace
 }  // namespace rovdepth::stereo

@@ -1,0 +1,16 @@
+#pragma once
+// One rectified frame of the built-in synthetic dive for the bench, when the sources module and
+// its synthetic dive are built.
+
+#include <optional>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+namespace rovdepth::bench {
+
+// Renders one stereo pair of the synthetic dive, rectified, as CV_8UC1 of `size`; returns why
+// it cannot (e.g. the synthetic dive is not built), or nullopt.
+std::optional<std::string> RenderDiveFrame(cv::Size size, cv::Mat& left, cv::Mat& right);
+
+}  // namespace rovdepth::bench
