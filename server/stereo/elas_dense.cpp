@@ -24,22 +24,26 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
     const int v = r * step;
     float* out = disparity.ptr<float>(r);
     const int32_t* triangle_row = in.triangle_of_pixel->data() + static_cast<size_t>(v) * width;
-    const uint8_t* other_row = other.Row(v);
+    const uint8_t* other_linear_row = other.Row(v);
+    const uint8_t* other_companded_row = in.other_companded->Row(v);
     for (int c = 0; c < disparity.cols; ++c) {
       const int u = c * step;
       out[c] = kInvalidDisparity;
       const int triangle_index = triangle_row[u];
       if (triangle_index < 0) continue;
+      if (CompandedTextureOnLinearScale(in.texture->At(u, v)) < params.match_texture) continue;
+      const bool faint = DescriptorTexture(self.At(u, v)) < kFaintTexture;
       const __m128i descriptor = LoadDescriptor(self.At(u, v));
-      if (DescriptorTexture(descriptor) < params.match_texture) continue;
+      const __m128i companded = LoadDescriptor(in.texture->At(u, v));
       const Triangle& triangle = (*in.triangles)[triangle_index];
       // Largest disparity whose match column stays inside the other image.
       const int d_max = std::min(params.disp_max, direction < 0 ? u : width - 1 - u);
       const int d_min = params.disp_min;
       if (d_max < d_min) continue;
       auto sad = [&](int d) {
-        return DescriptorSad(
-            descriptor, other_row + static_cast<ptrdiff_t>(u + direction * d) * kDescriptorBytes);
+        const ptrdiff_t offset = static_cast<ptrdiff_t>(u + direction * d) * kDescriptorBytes;
+        const int linear = DescriptorSad(descriptor, other_linear_row + offset);
+        return faint ? linear + DescriptorSad(companded, other_companded_row + offset) : linear;
       };
 
       int best_cost = INT_MAX;

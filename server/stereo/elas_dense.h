@@ -17,10 +17,18 @@
 
 namespace rovdepth::stereo::elas {
 
+// Pixels whose linear descriptor has less texture than this (faint gradients all truncated) add
+// the SAD of their companded descriptors to their matching cost, which keeps the faint texture.
+inline constexpr int kFaintTexture = 1;
 struct DenseMatchInputs {
   const DescriptorImage* self = nullptr;   // the image whose disparity map is computed
   const DescriptorImage* other = nullptr;  // matched at column u + direction * d
-  int direction = -1;                      // -1: left map, +1: right map
+  // Descriptors of `self` whose texture is compared with match_texture (the companded scale:
+  // faint texture still counts).
+  const DescriptorImage* texture = nullptr;
+  // Companded descriptors of `other` (for faint pixels, see kFaintTexture).
+  const DescriptorImage* other_companded = nullptr;
+  int direction = -1;  // -1: left map, +1: right map
   const std::vector<int32_t>* triangle_of_pixel = nullptr;
   const std::vector<Triangle>* triangles = nullptr;
   const CandidateGrid* grid = nullptr;

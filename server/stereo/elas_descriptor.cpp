@@ -1,19 +1,39 @@
 #include "stereo/elas_descriptor.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 
 namespace rovdepth::stereo::elas {
-namespace {
 
-inline uint8_t ScaledResponse(int response) {
-  // Division truncates toward zero, so the scaling is symmetric around 128.
-  return static_cast<uint8_t>(std::clamp(128 + response / kSobelDivisor, 0, 255));
+uint8_t CompandedResponse(int response) {
+  const double magnitude = std::floor(kCompandingGain * std::sqrt(std::abs(response)));
+  const int value = static_cast<int>(std::min(127.0, magnitude));
+  return static_cast<uint8_t>(response < 0 ? 128 - value : 128 + value);
 }
 
+uint8_t LinearResponse(int response) {
+  return static_cast<uint8_t>(std::clamp(128 + response / kLinearDivisor, 0, 255));
+}
+
+namespace {
+
+// The scaled value of every Sobel response -1020 .. 1020 (index response + 1020).
+struct ResponseTable {
+  uint8_t values[2 * kMaxSobelResponse + 1];
+  explicit ResponseTable(ResponseScale scale) {
+    for (int r = -kMaxSobelResponse; r <= kMaxSobelResponse; ++r) {
+      values[r + kMaxSobelResponse] =
+          scale == ResponseScale::kLinear ? LinearResponse(r) : CompandedResponse(r);
+    }
+  }
+};
+const ResponseTable kLinearTable(ResponseScale::kLinear);
+const ResponseTable kCompandedTable(ResponseScale::kCompanded);
+
 // 3x3 Sobel of the interior; the 1-pixel border is 128 (no response) so no read leaves the image.
-void ComputeSobel(const uint8_t* grey, int width, int height, int stride, uint8_t* du,
-                  uint8_t* dv) {
+void ComputeSobel(const uint8_t* grey, int width, int height, int stride,
+                  const ResponseTable& table, uint8_t* du, uint8_t* dv) {
   std::memset(du, 128, static_cast<size_t>(width) * height);
   std::memset(dv, 128, static_cast<size_t>(width) * height);
   for (int v = 1; v + 1 < height; ++v) {
@@ -28,8 +48,8 @@ void ComputeSobel(const uint8_t* grey, int width, int height, int stride, uint8_
                              (below[u + 1] - below[u - 1]);
       const int vertical =
           (below[u - 1] - above[u - 1]) + 2 * (below[u] - above[u]) + (below[u + 1] - above[u + 1]);
-      out_du[u] = ScaledResponse(horizontal);
-      out_dv[u] = ScaledResponse(vertical);
+      out_du[u] = table.values[horizontal + kMaxSobelResponse];
+      out_dv[u] = table.values[vertical + kMaxSobelResponse];
     }
   }
 }
@@ -78,7 +98,8 @@ inline void SixteenDescriptors(const uint8_t* du, const uint8_t* dv, int width, 
 
 }  // namespace
 
-void DescriptorImage::Compute(const uint8_t* grey, int width, int height, int stride) {
+void DescriptorImage::Compute(const uint8_t* grey, int width, int height, int stride,
+                              ResponseScale scale) {
   const size_t pixels = static_cast<size_t>(width) * height;
   if (width != width_ || height != height_) {
     width_ = width;
@@ -87,7 +108,9 @@ void DescriptorImage::Compute(const uint8_t* grey, int width, int height, int st
     sobel_dv_.assign(pixels, 128);
     descriptors_.assign(pixels * kDescriptorBytes, 128);
   }
-  ComputeSobel(grey, width, height, stride, sobel_du_.data(), sobel_dv_.data());
+  ComputeSobel(grey, width, height, stride,
+               scale == ResponseScale::kLinear ? kLinearTable : kCompandedTable, sobel_du_.data(),
+               sobel_dv_.data());
   // Neutral everywhere first; the interior is overwritten below.
   std::memset(descriptors_.data(), 128, descriptors_.size());
   const int border = kDescriptorBorder;

@@ -11,9 +11,17 @@
 namespace rovdepth::stereo::elas {
 
 inline constexpr int kDescriptorBytes = 16;
-// Sobel responses (range -1020 .. 1020) are divided by this before the +128 offset, so only the
-// strongest edges saturate.
-inline constexpr int kSobelDivisor = 4;
+inline constexpr int kMaxSobelResponse = 1020;
+// Two scales of the Sobel response r (-1020 .. 1020) to a byte around 128:
+// linear, 128 + r / kLinearDivisor (truncated toward zero, saturated): faint gradients vanish
+// and strong edges dominate the SAD, which suits dense matching of noisy real images;
+// companded, 128 + sign(r) floor(kCompandingGain sqrt(|r|)) (never saturates): faint texture
+// keeps steps of its own, which finds support points inside weakly textured surfaces.
+enum class ResponseScale { kLinear, kCompanded };
+inline constexpr int kLinearDivisor = 4;
+inline constexpr double kCompandingGain = 4.0;
+uint8_t LinearResponse(int response);
+uint8_t CompandedResponse(int response);
 // A descriptor needs its taps (and their Sobel 3x3 support) inside the image: pixels closer than
 // this to the border get the neutral descriptor (all 128, texture 0).
 inline constexpr int kDescriptorBorder = 2;
@@ -34,14 +42,14 @@ class DescriptorImage {
  public:
   // Resizes the buffers only when the size changes. grey: CV_8UC1 pixels with a row stride in
   // bytes.
-  void Compute(const uint8_t* grey, int width, int height, int stride);
+  void Compute(const uint8_t* grey, int width, int height, int stride, ResponseScale scale);
   int width() const { return width_; }
   int height() const { return height_; }
   const uint8_t* At(int u, int v) const {
     return descriptors_.data() + (static_cast<size_t>(v) * width_ + u) * kDescriptorBytes;
   }
   const uint8_t* Row(int v) const { return At(0, v); }
-  // Sobel planes (for tests and diagnostics): 128 + response / kSobelDivisor, saturated.
+  // Sobel planes (for tests and diagnostics): CompandedResponse of the 3x3 Sobel response.
   const uint8_t* horizontal_sobel() const { return sobel_du_.data(); }
   const uint8_t* vertical_sobel() const { return sobel_dv_.data(); }
   const uint8_t* data() const { return descriptors_.data(); }
@@ -74,5 +82,24 @@ inline int DescriptorTexture(__m128i a) {
   return _mm_cvtsi128_si32(s) + _mm_extract_epi16(s, 4);
 }
 inline int DescriptorTexture(const uint8_t* a) { return DescriptorTexture(LoadDescriptor(a)); }
+
+// Texture of a companded descriptor on the linear scale without its quantisation: since
+// byte - 128 ~ kCompandingGain sqrt(|r|), sum (byte - 128)^2 / (gain^2 kLinearDivisor) ~
+// sum |r| / kLinearDivisor, the texture that LinearResponse bytes would have before truncation.
+inline int CompandedTextureOnLinearScale(const uint8_t* companded) {
+  const __m128i bytes = LoadDescriptor(companded);
+  const __m128i offset = _mm_set1_epi8(static_cast<char>(128));
+  // |byte - 128| as 16-bit lanes, squared and pairwise summed by pmaddwd.
+  const __m128i magnitude =
+      _mm_or_si128(_mm_subs_epu8(bytes, offset), _mm_subs_epu8(offset, bytes));
+  const __m128i zero = _mm_setzero_si128();
+  const __m128i low = _mm_unpacklo_epi8(magnitude, zero);
+  const __m128i high = _mm_unpackhi_epi8(magnitude, zero);
+  __m128i sum = _mm_add_epi32(_mm_madd_epi16(low, low), _mm_madd_epi16(high, high));
+  sum = _mm_add_epi32(sum, _mm_shuffle_epi32(sum, _MM_SHUFFLE(1, 0, 3, 2)));
+  sum = _mm_add_epi32(sum, _mm_shuffle_epi32(sum, _MM_SHUFFLE(2, 3, 0, 1)));
+  constexpr int kScale = static_cast<int>(kCompandingGain * kCompandingGain) * kLinearDivisor;
+  return _mm_cvtsi128_si32(sum) / kScale;
+}
 
 }  // namespace rovdepth::stereo::elas

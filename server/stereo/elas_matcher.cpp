@@ -112,7 +112,7 @@ void ElasMatcher::Postprocess(cv::Mat& map, int view) {
   const int gap = params_.ipol_gap_width / step;
   elas::RemoveSmallSegments(map, static_cast<float>(params_.speckle_sim_threshold), speckle_size,
                             visited_[view], queue_[view]);
-  elas::InterpolateGaps(map, gap);
+  elas::InterpolateGaps(map, gap, queue_[view]);
   if (params_.filter_adaptive_mean) elas::AdaptiveMeanFilter(map, scratch_[view]);
   if (params_.filter_median) elas::MedianFilter(map, scratch_[view]);
 }
@@ -126,13 +126,21 @@ bool ElasMatcher::Run(const cv::Mat& left, const cv::Mat& right, bool want_right
   const cv::Mat* images[2] = {&Grey(left, grey_[0]), &Grey(right, grey_[1])};
 
   auto t0 = Clock::now();
-  pool_.Run(2, [&](int k, int) {
-    descriptors_[k].Compute(images[k]->data, width, height, static_cast<int>(images[k]->step[0]));
+  pool_.Run(4, [&](int task, int) {
+    const int k = task % 2;
+    const int stride = static_cast<int>(images[k]->step[0]);
+    if (task < 2) {
+      descriptors_[k].Compute(images[k]->data, width, height, stride, elas::ResponseScale::kLinear);
+    } else {
+      support_descriptors_[k].Compute(images[k]->data, width, height, stride,
+                                      elas::ResponseScale::kCompanded);
+    }
   });
   auto t1 = Clock::now();
   stage_times_[kDescriptors].ms = Milliseconds(t0, t1);
 
-  support_search_.Compute(descriptors_[0], descriptors_[1], params_, pool_, support_points_);
+  support_search_.Compute(support_descriptors_[0], support_descriptors_[1], descriptors_[0],
+                          params_, pool_, support_points_);
   auto t2 = Clock::now();
   stage_times_[kSupportPoints].ms = Milliseconds(t1, t2);
   if (support_points_.size() < 3) {
@@ -178,6 +186,8 @@ bool ElasMatcher::Run(const cv::Mat& left, const cv::Mat& right, bool want_right
     maps_[k].create(out_size, CV_32FC1);
     inputs[k].self = &descriptors_[k];
     inputs[k].other = &descriptors_[1 - k];
+    inputs[k].texture = &support_descriptors_[k];
+    inputs[k].other_companded = &support_descriptors_[1 - k];
     inputs[k].direction = k == 0 ? -1 : +1;
     inputs[k].triangle_of_pixel = &triangle_of_pixel_[k];
     inputs[k].triangles = &triangles_[k];

@@ -89,7 +89,8 @@ class ElasMatcher final : public Matcher {
   std::string last_status_ = "no frame matched yet";
 
   cv::Mat grey_[2];
-  elas::DescriptorImage descriptors_[2];
+  elas::DescriptorImage descriptors_[2];          // linear responses: dense matching
+  elas::DescriptorImage support_descriptors_[2];  // companded responses: support points
   elas::SupportSearch support_search_;
   std::vector<elas::SupportPoint> support_points_;
   elas::Triangulator triangulators_[2];

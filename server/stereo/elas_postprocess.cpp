@@ -21,8 +21,9 @@ void CheckOneWay(const cv::Mat& self, const cv::Mat& other, int direction, float
       result[c] = kInvalidDisparity;
       if (!IsValidDisparity(d)) continue;
       const float partner_column = (static_cast<float>(c * step) + direction * d) / step;
-      const int p = static_cast<int>(std::lround(partner_column));
-      if (p < 0 || p >= other.cols) continue;
+      if (!(partner_column > -0.5f)) continue;
+      const int p = static_cast<int>(partner_column + 0.5f);  // rounded, non-negative
+      if (p >= other.cols) continue;
       const float d_partner = partner_row[p];
       if (!IsValidDisparity(d_partner) || std::abs(d_partner - d) > threshold) continue;
       result[c] = d;
@@ -66,7 +67,9 @@ void RemoveSmallSegments(cv::Mat& map, float similarity, int min_size,
         if (n[0] < 0 || n[0] >= width || n[1] < 0 || n[1] >= height) continue;
         const int32_t neighbour = n[1] * width + n[0];
         if (visited[neighbour] || !IsValidDisparity(data[neighbour])) continue;
-        if (std::abs(data[neighbour] - d) > similarity) continue;
+        // Compared as integer winners (sub-pixel refinement moves each by at most 0.5 px), so
+        // that refinement does not split segments that the integer map would keep together.
+        if (std::abs(std::nearbyint(data[neighbour]) - std::nearbyint(d)) > similarity) continue;
         visited[neighbour] = 1;
         queue[tail++] = neighbour;
       }
@@ -78,56 +81,74 @@ void RemoveSmallSegments(cv::Mat& map, float similarity, int min_size,
 }
 
 namespace {
-// One line of `count` values `stride` floats apart.
-void InterpolateLine(float* line, int count, ptrdiff_t stride, int max_gap) {
-  int last_valid = -1;
-  for (int i = 0; i < count; ++i) {
-    const float d = line[i * stride];
-    if (!IsValidDisparity(d)) continue;
-    const int gap = i - last_valid - 1;
-    if (last_valid >= 0 && gap > 0 && gap <= max_gap) {
-      const float d_start = line[last_valid * stride];
-      const float fill =
-          std::abs(d - d_start) < kSimilarEnds ? 0.5f * (d + d_start) : std::min(d, d_start);
-      for (int k = last_valid + 1; k < i; ++k) line[k * stride] = fill;
-    }
-    last_valid = i;
-  }
+// Fills a gap of a line: the mean of its ends when they are similar, else the background.
+inline float GapFill(float d_start, float d_end) {
+  return std::abs(d_end - d_start) < kSimilarEnds ? 0.5f * (d_end + d_start)
+                                                  : std::min(d_end, d_start);
 }
 }  // namespace
 
-void InterpolateGaps(cv::Mat& map, int max_gap) {
+void InterpolateGaps(cv::Mat& map, int max_gap, std::vector<int32_t>& last_valid_row) {
   if (max_gap <= 0) return;
-  const ptrdiff_t row_stride = static_cast<ptrdiff_t>(map.step1());
-  for (int v = 0; v < map.rows; ++v) InterpolateLine(map.ptr<float>(v), map.cols, 1, max_gap);
-  for (int u = 0; u < map.cols; ++u) {
-    InterpolateLine(map.ptr<float>(0) + u, map.rows, row_stride, max_gap);
+  for (int v = 0; v < map.rows; ++v) {
+    float* row = map.ptr<float>(v);
+    int last_valid = -1;
+    for (int u = 0; u < map.cols; ++u) {
+      if (!IsValidDisparity(row[u])) continue;
+      const int gap = u - last_valid - 1;
+      if (last_valid >= 0 && gap > 0 && gap <= max_gap) {
+        const float fill = GapFill(row[last_valid], row[u]);
+        for (int k = last_valid + 1; k < u; ++k) row[k] = fill;
+      }
+      last_valid = u;
+    }
+  }
+  // Columns, visited row by row so that memory is read in order.
+  last_valid_row.assign(map.cols, -1);
+  for (int v = 0; v < map.rows; ++v) {
+    const float* row = map.ptr<float>(v);
+    for (int u = 0; u < map.cols; ++u) {
+      if (!IsValidDisparity(row[u])) continue;
+      const int last_valid = last_valid_row[u];
+      const int gap = v - last_valid - 1;
+      if (last_valid >= 0 && gap > 0 && gap <= max_gap) {
+        const float fill = GapFill(map.ptr<float>(last_valid)[u], row[u]);
+        for (int k = last_valid + 1; k < v; ++k) map.ptr<float>(k)[u] = fill;
+      }
+      last_valid_row[u] = v;
+    }
   }
 }
 
 namespace {
+// One separable filter pass: along rows, or along columns (then visited row by row so that memory
+// is read in order).
 template <typename Filter>
 void SeparablePass(const cv::Mat& in, cv::Mat& out, bool along_rows, int reach, Filter filter) {
-  const int count = along_rows ? in.cols : in.rows;
-  const int lines = along_rows ? in.rows : in.cols;
-  const ptrdiff_t row_stride = static_cast<ptrdiff_t>(in.step1());
-  const ptrdiff_t stride = along_rows ? 1 : row_stride;
   float taps[16];
-  for (int line = 0; line < lines; ++line) {
-    const float* src = along_rows ? in.ptr<float>(line) : in.ptr<float>(0) + line;
-    float* dst = along_rows ? out.ptr<float>(line) : out.ptr<float>(0) + line;
-    for (int i = 0; i < count; ++i) {
-      const float centre = src[i * stride];
+  for (int v = 0; v < in.rows; ++v) {
+    const float* src = in.ptr<float>(v);
+    float* dst = out.ptr<float>(v);
+    const int v_lo = std::max(0, v - reach);
+    const int v_hi = std::min(in.rows - 1, v + reach);
+    for (int u = 0; u < in.cols; ++u) {
+      const float centre = src[u];
       if (!IsValidDisparity(centre)) {
-        dst[i * stride] = centre;
+        dst[u] = centre;
         continue;
       }
       int n = 0;
-      for (int k = std::max(0, i - reach); k <= std::min(count - 1, i + reach); ++k) {
-        const float d = src[k * stride];
-        if (k != i && IsValidDisparity(d)) taps[n++] = d;
+      if (along_rows) {
+        for (int k = std::max(0, u - reach); k <= std::min(in.cols - 1, u + reach); ++k) {
+          if (k != u && IsValidDisparity(src[k])) taps[n++] = src[k];
+        }
+      } else {
+        for (int k = v_lo; k <= v_hi; ++k) {
+          const float d = in.ptr<float>(k)[u];
+          if (k != v && IsValidDisparity(d)) taps[n++] = d;
+        }
       }
-      dst[i * stride] = filter(centre, taps, n);
+      dst[u] = filter(centre, taps, n);
     }
   }
 }

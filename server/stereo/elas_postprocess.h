@@ -18,16 +18,16 @@ namespace rovdepth::stereo::elas {
 void LeftRightCheck(cv::Mat& left, cv::Mat& right, float threshold, int step, cv::Mat& scratch_left,
                     cv::Mat& scratch_right);
 
-// 4-connected segments (neighbours differing by at most similarity px) smaller than min_size px
-// become invalid. labels/queue: scratch, resized once per size.
+// 4-connected segments (neighbours whose rounded disparities differ by at most similarity px)
+// smaller than min_size px become invalid. labels/queue: scratch, resized once per size.
 void RemoveSmallSegments(cv::Mat& map, float similarity, int min_size,
                          std::vector<uint8_t>& visited, std::vector<int32_t>& queue);
 
 // Fills runs of at most max_gap invalid pixels between two valid ones, first along rows then
 // along columns: with the mean of the two ends when they differ by less than kSimilarEnds px,
-// otherwise with the smaller one (the background side of a depth edge).
+// otherwise with the smaller one (the background side of a depth edge). last_valid_row: scratch.
 inline constexpr float kSimilarEnds = 3.0f;
-void InterpolateGaps(cv::Mat& map, int max_gap);
+void InterpolateGaps(cv::Mat& map, int max_gap, std::vector<int32_t>& last_valid_row);
 
 // Adaptive mean along rows then columns over the 8 taps at +-1..+-4 plus the centre; tap weight
 // max(0, 4 - |d_tap - d_centre|) (centre weight 4), invalid taps skipped. Invalid pixels stay.

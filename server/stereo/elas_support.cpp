@@ -138,8 +138,8 @@ void AddCornerSupport(int width, int height, std::vector<SupportPoint>& points) 
 }
 
 void SupportSearch::Compute(const DescriptorImage& left, const DescriptorImage& right,
-                            const ElasParams& params, ThreadPool& pool,
-                            std::vector<SupportPoint>& points) {
+                            const DescriptorImage& /*left_texture*/, const ElasParams& params,
+                            ThreadPool& pool, std::vector<SupportPoint>& points) {
   points.clear();
   const int width = left.width();
   const int height = left.height();
@@ -158,7 +158,7 @@ void SupportSearch::Compute(const DescriptorImage& left, const DescriptorImage& 
     const int v = kSupportMargin + j * step;
     for (int i = 0; i < columns_; ++i) {
       const int u = kSupportMargin + i * step;
-      if (DescriptorTexture(left.At(u, v)) < params.support_texture) continue;
+      if (CompandedTextureOnLinearScale(left.At(u, v)) < params.support_texture) continue;
       const int d = SearchSupportDisparity(left, right, u, v, -1, params, costs);
       if (d < 0) continue;
       const int d_back = SearchSupportDisparity(right, left, u - d, v, +1, params, costs);

@@ -38,8 +38,10 @@ class SupportSearch {
  public:
   // Fills `points` (cleared first, capacity kept) in raster order. Uses the pool for the lattice
   // rows.
-  void Compute(const DescriptorImage& left, const DescriptorImage& right, const ElasParams& params,
-               ThreadPool& pool, std::vector<SupportPoint>& points);
+  // left_texture: descriptors of the left image whose texture is compared with support_texture.
+  void Compute(const DescriptorImage& left, const DescriptorImage& right,
+               const DescriptorImage& left_texture, const ElasParams& params, ThreadPool& pool,
+               std::vector<SupportPoint>& points);
 
   // The lattice after the last Compute (disparity or -1), for tests and diagnostics.
   int lattice_columns() const { return columns_; }
