@@ -480,6 +480,9 @@ int HttpServer::Impl::OnRequest(lws* wsi, PerSessionData* data, std::string_view
   if (!data->session)
     data->session = new Session(wsi, static_cast<size_t>(options_.write_chunk_bytes));
   Session& session = *data->session;
+  // A request that lws parsed while the previous answer is still open (pipelined behind a
+  // stream or a waiting snapshot): answers cannot be interleaved, so the connection ends.
+  if (session.state != Session::State::kIdle) return -1;
   session.BeginRequest(MethodOf(wsi));
   const Method method = session.method;
   // A body that is not read would be parsed as the next request: close after answering.

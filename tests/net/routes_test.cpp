@@ -76,6 +76,21 @@ TEST_F(ServerTest, KeepAliveServesSeveralRequestsOnOneConnection) {
   }
 }
 
+TEST_F(ServerTest, PipelinedRequestsAreAnsweredInOrder) {
+  StartServer();
+  HttpConnection connection(port());
+  ASSERT_TRUE(connection.Send(
+      "GET /api/v1/status HTTP/1.1\r\nHost: x\r\n\r\nGET /app.js HTTP/1.1\r\nHost: x\r\n\r\n"));
+  const auto first = connection.ReadResponse();
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->status, 200);
+  EXPECT_EQ(first->Header("content-type"), "application/json");
+  const auto second = connection.ReadResponse();
+  ASSERT_TRUE(second);
+  EXPECT_EQ(second->status, 200);
+  EXPECT_EQ(second->body, "export const x = 1;\n");
+}
+
 TEST_F(ServerTest, UnknownRoutesAre404WithTheEnvelope) {
   StartServer();
   for (const char* path : {"/foo", "/api/v1/nothing", "/api/", "/stream/left.mjpg",
