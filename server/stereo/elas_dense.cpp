@@ -32,7 +32,8 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
       const int triangle_index = triangle_row[u];
       if (triangle_index < 0) continue;
       if (CompandedTextureOnLinearScale(in.texture->At(u, v)) < params.match_texture) continue;
-      const bool faint = DescriptorTexture(self.At(u, v)) < kFaintTexture;
+      const bool faint = DescriptorTexture(self.At(u, v)) < kFaintTexture &&
+                         CompandedTextureOnLinearScale(in.texture->At(u, v)) >= kFaintMinTexture;
       const __m128i descriptor = LoadDescriptor(self.At(u, v));
       const __m128i companded = LoadDescriptor(in.texture->At(u, v));
       const Triangle& triangle = (*in.triangles)[triangle_index];

@@ -17,9 +17,12 @@
 
 namespace rovdepth::stereo::elas {
 
-// Pixels whose linear descriptor has less texture than this (faint gradients all truncated) add
-// the SAD of their companded descriptors to their matching cost, which keeps the faint texture.
+// Faint pixels: their linear descriptor has less texture than kFaintTexture (every gradient
+// truncated away) while their texture on the unquantised linear scale reaches kFaintMinTexture.
+// They add the SAD of their companded descriptors to the matching cost, which keeps the faint
+// texture; fainter pixels (smooth shading) are left to the plane prior.
 inline constexpr int kFaintTexture = 1;
+inline constexpr int kFaintMinTexture = 2;
 struct DenseMatchInputs {
   const DescriptorImage* self = nullptr;   // the image whose disparity map is computed
   const DescriptorImage* other = nullptr;  // matched at column u + direction * d
