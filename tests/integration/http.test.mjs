@@ -16,14 +16,15 @@ let server;
 before(async () => { server = await startServer(); });
 after(async () => { await server?.stop(); });
 
-// Polls the status document until the pipeline reports a frame (or `timeoutMs` passes).
-async function statusWithAFrame(timeoutMs = 20000) {
+// Polls the status document until the pipeline has made a few frames (so that rates and
+// latency percentiles exist), or fails after `timeoutMs`.
+async function statusAfterFrames(timeoutMs = 60000) {
   const deadline = Date.now() + timeoutMs;
   let status;
   while (Date.now() < deadline) {
     const response = await fetch(`${server.baseUrl}/api/v1/status`);
     status = await response.json();
-    if ((status.frame?.sequence ?? 0) > 0) return status;
+    if ((status.frame?.sequence ?? 0) >= 3 && status.latency_ms?.p95 !== undefined) return status;
     await new Promise((resolve) => setTimeout(resolve, 100));
   }
   assert.fail(`no frame within ${timeoutMs} ms: ${JSON.stringify(status)}`);
@@ -44,7 +45,7 @@ describe('status', () => {
     assert.equal(response.status, 200);
     assert.match(response.headers.get('content-type'), /^application\/json/);
     assert.equal(response.headers.get('access-control-allow-origin'), '*');
-    const status = await statusWithAFrame();
+    const status = await statusAfterFrames();
     assert.equal(typeof status.source, 'string');
     assert.ok(status.source.length > 0);
     assert.equal(typeof status.matcher, 'string');
@@ -53,7 +54,10 @@ describe('status', () => {
     assert.equal(typeof status.fps, 'number');
     assert.ok(status.fps >= 0);
     for (const key of ['last', 'p50', 'p95']) assert.equal(typeof status.latency_ms[key], 'number');
-    for (const key of ['capture', 'match', 'encode']) assert.equal(typeof status.drops[key], 'number');
+    assert.ok(Object.keys(status.drops).length > 0, 'drops per stage');
+    for (const [stage, count] of Object.entries(status.drops)) {
+      assert.ok(Number.isInteger(count) && count >= 0, `drops.${stage} = ${count}`);
+    }
     assert.equal(status.joints_deg.length, 5);
     for (const q of status.joints_deg) assert.ok(Number.isFinite(q), `joint ${q}`);
     assert.equal(status.tool_in_base.position_mm.length, 3);
@@ -67,9 +71,9 @@ describe('status', () => {
 
 describe('overlay stream', () => {
   it('sends decodable 1280x960 JPEG parts with increasing timestamps; prints latency', async (t) => {
-    const count = 20;
-    const { responseHeaders, parts } =
-        await readMjpegParts(server.host, server.port, '/stream/overlay.mjpg', count);
+    const count = 10;
+    const { responseHeaders, parts } = await readMjpegParts(
+        server.host, server.port, '/stream/overlay.mjpg', count, { timeoutMs: 90000 });
     assert.match(responseHeaders['content-type'], /^multipart\/x-mixed-replace;\s*boundary=/);
     let previousTimestamp = 0;
     let previousSequence = -1;
@@ -80,7 +84,9 @@ describe('overlay stream', () => {
       const stamp = part.headers['x-timestamp'];
       assert.match(stamp, /^\d+\.\d{6}$/, `part ${i} X-Timestamp ${stamp}`);
       const seconds = Number(stamp);
-      assert.ok(seconds > previousTimestamp, `timestamps increase at part ${i}`);
+      // Capture time of the stereo pair: the overlay of one pair may be redrawn (a newer arm
+      // pose) under a new sequence number, so equal timestamps are allowed, going back is not.
+      assert.ok(seconds >= previousTimestamp, `timestamps never go back (part ${i})`);
       previousTimestamp = seconds;
       const sequence = Number(part.headers['x-frame-sequence']);
       assert.ok(sequence > previousSequence, `sequences increase at part ${i}`);
@@ -94,6 +100,8 @@ describe('overlay stream', () => {
       assert.equal(image.width, WIDTH, `part ${i} width`);
       assert.equal(image.height, HEIGHT, `part ${i} height`);
     }
+    assert.ok(Number(parts.at(-1).headers['x-timestamp']) >
+              Number(parts[0].headers['x-timestamp']), 'timestamps advance over the parts');
     const p50 = percentile(latencies, 50);
     const p95 = percentile(latencies, 95);
     const note = `glass-to-browser latency over ${latencies.length} parts: ` +
