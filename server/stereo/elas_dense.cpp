@@ -31,7 +31,7 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
       out[c] = kInvalidDisparity;
       const int triangle_index = triangle_row[u];
       if (triangle_index < 0) continue;
-      if (CompandedTextureOnLinearScale(in.texture->At(u, v)) < params.match_texture) continue;
+      if (DescriptorTexture(in.texture->At(u, v)) < params.match_texture) continue;
       const bool faint = DescriptorTexture(self.At(u, v)) < kFaintTexture &&
                          CompandedTextureOnLinearScale(in.texture->At(u, v)) >= kFaintMinTexture;
       const __m128i descriptor = LoadDescriptor(self.At(u, v));

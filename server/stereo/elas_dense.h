@@ -22,12 +22,12 @@ namespace rovdepth::stereo::elas {
 // They add the SAD of their companded descriptors to the matching cost, which keeps the faint
 // texture; fainter pixels (smooth shading) are left to the plane prior.
 inline constexpr int kFaintTexture = 1;
-inline constexpr int kFaintMinTexture = 2;
+inline constexpr int kFaintMinTexture = 1;
 struct DenseMatchInputs {
   const DescriptorImage* self = nullptr;   // the image whose disparity map is computed
   const DescriptorImage* other = nullptr;  // matched at column u + direction * d
-  // Descriptors of `self` whose texture is compared with match_texture (the companded scale:
-  // faint texture still counts).
+  // Companded descriptors of `self`: their texture (DescriptorTexture, any gradient counts) is
+  // compared with match_texture, so only truly flat pixels are skipped.
   const DescriptorImage* texture = nullptr;
   // Companded descriptors of `other` (for faint pixels, see kFaintTexture).
   const DescriptorImage* other_companded = nullptr;
