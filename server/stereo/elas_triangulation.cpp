@@ -62,15 +62,16 @@ bool Triangulator::Compute(const std::vector<SupportPoint>& points, View view, i
         point_of_vertex_[vertex] = static_cast<int>(k);
       }
     }
-    subdivision_.getLeadingEdgeList(leading_edges_);
   } catch (const cv::Exception&) {
     return false;
   }
-  int max_edge = 0;
-  for (int e : leading_edges_) max_edge = std::max(max_edge, e);
-  edge_visited_.assign(static_cast<size_t>(max_edge) + 4, 0);
-  for (int leading : leading_edges_) {
-    for (int start : {leading, subdivision_.rotateEdge(leading, 2)}) {
+  // Edge e = 4 q + r of quad-edge q; r = 0 and 2 are the two directions of the primal edge, whose
+  // left faces are the triangles. Quad-edge 0 is Subdiv2D's unused sentinel.
+  const int quad_edges = subdivision_.quad_edge_count();
+  edge_visited_.assign(static_cast<size_t>(quad_edges) * 4, 0);
+  for (int q = 1; q < quad_edges; ++q) {
+    if (subdivision_.IsFree(q)) continue;
+    for (int start : {4 * q, 4 * q + 2}) {
       if (edge_visited_[start]) continue;
       const int second = subdivision_.getEdge(start, cv::Subdiv2D::NEXT_AROUND_LEFT);
       const int third = subdivision_.getEdge(second, cv::Subdiv2D::NEXT_AROUND_LEFT);

@@ -44,6 +44,14 @@ inline int ViewColumn(const SupportPoint& p, View view) {
 // Fills triangle.plane (in the coordinates of `view`) and use_prior from its corners.
 void FitTrianglePlane(const std::vector<SupportPoint>& points, View view, Triangle& triangle);
 
+// cv::Subdiv2D with access to its quad-edge table: getLeadingEdgeList and getTriangleList
+// allocate a mask on every call, enumerating the edges here does not.
+class ReusableSubdivision : public cv::Subdiv2D {
+ public:
+  int quad_edge_count() const { return static_cast<int>(qedges.size()); }
+  bool IsFree(int quad_edge) const { return qedges[quad_edge].isfree(); }
+};
+
 class Triangulator {
  public:
   // Delaunay triangulation (OpenCV Subdiv2D, reused across frames: after the first frame of a
@@ -54,9 +62,8 @@ class Triangulator {
                int disp_max, std::vector<Triangle>& triangles);
 
  private:
-  cv::Subdiv2D subdivision_;
+  ReusableSubdivision subdivision_;
   std::vector<int> point_of_vertex_;
-  std::vector<int> leading_edges_;
   std::vector<uint8_t> edge_visited_;
 };
 

@@ -14,3 +14,11 @@ if(TARGET rovdepth-match)
     ROVDEPTH_MATCH_TOOL="$<TARGET_FILE:rovdepth-match>")
   add_dependencies(stereo_match_tool rovdepth-match)
 endif()
+
+# --- ELAS matcher (elas) ---
+rovdepth_test(stereo elas_descriptor SOURCES elas_descriptor_test.cpp DEPS rovdepth_stereo)
+rovdepth_test(stereo elas_support SOURCES elas_support_test.cpp DEPS rovdepth_stereo)
+rovdepth_test(stereo elas_triangulation SOURCES elas_triangulation_test.cpp DEPS rovdepth_stereo)
+rovdepth_test(stereo elas_prior SOURCES elas_prior_test.cpp DEPS rovdepth_stereo)
+rovdepth_test(stereo elas_postprocess SOURCES elas_postprocess_test.cpp DEPS rovdepth_stereo)
+rovdepth_test(stereo elas_matcher SOURCES elas_matcher_test.cpp DEPS rovdepth_stereo)

@@ -1,0 +1,140 @@
+// ELAS support points: the lattice search on a pair with a known shift, and the lattice filters.
+
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include "stereo/elas_support.h"
+
+namespace rovdepth::stereo::elas {
+namespace {
+
+// Smoothed random texture; the right image is the left one shifted by `shift` px: a left pixel u
+// is seen at u - shift in the right image.
+void ShiftedPair(int width, int height, int shift, cv::Mat& left, cv::Mat& right) {
+  cv::Mat noise(height, width + shift, CV_8UC1);
+  cv::RNG random(7);
+  random.fill(noise, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(noise, noise, cv::Size(3, 3), 0.8);
+  left = noise(cv::Rect(0, 0, width, height)).clone();
+  right = cv::Mat(height, width, CV_8UC1);
+  for (int v = 0; v < height; ++v) {
+    for (int u = 0; u < width; ++u) right.at<uint8_t>(v, u) = noise.at<uint8_t>(v, u + shift);
+  }
+  // right(u) = noise(u + shift) = left(u + shift): left u appears at right u - shift.
+}
+
+struct Described {
+  DescriptorImage left, right;
+  DescriptorImage left_linear;
+};
+
+void Describe(const cv::Mat& left, const cv::Mat& right, Described& out) {
+  out.left.Compute(left.data, left.cols, left.rows, static_cast<int>(left.step[0]),
+                   ResponseScale::kCompanded);
+  out.right.Compute(right.data, right.cols, right.rows, static_cast<int>(right.step[0]),
+                    ResponseScale::kCompanded);
+  out.left_linear.Compute(left.data, left.cols, left.rows, static_cast<int>(left.step[0]),
+                          ResponseScale::kLinear);
+}
+
+TEST(ElasSupport, KnownShiftIsFound) {
+  cv::Mat left, right;
+  ShiftedPair(160, 100, 13, left, right);
+  Described described;
+  Describe(left, right, described);
+  ElasParams params = ElasParams::Robotics();
+  params.disp_max = 40;
+  ThreadPool pool(2);
+  SupportSearch search;
+  std::vector<SupportPoint> points;
+  search.Compute(described.left, described.right, described.left_linear, params, pool, points);
+  ASSERT_GT(points.size(), 20u);
+  for (const SupportPoint& p : points) {
+    EXPECT_EQ(p.d, 13) << "at " << p.u << "," << p.v;
+    EXPECT_GE(p.u - p.d, kSupportMargin);
+  }
+  // The single-point search agrees in both directions.
+  std::vector<int> costs(params.disp_max + 1);
+  EXPECT_EQ(
+      SearchSupportDisparity(described.left, described.right, 80, 50, -1, params, costs.data()),
+      13);
+  EXPECT_EQ(SearchSupportDisparity(described.right, described.left, 80 - 13, 50, +1, params,
+                                   costs.data()),
+            13);
+}
+
+TEST(ElasSupport, FlatImagesGiveNoSupport) {
+  cv::Mat flat(60, 80, CV_8UC1, cv::Scalar(90));
+  Described described;
+  Describe(flat, flat, described);
+  ElasParams params = ElasParams::Robotics();
+  params.disp_max = 20;
+  ThreadPool pool(1);
+  SupportSearch search;
+  std::vector<SupportPoint> points;
+  search.Compute(described.left, described.right, described.left_linear, params, pool, points);
+  EXPECT_TRUE(points.empty());
+}
+
+TEST(ElasSupport, InconsistentPointsAreRemoved) {
+  ElasParams params;
+  params.incon_window_size = 1;
+  params.incon_threshold = 2;
+  params.incon_min_support = 2;
+  // 4 x 3 lattice: a plateau at 10 with one outlier (40) and one lonely point.
+  std::vector<int16_t> lattice = {10, 10, 10, -1,  //
+                                  10, 40, 11, -1,  //
+                                  10, 10, -1, 25};
+  std::vector<int16_t> scratch;
+  RemoveInconsistentSupport(lattice, 4, 3, params, scratch);
+  const std::vector<int16_t> expected = {10, 10, 10, -1,  //
+                                         10, -1, 11, -1,  //
+                                         10, 10, -1, -1};
+  EXPECT_EQ(lattice, expected);
+}
+
+TEST(ElasSupport, RedundantPointsAreRemoved) {
+  // One column of equal disparities: in scan order a point is dropped while it still sees kept
+  // points within kRedundantReach cells on both sides, so every (reach+1)-th point survives.
+  const int rows = 14;
+  std::vector<int16_t> column(rows, 30);
+  RemoveRedundantSupport(column, 1, rows);
+  std::vector<int16_t> expected(rows, -1);
+  expected[0] = 30;
+  for (int j = kRedundantReach + 1; j < rows; j += kRedundantReach + 1) expected[j] = 30;
+  expected[rows - 1] = 30;  // the last point has nothing below it
+  EXPECT_EQ(column, expected);
+  // A point between different disparities is kept.
+  std::vector<int16_t> row = {10, 20, 30};
+  RemoveRedundantSupport(row, 3, 1);
+  EXPECT_EQ(row, (std::vector<int16_t>{10, 20, 30}));
+  // Within the tolerance of 1 px on both sides: redundant.
+  row = {10, 11, 12};
+  RemoveRedundantSupport(row, 3, 1);
+  EXPECT_EQ(row, (std::vector<int16_t>{10, -1, 12}));
+}
+
+TEST(ElasSupport, CornersTakeTheNearestDisparity) {
+  std::vector<SupportPoint> points = {{10, 10, 5}, {90, 10, 7}, {10, 50, 9}, {90, 50, 11}};
+  AddCornerSupport(100, 60, points);
+  ASSERT_EQ(points.size(), 8u);
+  EXPECT_EQ(points[4].u, 0);
+  EXPECT_EQ(points[4].v, 0);
+  EXPECT_EQ(points[4].d, 5);
+  EXPECT_EQ(points[5].u, 99);
+  EXPECT_EQ(points[5].d, 7);
+  EXPECT_EQ(points[6].v, 59);
+  EXPECT_EQ(points[6].d, 9);
+  EXPECT_EQ(points[7].d, 11);
+  std::vector<SupportPoint> none;
+  AddCornerSupport(100, 60, none);
+  EXPECT_TRUE(none.empty());
+}
+
+}  // namespace
+}  // namespace rovdepth::stereo::elas
