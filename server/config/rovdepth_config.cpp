@@ -32,12 +32,13 @@ using nlohmann::json;
 namespace fs = std::filesystem;
 
 constexpr double kRadPerDeg = std::numbers::pi / 180;
-// Degrees written back are rounded to this, so that 90 deg -> rad -> deg prints as 90.
-constexpr double kDegreeQuantum = 1e-9;
+// Degrees written back are rounded to 1e-9 deg, so that 90 deg -> rad -> deg prints as 90
+// (dividing by the exactly representable 1e9 gives the nearest double to the rounded value).
+constexpr double kDegreeSteps = 1e9;
 
 double Radians(double degrees) { return degrees * kRadPerDeg; }
 double Degrees(double radians) {
-  return std::round(radians / kRadPerDeg / kDegreeQuantum) * kDegreeQuantum;
+  return std::round(radians / kRadPerDeg * kDegreeSteps) / kDegreeSteps;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -258,7 +259,7 @@ struct Refusal {
   std::string message;
 };
 
-std::string Quoted(const fs::path& path) { return path.string(); }
+std::string PathText(const fs::path& path) { return path.string(); }
 
 std::optional<std::string> ReadText(const fs::path& file, std::string& text) {
   std::ifstream in(file, std::ios::binary);
@@ -316,11 +317,11 @@ json ParseJson(const std::string& text, const fs::path& file) {
     if (const size_t end_of_id = message.find("] "); end_of_id != std::string::npos) {
       message = message.substr(end_of_id + 2);
     }
-    throw Refusal{Quoted(file) + ": malformed JSON (byte " + std::to_string(error.byte) +
+    throw Refusal{PathText(file) + ": malformed JSON (byte " + std::to_string(error.byte) +
                   "): " + message};
   }
   if (duplicate_path) {
-    throw Refusal{Quoted(file) + ": " + *duplicate_path +
+    throw Refusal{PathText(file) + ": " + *duplicate_path +
                   " is given twice: expected each key once per object"};
   }
   return document;
@@ -328,7 +329,7 @@ json ParseJson(const std::string& text, const fs::path& file) {
 
 json ReadJsonFile(const fs::path& file) {
   std::string text;
-  if (auto why = ReadText(file, text)) throw Refusal{Quoted(file) + ": cannot read: " + *why};
+  if (auto why = ReadText(file, text)) throw Refusal{PathText(file) + ": cannot read: " + *why};
   return ParseJson(text, file);
 }
 
@@ -518,7 +519,7 @@ Enum EnumFromName(const std::string& name, const std::array<Enum, N>& values) {
 }
 
 RovdepthConfig Bind(const json& document, const fs::path& file) {
-  const std::string where = Quoted(file);
+  const std::string where = PathText(file);
   Validate(document, kConfigFileSchema, where);
 
   RovdepthConfig config;
@@ -530,11 +531,11 @@ RovdepthConfig Bind(const json& document, const fs::path& file) {
     config.arm_reference = arm_entry.get<std::string>();
     const fs::path reference(config.arm_reference);
     const fs::path arm_file = reference.is_absolute() ? reference : file.parent_path() / reference;
-    const std::string arm_where = Quoted(arm_file) + " (the arm of " + where + ")";
+    const std::string arm_where = PathText(arm_file) + " (the arm of " + where + ")";
     std::string text;
     if (auto why = ReadText(arm_file, text)) {
       throw Refusal{where + ": /arm = " + arm_entry.dump() + ": cannot read the arm file " +
-                    Quoted(arm_file) + ": " + *why};
+                    PathText(arm_file) + ": " + *why};
     }
     json arm_document;
     try {
@@ -546,7 +547,7 @@ RovdepthConfig Bind(const json& document, const fs::path& file) {
     config.arm = ReadArm(arm_document, "", arm_where, config.notes);
     config.arm.file = arm_file;
     CollectStatuses(arm_document, "/arm", config.statuses);
-    config.notes.push_back("arm \"" + config.arm.name + "\" from " + Quoted(arm_file));
+    config.notes.push_back("arm \"" + config.arm.name + "\" from " + PathText(arm_file));
   } else {
     config.arm = ReadArm(arm_entry, "/arm", where, config.notes);
   }

@@ -262,6 +262,7 @@ TEST_F(ConfigFiles, ValuesAreBoundToTheirFields) {
   config_["staleness"]["stereo_limit_ms"] = 750;
   config_["server"] = {{"bind", "127.0.0.1"}, {"port", 0}};
   config_["rig"]["right"]["k3"] = -0.02;
+  config_["joints"]["approach_q_deg"] = {-10, 45, 30, 160, 70};
   const LoadResult result = Load();
   ASSERT_TRUE(result.ok()) << result.error;
   const RovdepthConfig& config = *result.config;
@@ -276,6 +277,9 @@ TEST_F(ConfigFiles, ValuesAreBoundToTheirFields) {
   EXPECT_EQ(config.server.bind, "127.0.0.1");
   EXPECT_EQ(config.server.port, 0);
   EXPECT_EQ(config.rig.right.k3, -0.02);
+  EXPECT_DOUBLE_EQ(config.simulated_arm.approach_q_rad[1], 45 * kPi / 180);  // degrees in files
+  EXPECT_DOUBLE_EQ(config.simulated_arm.approach_q_rad[3], 160 * kPi / 180);
+  EXPECT_EQ(ToJson(config)["joints"]["approach_q_deg"], json({-10, 45, 30, 160, 70}));
 }
 
 TEST_F(ConfigFiles, InlineArmLoadsWithoutAnArmFile) {
@@ -416,6 +420,13 @@ TEST_F(ConfigFiles, RefusesWhatTheOptionsChecksRefuse) {
   config_["matcher"]["elas"]["disp_min"] = 300;
   config_["matcher"]["elas"]["disp_max"] = 200;
   EXPECT_TRUE(Contains(Refusal(), "dive.json: /matcher/elas: elas.disp_min = 300"));
+}
+
+TEST_F(ConfigFiles, RefusesASimulatedDiveOutsideTheArmsJointLimits) {
+  config_["joints"]["approach_q_deg"][2] = 45;  // q3 limit 0 .. 45 deg, no margin left
+  const std::string error = Refusal();
+  EXPECT_TRUE(Contains(error, "dive.json: /joints: "));
+  EXPECT_TRUE(Contains(error, "q3"));
 }
 
 TEST_F(ConfigFiles, RefusesAPrincipalPointOutsideTheImage) {
