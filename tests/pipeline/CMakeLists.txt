@@ -1,1 +1,2 @@
 rovdepth_test(pipeline latest_slot_test SOURCES latest_slot_test.cpp DEPS rovdepth_pipeline)
+rovdepth_test(pipeline pipeline_test SOURCES pipeline_test.cpp DEPS rovdepth_pipeline)
