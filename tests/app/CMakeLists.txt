@@ -1,0 +1,27 @@
+# The evaluation of the paper's section 6.1 (app/evaluation.h) and its tool rovdepth-evaluate.
+
+# Options, formulas, table, CSV and plot on hand-made reports: fast, a unit test.
+rovdepth_test(app evaluation_test SOURCES evaluation_test.cpp DEPS rovdepth_app opencv_imgcodecs)
+
+# End-to-end accuracy on the synthetic dive, SGBM and ELAS. It renders and ray casts 1.2 Mpx and
+# matches four frames: about half a minute in a release build, too slow for the sanitizer (Debug)
+# build, so it is one plain CTest test labelled "accuracy" (all its cases in one process, which
+# shares the rendered dive between the matchers) instead of discovered "unit" cases.
+add_executable(app_evaluation_accuracy evaluation_accuracy_test.cpp)
+target_link_libraries(app_evaluation_accuracy PRIVATE rovdepth_app GTest::gtest GTest::gtest_main)
+add_test(NAME app/evaluation_accuracy COMMAND app_evaluation_accuracy)
+set_tests_properties(app/evaluation_accuracy PROPERTIES LABELS accuracy TIMEOUT 900
+  ENVIRONMENT "ROVDEPTH_SOURCE_DIR=${ROVDEPTH_SOURCE_ROOT}")
+
+if(TARGET rovdepth-evaluate)
+  # The tool's command line: --help, and bad arguments exit 2 before anything is rendered.
+  rovdepth_test(app evaluate_cli_test SOURCES evaluate_cli_test.cpp DEPS rovdepth_app)
+  target_compile_definitions(app_evaluate_cli_test PRIVATE
+    ROVDEPTH_EVALUATE_TOOL="$<TARGET_FILE:rovdepth-evaluate>")
+  add_dependencies(app_evaluate_cli_test rovdepth-evaluate)
+  # One real run: exits 0 and writes the CSV (a line per bin) and the PNG.
+  add_test(NAME app/evaluate_tool_one_frame
+    COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:rovdepth-evaluate>
+      -DOUT=${CMAKE_CURRENT_BINARY_DIR}/evaluate-one-frame -P ${CMAKE_CURRENT_SOURCE_DIR}/run_evaluate_tool.cmake)
+  set_tests_properties(app/evaluate_tool_one_frame PROPERTIES LABELS accuracy TIMEOUT 600)
+endif()
