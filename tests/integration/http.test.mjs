@@ -6,6 +6,10 @@ import assert from 'node:assert/strict';
 import jpeg from 'jpeg-js';
 import { PNG } from 'pngjs';
 
+import Ajv2020 from 'ajv/dist/2020.js';
+import { readFileSync } from 'node:fs';
+import { fileURLToPath } from 'node:url';
+
 import { startServer } from './server.mjs';
 import { percentile, rawGet, readMjpegParts, unixNowMs } from './http_client.mjs';
 
@@ -66,6 +70,16 @@ describe('status', () => {
     assert.ok(status.nearest_surface_mm === null || typeof status.nearest_surface_mm === 'number');
     assert.equal(typeof status.fresh.stereo, 'boolean');
     assert.equal(typeof status.fresh.arm, 'boolean');
+  });
+});
+
+describe('status document', () => {
+  it('validates against shared/status.schema.json (what the page and scripts rely on)', async () => {
+    const schemaPath = fileURLToPath(new URL('../../shared/status.schema.json', import.meta.url));
+    const validate = new Ajv2020({ strict: true, allErrors: true })
+                         .compile(JSON.parse(readFileSync(schemaPath, 'utf8')));
+    const status = await statusAfterFrames();
+    assert.ok(validate(status), JSON.stringify(validate.errors, null, 1));
   });
 });
 
