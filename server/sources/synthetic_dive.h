@@ -1,0 +1,109 @@
+#pragma once
+// The built-in synthetic dive: what the rig's cameras would see of an amphora on the seabed,
+// underwater, with exact ground truth. rovdepth's default source, so the product can be seen
+// without a vehicle.
+//
+// The scene (sources/dive_scene.h) is ray cast ONCE at construction through the rig's own
+// calibration (pinhole + Brown–Conrady distortion, right camera at right_from_left), into clean
+// 8-bit BGR images and ground-truth depth. Grab() then paces at options.fps and returns the clean
+// pair plus fresh Gaussian sensor noise and drifting marine snow.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "camera/stereo_rig.h"
+#include "sources/dive_scene.h"
+#include "sources/dive_workspace.h"
+#include "sources/stereo_source.h"
+#include "sources/synthetic_dive_options.h"
+
+namespace rovdepth::sources {
+
+class SyntheticDive final : public StereoSource {
+ public:
+  // Called on the constructing thread with the fraction of rows rendered (0..1), about every
+  // 50 ms and once with 1 at the end.
+  using RenderProgress = std::function<void(double fraction_done)>;
+
+  // Renders the scene (blocking: about a second on 2 cores at the defaults). Preconditions:
+  // options.Check() and workspace.Check() passed; the rig has a positive image size and
+  // focal lengths.
+  SyntheticDive(const camera::StereoRig& rig, const SyntheticDiveOptions& options,
+                const DiveWorkspace& workspace, const RenderProgress& progress = {});
+
+  std::string name() const override { return "synthetic dive"; }
+  const camera::StereoRig& rig() const override { return rig_; }
+  // Waits for the next frame time (1/fps after the previous frame; the first frame is
+  // immediate; a late caller is not given a burst of frames to catch up), then fills `frame`
+  // with the clean pair + fresh noise (+ marine snow): CV_8UC3 BGR, the rig's size. Returns false
+  // without a frame when the next frame time is after `deadline` (having waited until then).
+  // Call from one thread at a time.
+  bool Grab(StereoFrame& frame, SteadyTime deadline) override;
+
+  // The rendered images without noise or marine snow (CV_8UC3, BGR).
+  const cv::Mat& CleanLeft() const { return clean_left_; }
+  const cv::Mat& CleanRight() const { return clean_right_; }
+  // Ground truth per raw (distorted) pixel, CV_32FC1: the z coordinate [mm] of the surface seen
+  // through the pixel centre, in the left camera frame {C} (GroundTruthDepthLeft) or in the
+  // right camera's own frame (GroundTruthDepthRight); 0 where the ray hits nothing within
+  // options.max_range_mm or the pixel lies beyond the lens model's image circle.
+  const cv::Mat& GroundTruthDepthLeft() const { return depth_left_; }
+  const cv::Mat& GroundTruthDepthRight() const { return depth_right_; }
+
+  // Distance [mm] along a ray (origin and unit direction in {C}) to the first scene surface, the
+  // same geometry the images show; +inf when nothing is hit within options.max_range_mm, 0 when
+  // the origin is inside an object. Thread-safe.
+  double RayDistance(const Eigen::Vector3d& origin_in_camera,
+                     const Eigen::Vector3d& unit_direction_in_camera) const;
+
+  // Where the marine snow specks drawn into `frame` (as returned by Grab()) are, in {C} [mm];
+  // empty when marine snow is off. For tests and evaluation: allocates.
+  std::vector<Eigen::Vector3d> MarineSnowPositions(const StereoFrame& frame) const;
+
+  const DiveScene& scene() const { return scene_; }
+  const SyntheticDiveOptions& options() const { return options_; }
+  double render_seconds() const { return render_seconds_; }
+
+ private:
+  struct Speck {  // one particle of marine snow
+    Eigen::Vector3d start_in_camera_mm, velocity_mm_per_s;
+    double radius_mm = 0, brightness = 0;
+  };
+  struct ViewGeometry;
+
+  void RenderRows(const ViewGeometry& view, int first_row, int end_row, cv::Mat& image,
+                  cv::Mat& depth) const;
+  void AddNoise(const cv::Mat& clean, cv::Mat& out);
+  void DrawMarineSnow(double time_s, cv::Mat& left, cv::Mat& right) const;
+  static Eigen::Vector3d SpeckPosition(const Speck& speck, double time_s);
+  double SnowTime(const StereoFrame& frame) const;
+
+  camera::StereoRig rig_;
+  SyntheticDiveOptions options_;
+  DiveScene scene_;
+  cv::Mat clean_left_, clean_right_;
+  cv::Mat depth_left_, depth_right_;
+  // Image-circle radii of the lens models (normalised undistorted coordinates).
+  double left_monotone_radius_ = 0, right_monotone_radius_ = 0;
+  double render_seconds_ = 0;
+
+  // Sensor noise: a table of quantised N(0, sigma) values much longer than a frame, read from a
+  // random offset per image and frame (fresh noise at the cost of one pass over the image).
+  std::vector<int8_t> noise_table_;
+  size_t image_bytes_ = 0;
+  std::mt19937_64 random_;
+  std::vector<Speck> specks_;
+
+  SteadyTime start_time_;
+  SteadyTime next_frame_time_;
+  bool first_frame_ = true;
+  uint64_t sequence_ = 0;
+};
+
+}  // namespace rovdepth::sources

@@ -1,0 +1,11 @@
+rovdepth_test(sources synthetic_dive_test
+  SOURCES synthetic_dive_test.cpp
+  DEPS rovdepth_sources nlohmann_json::nlohmann_json GTest::gmock opencv_calib3d opencv_imgproc)
+rovdepth_test(sources simulated_arm_test
+  SOURCES simulated_arm_test.cpp
+  DEPS rovdepth_sources nlohmann_json::nlohmann_json GTest::gmock opencv_calib3d opencv_imgproc)
+# Not a test: writes PNGs of the shipped dive for people to look at.
+add_executable(sources_dive_preview dive_preview.cpp)
+target_link_libraries(sources_dive_preview PRIVATE rovdepth_sources nlohmann_json::nlohmann_json
+  opencv_imgcodecs opencv_imgproc)
+target_include_directories(sources_dive_preview PRIVATE ${ROVDEPTH_SOURCE_ROOT}/tests)
