@@ -9,16 +9,108 @@
 
 namespace rovdepth::stereo::elas {
 
+namespace {
+// Energies are packed with their candidate index into one unsigned key, (energy + kEnergyBias) <<
+// kIndexBits | index, so that one unsigned minimum finds the lowest energy and, among equals, the
+// first index. Energies stay within [-kEnergyBias, 2 * 16 * 255] (priors are clamped).
+constexpr int kIndexBits = 11;
+constexpr int kEnergyBias = kMaxPriorBonus;
+static_assert(kMaxDisparityRange <= (1 << kIndexBits));
+static_assert((2 * 16 * 255 + kEnergyBias) < (1 << (32 - kIndexBits)));
+
+inline uint32_t Key(int energy, int index) {
+  return (static_cast<uint32_t>(energy + kEnergyBias) << kIndexBits) | static_cast<uint32_t>(index);
+}
+inline Minimum FromKey(uint32_t key) {
+  return {static_cast<int>(key >> kIndexBits) - kEnergyBias,
+          static_cast<int>(key & ((1u << kIndexBits) - 1))};
+}
+}  // namespace
+
+Minimum ArgminSse2(const SadSource& a, const SadSource* b, ptrdiff_t stride,
+                   const int32_t* disparities, const int32_t* bonus, int count) {
+  uint32_t best = UINT32_MAX;
+  for (int i = 0; i < count; ++i) {
+    const ptrdiff_t offset = stride * disparities[i];
+    int energy = DescriptorSad(a.descriptor, a.base + offset);
+    if (b != nullptr) energy += DescriptorSad(b->descriptor, b->base + offset);
+    if (bonus != nullptr) energy += bonus[i];
+    best = std::min(best, Key(energy, i));
+  }
+  return count > 0 ? FromKey(best) : Minimum{};
+}
+
+namespace {
+// SADs of 8 candidates, two descriptors per 256-bit psadbw; the two horizontal adds leave them in
+// the order 0 2 4 6 1 3 5 7, undone by one permute.
+__attribute__((target("avx2"))) inline __m256i EightSads(__m256i twice, const uint8_t* base,
+                                                         const ptrdiff_t* offsets) {
+  __m256i sums[4];
+  for (int k = 0; k < 4; ++k) {
+    const __m128i first = LoadDescriptor(base + offsets[2 * k]);
+    const __m128i second = LoadDescriptor(base + offsets[2 * k + 1]);
+    sums[k] =
+        _mm256_sad_epu8(twice, _mm256_inserti128_si256(_mm256_castsi128_si256(first), second, 1));
+  }
+  const __m256i reduced =
+      _mm256_hadd_epi32(_mm256_hadd_epi32(sums[0], sums[1]), _mm256_hadd_epi32(sums[2], sums[3]));
+  return _mm256_permutevar8x32_epi32(reduced, _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7));
+}
+}  // namespace
+
+__attribute__((target("avx2"))) Minimum ArgminAvx2(const SadSource& a, const SadSource* b,
+                                                   ptrdiff_t stride, const int32_t* disparities,
+                                                   const int32_t* bonus, int count) {
+  const __m256i a_twice = _mm256_broadcastsi128_si256(a.descriptor);
+  const __m256i b_twice = _mm256_broadcastsi128_si256(b != nullptr ? b->descriptor : a.descriptor);
+  const __m256i bias = _mm256_set1_epi32(kEnergyBias);
+  __m256i index = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  __m256i best = _mm256_set1_epi32(-1);  // UINT32_MAX
+  int i = 0;
+  for (; i + 8 <= count; i += 8) {
+    ptrdiff_t offsets[8];
+    for (int k = 0; k < 8; ++k) offsets[k] = stride * disparities[i + k];
+    __m256i energy = EightSads(a_twice, a.base, offsets);
+    if (b != nullptr) energy = _mm256_add_epi32(energy, EightSads(b_twice, b->base, offsets));
+    if (bonus != nullptr) {
+      energy =
+          _mm256_add_epi32(energy, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(bonus + i)));
+    }
+    const __m256i key =
+        _mm256_or_si256(_mm256_slli_epi32(_mm256_add_epi32(energy, bias), kIndexBits), index);
+    best = _mm256_min_epu32(best, key);
+    index = _mm256_add_epi32(index, _mm256_set1_epi32(8));
+  }
+  __m128i folded = _mm_min_epu32(_mm256_castsi256_si128(best), _mm256_extracti128_si256(best, 1));
+  folded = _mm_min_epu32(folded, _mm_shuffle_epi32(folded, _MM_SHUFFLE(1, 0, 3, 2)));
+  folded = _mm_min_epu32(folded, _mm_shuffle_epi32(folded, _MM_SHUFFLE(2, 3, 0, 1)));
+  uint32_t key = static_cast<uint32_t>(_mm_cvtsi128_si32(folded));
+  for (; i < count; ++i) {
+    const ptrdiff_t offset = stride * disparities[i];
+    int energy = DescriptorSad(a.descriptor, a.base + offset);
+    if (b != nullptr) energy += DescriptorSad(b->descriptor, b->base + offset);
+    if (bonus != nullptr) energy += bonus[i];
+    key = std::min(key, Key(energy, i));
+  }
+  return count > 0 ? FromKey(key) : Minimum{};
+}
+
+ArgminFunction BestArgmin() { return __builtin_cpu_supports("avx2") ? ArgminAvx2 : ArgminSse2; }
+
 void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::Mat& disparity) {
   const DescriptorImage& self = *in.self;
   const DescriptorImage& other = *in.other;
   const ElasParams& params = *in.params;
   const PriorTable& prior = *in.prior;
   const CandidateGrid& grid = *in.grid;
+  const ArgminFunction argmin = in.argmin != nullptr ? in.argmin : ArgminSse2;
   const int width = self.width();
   const int radius = prior.radius();
-  const int direction = in.direction;
+  const ptrdiff_t stride = static_cast<ptrdiff_t>(in.direction) * kDescriptorBytes;
   const int step = in.step;
+  // The plane candidates mu - radius .. mu + radius and their priors.
+  int32_t plane_disparities[2 * kMaxPriorRadius + 1];
+  int32_t plane_bonus[2 * kMaxPriorRadius + 1];
 
   for (int r = row_begin; r < row_end; ++r) {
     const int v = r * step;
@@ -31,59 +123,67 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
       out[c] = kInvalidDisparity;
       const int triangle_index = triangle_row[u];
       if (triangle_index < 0) continue;
-      if (DescriptorTexture(in.texture->At(u, v)) < params.match_texture) continue;
-      const bool faint = DescriptorTexture(self.At(u, v)) < kFaintTexture &&
-                         CompandedTextureOnLinearScale(in.texture->At(u, v)) >= kFaintMinTexture;
+      const uint8_t* companded_bytes = in.texture->At(u, v);
+      if (DescriptorTexture(companded_bytes) < params.match_texture) continue;
       const __m128i descriptor = LoadDescriptor(self.At(u, v));
-      const __m128i companded = LoadDescriptor(in.texture->At(u, v));
+      const __m128i companded = LoadDescriptor(companded_bytes);
+      const bool faint = DescriptorTexture(descriptor) < kFaintTexture &&
+                         CompandedTextureOnLinearScale(companded_bytes) >= kFaintMinTexture;
       const Triangle& triangle = (*in.triangles)[triangle_index];
       // Largest disparity whose match column stays inside the other image.
-      const int d_max = std::min(params.disp_max, direction < 0 ? u : width - 1 - u);
+      const int d_max = std::min(params.disp_max, in.direction < 0 ? u : width - 1 - u);
       const int d_min = params.disp_min;
       if (d_max < d_min) continue;
-      auto sad = [&](int d) {
-        const ptrdiff_t offset = static_cast<ptrdiff_t>(u + direction * d) * kDescriptorBytes;
-        const int linear = DescriptorSad(descriptor, other_linear_row + offset);
-        return faint ? linear + DescriptorSad(companded, other_companded_row + offset) : linear;
-      };
 
-      int best_cost = INT_MAX;
-      int best_d = -1;
+      const uint8_t* linear_base = other_linear_row + static_cast<ptrdiff_t>(u) * kDescriptorBytes;
+      const uint8_t* companded_base =
+          other_companded_row + static_cast<ptrdiff_t>(u) * kDescriptorBytes;
+      const SadSource linear_source{descriptor, linear_base};
+      const SadSource companded_source{companded, companded_base};
+      const SadSource* faint_source = faint ? &companded_source : nullptr;
+
+      // Grid candidates (ascending: cut at d_max) with SAD alone, then the plane candidates with
+      // their prior; a grid candidate that is also a plane candidate gets its lower plane energy
+      // there, so the winner is the same as with one merged list.
       const int cell = grid.CellOf(u, v);
-      for (const int16_t* candidate = grid.begin(cell); candidate != grid.end(cell); ++candidate) {
-        const int d = *candidate;
-        if (d > d_max) break;
-        const int cost = sad(d);
-        if (cost < best_cost) {
-          best_cost = cost;
-          best_d = d;
-        }
-      }
-      int mu = 0;
+      const int32_t* grid_begin = grid.begin(cell);
+      int grid_count = static_cast<int>(grid.end(cell) - grid_begin);
+      while (grid_count > 0 && grid_begin[grid_count - 1] > d_max) --grid_count;
+      Minimum best = argmin(linear_source, faint_source, stride, grid_begin, nullptr, grid_count);
+      int best_d = best.index >= 0 ? grid_begin[best.index] : -1;
+
+      int mu = 0, lo = 1, hi = 0;
       if (triangle.use_prior) {
         const double predicted = std::clamp(triangle.plane.At(u, v), -1e6, 1e6);
-        mu = static_cast<int>(std::lround(predicted));
-        const int lo = std::max(d_min, mu - radius);
-        const int hi = std::min(d_max, mu + radius);
-        for (int d = lo; d <= hi; ++d) {
-          const int cost = sad(d) + prior[std::abs(d - mu)];
-          if (cost < best_cost) {
-            best_cost = cost;
-            best_d = d;
+        mu = static_cast<int>(std::floor(predicted + 0.5));
+        lo = std::max(d_min, mu - radius);
+        hi = std::min(d_max, mu + radius);
+        const int plane_count = hi - lo + 1;
+        if (plane_count > 0) {
+          for (int i = 0; i < plane_count; ++i) {
+            plane_disparities[i] = lo + i;
+            plane_bonus[i] = prior[std::abs(lo + i - mu)];
+          }
+          const Minimum plane_best = argmin(linear_source, faint_source, stride, plane_disparities,
+                                            plane_bonus, plane_count);
+          if (best.index < 0 || plane_best.energy < best.energy) {
+            best = plane_best;
+            best_d = plane_disparities[plane_best.index];
           }
         }
       }
       if (best_d < 0) continue;
+      const int best_energy = best.energy;
       float result = static_cast<float>(best_d);
       if (params.subpixel && best_d - 1 >= d_min && best_d + 1 <= d_max) {
         auto energy = [&](int d) {
-          const int delta = std::abs(d - mu);
-          return sad(d) + (triangle.use_prior && delta <= radius ? prior[delta] : 0);
+          int cost = DescriptorSad(descriptor, linear_base + stride * d);
+          if (faint) cost += DescriptorSad(companded, companded_base + stride * d);
+          return cost + (d >= lo && d <= hi ? prior[std::abs(d - mu)] : 0);
         };
         const int below = energy(best_d - 1);
-        const int centre = energy(best_d);
         const int above = energy(best_d + 1);
-        const int curvature = below - 2 * centre + above;
+        const int curvature = below - 2 * best_energy + above;
         if (curvature > 0) {
           const float offset = 0.5f * static_cast<float>(below - above) / curvature;
           result += std::clamp(offset, -0.5f, 0.5f);

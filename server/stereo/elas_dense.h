@@ -23,6 +23,26 @@ namespace rovdepth::stereo::elas {
 // texture; fainter pixels (smooth shading) are left to the plane prior.
 inline constexpr int kFaintTexture = 1;
 inline constexpr int kFaintMinTexture = 1;
+// The first minimum over i < count of the energy SAD(a, a_base + stride * disparities[i]) (+ SAD(b,
+// b_base + ...) when b_base is not null) + bonus[i] (0 when bonus is null). Both kernels return the
+// same index: ties go to the smaller i.
+struct Minimum {
+  int energy = 0;
+  int index = -1;
+};
+struct SadSource {
+  __m128i descriptor;
+  const uint8_t* base;  // the other image's descriptor row at this pixel's column
+};
+using ArgminFunction = Minimum (*)(const SadSource& a, const SadSource* b, ptrdiff_t stride,
+                                   const int32_t* disparities, const int32_t* bonus, int count);
+Minimum ArgminSse2(const SadSource& a, const SadSource* b, ptrdiff_t stride,
+                   const int32_t* disparities, const int32_t* bonus, int count);
+Minimum ArgminAvx2(const SadSource& a, const SadSource* b, ptrdiff_t stride,
+                   const int32_t* disparities, const int32_t* bonus, int count);  // needs AVX2
+// The AVX2 kernel where the CPU has it (checked at run time), else SSE2.
+ArgminFunction BestArgmin();
+
 struct DenseMatchInputs {
   const DescriptorImage* self = nullptr;   // the image whose disparity map is computed
   const DescriptorImage* other = nullptr;  // matched at column u + direction * d
@@ -37,7 +57,8 @@ struct DenseMatchInputs {
   const CandidateGrid* grid = nullptr;
   const PriorTable* prior = nullptr;
   const ElasParams* params = nullptr;
-  int step = 1;  // 2: every second row and column (subsampling)
+  int step = 1;                     // 2: every second row and column (subsampling)
+  ArgminFunction argmin = nullptr;  // nullptr: SSE2
 };
 
 // Output rows row_begin .. row_end-1 of `disparity` (CV_32FC1, (width / step) x (height / step));

@@ -34,8 +34,16 @@ const ResponseTable kCompandedTable(ResponseScale::kCompanded);
 // 3x3 Sobel of the interior; the 1-pixel border is 128 (no response) so no read leaves the image.
 void ComputeSobel(const uint8_t* grey, int width, int height, int stride,
                   const ResponseTable& table, uint8_t* du, uint8_t* dv) {
-  std::memset(du, 128, static_cast<size_t>(width) * height);
-  std::memset(dv, 128, static_cast<size_t>(width) * height);
+  // Only the border is set here; every interior value is written below.
+  std::memset(du, 128, width);
+  std::memset(dv, 128, width);
+  std::memset(du + static_cast<size_t>(height - 1) * width, 128, width);
+  std::memset(dv + static_cast<size_t>(height - 1) * width, 128, width);
+  for (int v = 1; v + 1 < height; ++v) {
+    du[static_cast<size_t>(v) * width] = dv[static_cast<size_t>(v) * width] = 128;
+    du[static_cast<size_t>(v) * width + width - 1] =
+        dv[static_cast<size_t>(v) * width + width - 1] = 128;
+  }
   for (int v = 1; v + 1 < height; ++v) {
     const uint8_t* above = grey + static_cast<size_t>(v - 1) * stride;
     const uint8_t* row = grey + static_cast<size_t>(v) * stride;
@@ -111,9 +119,19 @@ void DescriptorImage::Compute(const uint8_t* grey, int width, int height, int st
   ComputeSobel(grey, width, height, stride,
                scale == ResponseScale::kLinear ? kLinearTable : kCompandedTable, sobel_du_.data(),
                sobel_dv_.data());
-  // Neutral everywhere first; the interior is overwritten below.
-  std::memset(descriptors_.data(), 128, descriptors_.size());
+  // The neutral border; every interior descriptor is written below.
   const int border = kDescriptorBorder;
+  const size_t row_bytes = static_cast<size_t>(width) * kDescriptorBytes;
+  for (int v = 0; v < height; ++v) {
+    uint8_t* row = descriptors_.data() + static_cast<size_t>(v) * row_bytes;
+    if (v < border || v >= height - border) {
+      std::memset(row, 128, row_bytes);
+    } else {
+      const size_t side = static_cast<size_t>(std::min(border, width)) * kDescriptorBytes;
+      std::memset(row, 128, side);
+      std::memset(row + row_bytes - side, 128, side);
+    }
+  }
   const uint8_t* du = sobel_du_.data();
   const uint8_t* dv = sobel_dv_.data();
   for (int v = border; v < height - border; ++v) {

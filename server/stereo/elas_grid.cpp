@@ -44,7 +44,7 @@ void CandidateGrid::Compute(const std::vector<SupportPoint>& points, View view, 
     const uint64_t* bits = dilated_.data() + cell * words_;
     for (int w = 0; w < words_; ++w) {
       for (uint64_t word = bits[w]; word != 0; word &= word - 1) {
-        values_.push_back(static_cast<int16_t>(disp_min_ + w * 64 + __builtin_ctzll(word)));
+        values_.push_back(disp_min_ + w * 64 + __builtin_ctzll(word));
       }
     }
   }
@@ -65,9 +65,13 @@ int PriorCost(const ElasParams& params, int delta) {
 }
 
 void PriorTable::Compute(const ElasParams& params) {
-  const int radius = std::max(static_cast<int>(std::ceil(params.sigma * params.sradius)), 2);
+  const double wanted = std::ceil(params.sigma * params.sradius);
+  const int radius =
+      wanted >= kMaxPriorRadius ? kMaxPriorRadius : std::max(static_cast<int>(wanted), 2);
   values_.resize(radius + 1);
-  for (int delta = 0; delta <= radius; ++delta) values_[delta] = PriorCost(params, delta);
+  for (int delta = 0; delta <= radius; ++delta) {
+    values_[delta] = std::max(PriorCost(params, delta), -kMaxPriorBonus);
+  }
 }
 
 }  // namespace rovdepth::stereo::elas

@@ -11,6 +11,13 @@
 
 namespace rovdepth::stereo::elas {
 
+// Bounds that keep the dense matching's packed energy keys exact (elas_dense.cpp): disparity
+// ranges up to 1024 (ElasParams::Check allows 0 .. 1023), plane radii up to 32 px (wider would only
+// spread the prior thin), prior bonuses down to -4096 (a beta far below the presets' 0.02).
+inline constexpr int kMaxDisparityRange = 1024;
+inline constexpr int kMaxPriorRadius = 32;
+inline constexpr int kMaxPriorBonus = 4096;
+
 class CandidateGrid {
  public:
   // Each support point votes d-1, d, d+1 (within disp_min .. disp_max) into the cell of its
@@ -24,8 +31,8 @@ class CandidateGrid {
   int rows() const { return rows_; }
   int CellOf(int u, int v) const { return (v / cell_size_) * columns_ + u / cell_size_; }
   // The candidate disparities of a cell, ascending.
-  const int16_t* begin(int cell) const { return values_.data() + offsets_[cell]; }
-  const int16_t* end(int cell) const { return values_.data() + offsets_[cell + 1]; }
+  const int32_t* begin(int cell) const { return values_.data() + offsets_[cell]; }
+  const int32_t* end(int cell) const { return values_.data() + offsets_[cell + 1]; }
   bool Contains(int cell, int d) const;
 
  private:
@@ -37,12 +44,13 @@ class CandidateGrid {
   std::vector<uint64_t> votes_;
   std::vector<uint64_t> dilated_;
   std::vector<uint32_t> offsets_;
-  std::vector<int16_t> values_;
+  std::vector<int32_t> values_;
 };
 
 // Prior of Eq. 3-4 in SAD units: P(delta) = (ln gamma - ln(gamma + exp(-delta^2 / (2 sigma^2))))
 // / beta, truncated toward zero, for delta = |d - mu| = 0 .. radius; radius =
-// max(ceil(sigma * sradius), 2). A bonus <= 0 near the plane, 0 far from it.
+// min(max(ceil(sigma * sradius), 2), kMaxPriorRadius). A bonus <= 0 near the plane, 0 far from
+// it; the table clamps it at -kMaxPriorBonus.
 // P(delta) of the table below, for any delta >= 0.
 int PriorCost(const ElasParams& params, int delta);
 

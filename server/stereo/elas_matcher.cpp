@@ -1,5 +1,6 @@
 #include "stereo/elas_matcher.h"
 
+#include <algorithm>
 #include <chrono>
 #include <sstream>
 
@@ -28,6 +29,7 @@ ElasMatcher::ElasMatcher(const ElasParams& params)
     : params_(params), pool_(params.threads >= 1 && params.threads <= 64 ? params.threads : 1) {
   if (auto why = params_.Check()) params_problem_ = *why;
   if (params_problem_.empty()) prior_.Compute(params_);
+  argmin_ = elas::BestArgmin();
   const char* names[kStageCount] = {"descriptors", "support_points", "triangulation",
                                     "planes",      "grid",           "matching",
                                     "lr_check",    "postprocess"};
@@ -56,6 +58,8 @@ std::vector<const void*> ElasMatcher::BufferAddresses() const {
                       queue_[k].data(), triangles_[k].data()});
   }
   addresses.push_back(support_points_.data());
+  // Sorted: the left-right check swaps the map and scratch buffers every frame.
+  std::sort(addresses.begin(), addresses.end());
   return addresses;
 }
 
@@ -113,8 +117,21 @@ void ElasMatcher::Postprocess(cv::Mat& map, int view) {
   elas::RemoveSmallSegments(map, static_cast<float>(params_.speckle_sim_threshold), speckle_size,
                             visited_[view], queue_[view]);
   elas::InterpolateGaps(map, gap, queue_[view]);
-  if (params_.filter_adaptive_mean) elas::AdaptiveMeanFilter(map, scratch_[view]);
   if (params_.filter_median) elas::MedianFilter(map, scratch_[view]);
+}
+
+void ElasMatcher::AdaptiveMean(cv::Mat& map, int view) {
+  scratch_[view].create(map.size(), CV_32FC1);
+  const int tasks = (map.rows + kRowsPerTask * 4 - 1) / (kRowsPerTask * 4);
+  auto pass = [&](const cv::Mat& in, cv::Mat& out, bool along_rows) {
+    pool_.Run(tasks, [&](int task, int) {
+      const int first = task * kRowsPerTask * 4;
+      elas::AdaptiveMeanPass(in, out, along_rows, first,
+                             std::min(map.rows, first + kRowsPerTask * 4));
+    });
+  };
+  pass(map, scratch_[view], true);
+  pass(scratch_[view], map, false);
 }
 
 bool ElasMatcher::Run(const cv::Mat& left, const cv::Mat& right, bool want_right) {
@@ -195,6 +212,7 @@ bool ElasMatcher::Run(const cv::Mat& left, const cv::Mat& right, bool want_right
     inputs[k].prior = &prior_;
     inputs[k].params = &params_;
     inputs[k].step = step;
+    inputs[k].argmin = argmin_;
   }
   const int tasks_per_view = (out_size.height + kRowsPerTask - 1) / kRowsPerTask;
   pool_.Run(2 * tasks_per_view, [&](int task, int) {
@@ -207,13 +225,22 @@ bool ElasMatcher::Run(const cv::Mat& left, const cv::Mat& right, bool want_right
   auto t6 = Clock::now();
   stage_times_[kMatching].ms = Milliseconds(t5, t6);
 
-  elas::LeftRightCheck(maps_[0], maps_[1], static_cast<float>(params_.lr_threshold), step,
-                       check_scratch_[0], check_scratch_[1]);
+  pool_.Run(2, [&](int k, int) {
+    elas::LeftRightCheckOneWay(maps_[k], maps_[1 - k], k == 0 ? -1 : +1,
+                               static_cast<float>(params_.lr_threshold), step, check_scratch_[k]);
+  });
+  std::swap(maps_[0], check_scratch_[0]);  // the checked maps become the maps, no copy
+  std::swap(maps_[1], check_scratch_[1]);
   auto t7 = Clock::now();
   stage_times_[kLrCheck].ms = Milliseconds(t6, t7);
 
   const bool both = want_right && !params_.postprocess_only_left;
   pool_.Run(both ? 2 : 1, [&](int k, int) { Postprocess(maps_[k], k); });
+  // The original order: segments, gaps, then the adaptive mean (the median, when also chosen, runs
+  // before it here; the presets pick one of the two).
+  if (params_.filter_adaptive_mean) {
+    for (int k = 0; k < (both ? 2 : 1); ++k) AdaptiveMean(maps_[k], k);
+  }
   auto t8 = Clock::now();
   stage_times_[kPostprocess].ms = Milliseconds(t7, t8);
 

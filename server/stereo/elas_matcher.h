@@ -77,7 +77,8 @@ class ElasMatcher final : public Matcher {
   bool Run(const cv::Mat& left, const cv::Mat& right, bool want_right);
   bool CheckInput(const cv::Mat& left, const cv::Mat& right);
   const cv::Mat& Grey(const cv::Mat& image, cv::Mat& converted);
-  void Postprocess(cv::Mat& map, int view);
+  void Postprocess(cv::Mat& map, int view);   // segments, gaps, median
+  void AdaptiveMean(cv::Mat& map, int view);  // rows split over the pool
   void Fail(const std::string& why, cv::Size image_size);
 
   ElasParams params_;
@@ -102,6 +103,7 @@ class ElasMatcher final : public Matcher {
   cv::Mat check_scratch_[2];
   std::vector<uint8_t> visited_[2];
   std::vector<int32_t> queue_[2];
+  elas::ArgminFunction argmin_ = elas::ArgminSse2;
 };
 
 }  // namespace rovdepth::stereo

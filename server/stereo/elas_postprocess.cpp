@@ -33,12 +33,16 @@ void CheckOneWay(const cv::Mat& self, const cv::Mat& other, int direction, float
 
 }  // namespace
 
+void LeftRightCheckOneWay(const cv::Mat& self, const cv::Mat& other, int direction, float threshold,
+                          int step, cv::Mat& checked) {
+  checked.create(self.size(), CV_32FC1);
+  CheckOneWay(self, other, direction, threshold, step, checked);
+}
+
 void LeftRightCheck(cv::Mat& left, cv::Mat& right, float threshold, int step, cv::Mat& scratch_left,
                     cv::Mat& scratch_right) {
-  scratch_left.create(left.size(), CV_32FC1);
-  scratch_right.create(right.size(), CV_32FC1);
-  CheckOneWay(left, right, -1, threshold, step, scratch_left);
-  CheckOneWay(right, left, +1, threshold, step, scratch_right);
+  LeftRightCheckOneWay(left, right, -1, threshold, step, scratch_left);
+  LeftRightCheckOneWay(right, left, +1, threshold, step, scratch_right);
   scratch_left.copyTo(left);
   scratch_right.copyTo(right);
 }
@@ -154,21 +158,74 @@ void SeparablePass(const cv::Mat& in, cv::Mat& out, bool along_rows, int reach, 
 }
 }  // namespace
 
+namespace {
+// Tap weight of the adaptive mean: max(0, 4 - |d_tap - d_centre|), 0 for an invalid tap.
+inline float MeanWeight(float tap, float centre) {
+  const float weight = std::max(0.0f, 4.0f - std::abs(tap - centre));
+  return tap >= 0.0f ? weight : 0.0f;
+}
+constexpr int kMeanReach = 4;
+constexpr float kCentreWeight = 4.0f;
+}  // namespace
+
+void AdaptiveMeanPass(const cv::Mat& in, cv::Mat& out, bool along_rows, int row_begin,
+                      int row_end) {
+  const int width = in.cols;
+  for (int v = row_begin; v < row_end; ++v) {
+    const float* src = in.ptr<float>(v);
+    float* dst = out.ptr<float>(v);
+    if (along_rows) {
+      for (int u = 0; u < width; ++u) {
+        const float centre = src[u];
+        float weight_sum = kCentreWeight;
+        float sum = kCentreWeight * centre;
+        // Taps in the order -4 .. -1, +1 .. +4; branch-free in the interior so that it
+        // vectorises across u.
+        if (u >= kMeanReach && u + kMeanReach < width) {
+          for (int k = -kMeanReach; k <= kMeanReach; ++k) {
+            if (k == 0) continue;
+            const float tap = src[u + k];
+            const float weight = MeanWeight(tap, centre);
+            weight_sum += weight;
+            sum += weight * tap;
+          }
+        } else {
+          for (int k = -kMeanReach; k <= kMeanReach; ++k) {
+            if (k == 0 || u + k < 0 || u + k >= width) continue;
+            const float tap = src[u + k];
+            const float weight = MeanWeight(tap, centre);
+            weight_sum += weight;
+            sum += weight * tap;
+          }
+        }
+        dst[u] = centre >= 0.0f ? sum / weight_sum : centre;
+      }
+    } else {
+      const float* taps[2 * kMeanReach];
+      int count = 0;
+      for (int k = -kMeanReach; k <= kMeanReach; ++k) {
+        if (k != 0 && v + k >= 0 && v + k < in.rows) taps[count++] = in.ptr<float>(v + k);
+      }
+      for (int u = 0; u < width; ++u) {
+        const float centre = src[u];
+        float weight_sum = kCentreWeight;
+        float sum = kCentreWeight * centre;
+        for (int t = 0; t < count; ++t) {
+          const float tap = taps[t][u];
+          const float weight = MeanWeight(tap, centre);
+          weight_sum += weight;
+          sum += weight * tap;
+        }
+        dst[u] = centre >= 0.0f ? sum / weight_sum : centre;
+      }
+    }
+  }
+}
+
 void AdaptiveMeanFilter(cv::Mat& map, cv::Mat& scratch) {
   scratch.create(map.size(), CV_32FC1);
-  auto mean = [](float centre, const float* taps, int n) {
-    const float centre_weight = 4.0f;
-    float weight_sum = centre_weight;
-    float sum = centre_weight * centre;
-    for (int k = 0; k < n; ++k) {
-      const float weight = std::max(0.0f, 4.0f - std::abs(taps[k] - centre));
-      weight_sum += weight;
-      sum += weight * taps[k];
-    }
-    return sum / weight_sum;
-  };
-  SeparablePass(map, scratch, true, 4, mean);
-  SeparablePass(scratch, map, false, 4, mean);
+  AdaptiveMeanPass(map, scratch, true, 0, map.rows);
+  AdaptiveMeanPass(scratch, map, false, 0, map.rows);
 }
 
 void MedianFilter(cv::Mat& map, cv::Mat& scratch) {

@@ -18,6 +18,11 @@ namespace rovdepth::stereo::elas {
 void LeftRightCheck(cv::Mat& left, cv::Mat& right, float threshold, int step, cv::Mat& scratch_left,
                     cv::Mat& scratch_right);
 
+// One direction of the check into `checked` (direction -1: self is the left map). Both maps are
+// left unchanged, so the two directions can run in parallel.
+void LeftRightCheckOneWay(const cv::Mat& self, const cv::Mat& other, int direction, float threshold,
+                          int step, cv::Mat& checked);
+
 // 4-connected segments (neighbours whose rounded disparities differ by at most similarity px)
 // smaller than min_size px become invalid. labels/queue: scratch, resized once per size.
 void RemoveSmallSegments(cv::Mat& map, float similarity, int min_size,
@@ -32,6 +37,9 @@ void InterpolateGaps(cv::Mat& map, int max_gap, std::vector<int32_t>& last_valid
 // Adaptive mean along rows then columns over the 8 taps at +-1..+-4 plus the centre; tap weight
 // max(0, 4 - |d_tap - d_centre|) (centre weight 4), invalid taps skipped. Invalid pixels stay.
 void AdaptiveMeanFilter(cv::Mat& map, cv::Mat& scratch);
+// One pass of it over rows row_begin .. row_end-1 of `out` (in and out of one size, distinct), so
+// that rows can be split between threads.
+void AdaptiveMeanPass(const cv::Mat& in, cv::Mat& out, bool along_rows, int row_begin, int row_end);
 
 // Median of the valid values of a 7-tap window along rows then columns (for an even count the
 // lower of the two middle values). Invalid pixels stay.

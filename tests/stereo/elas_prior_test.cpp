@@ -76,7 +76,7 @@ TEST(ElasGrid, RightViewUsesRightColumns) {
   // Candidate lists are ascending.
   grid.Compute({{5, 5, 20}, {6, 6, 7}, {7, 7, 90}}, View::kLeft, 60, 30, params);
   const int cell = grid.CellOf(5, 5);
-  for (const int16_t* d = grid.begin(cell); d + 1 < grid.end(cell); ++d) EXPECT_LT(d[0], d[1]);
+  for (const int32_t* d = grid.begin(cell); d + 1 < grid.end(cell); ++d) EXPECT_LT(d[0], d[1]);
   EXPECT_EQ(grid.end(cell) - grid.begin(cell), 9);
 }
 
