@@ -65,9 +65,33 @@ struct ErrorSums {
   double sum_depth_error_mm = 0, sum_depth_error_sq = 0;
   std::vector<int64_t> tool_pixels;
   std::vector<double> sum_tool_error_mm, sum_tool_error_sq;
+  // |depth error| in steps of kHistogramStepMm, the last slot for everything beyond: for the
+  // median without keeping every error.
+  std::vector<int64_t> abs_depth_error_histogram;
+
+  static constexpr double kHistogramStepMm = 0.05;
+  static constexpr int kHistogramSlots = 40000;  // up to 2 m
 
   explicit ErrorSums(size_t poses)
-      : tool_pixels(poses, 0), sum_tool_error_mm(poses, 0), sum_tool_error_sq(poses, 0) {}
+      : tool_pixels(poses, 0),
+        sum_tool_error_mm(poses, 0),
+        sum_tool_error_sq(poses, 0),
+        abs_depth_error_histogram(kHistogramSlots + 1, 0) {}
+
+  void AddDepthError(double error_mm) {
+    const double slot = std::abs(error_mm) / kHistogramStepMm;
+    ++abs_depth_error_histogram[slot < kHistogramSlots ? static_cast<int>(slot) : kHistogramSlots];
+  }
+
+  // The median |depth error|: the centre of the slot holding the middle count.
+  double MedianAbsDepthErrorMm() const {
+    int64_t seen = 0;
+    for (int slot = 0; slot <= kHistogramSlots; ++slot) {
+      seen += abs_depth_error_histogram[slot];
+      if (2 * seen >= estimated_pixels) return (slot + 0.5) * kHistogramStepMm;
+    }
+    return kHistogramSlots * kHistogramStepMm;
+  }
 
   RangeBinStats Stats(double min_depth_mm, double max_depth_mm) const {
     RangeBinStats stats;
@@ -80,6 +104,7 @@ struct ErrorSums {
       stats.mean_ground_truth_depth_mm = sum_true_depth_mm / n;
       stats.depth_rmse_mm = std::sqrt(sum_depth_error_sq / n);
       stats.depth_bias_mm = sum_depth_error_mm / n;
+      stats.depth_median_abs_error_mm = MedianAbsDepthErrorMm();
     }
     for (size_t p = 0; p < tool_pixels.size(); ++p) {
       const double n = static_cast<double>(std::max<int64_t>(tool_pixels[p], 1));
@@ -371,6 +396,7 @@ EvaluationReport DiveEvaluator::Evaluate(config::MatcherType matcher,
               sums->sum_true_depth_mm += true_z[u];
               sums->sum_depth_error_mm += depth_error;
               sums->sum_depth_error_sq += depth_error * depth_error;
+              sums->AddDepthError(depth_error);
             }
           }
         }
@@ -408,10 +434,11 @@ std::string FormatEvaluationTable(const EvaluationReport& report) {
       << "); rectified f = " << Format("%.1f", report.focal_px)
       << " px, B = " << Format("%.1f", report.baseline_mm) << " mm\n";
   out << "pixels summed over the frames; depth = camera-frame z, tool = distance from the tool "
-         "tip: RMSE and bias (estimated - true) in mm; theory dZ = Z^2 dd / (f B) at the bin "
+         "tip: RMSE, bias (estimated - true) and median |error| in mm; theory dZ = Z^2 dd / (f B) "
+         "at the bin "
          "centre\n";
-  std::string header = Format("%-11s %9s %9s %7s %8s %7s", "range [m]", "true px", "estimated",
-                              "density", "depth", "bias");
+  std::string header = Format("%-11s %9s %9s %7s %8s %7s %7s", "range [m]", "true px", "estimated",
+                              "density", "depth", "bias", "med|e|");
   for (double dd : report.theory_disparity_errors_px)
     header += Format(" %9s", Format("th %.2gpx", dd).c_str());
   for (const PoseResult& pose : report.poses)
@@ -422,9 +449,10 @@ std::string FormatEvaluationTable(const EvaluationReport& report) {
                               static_cast<long long>(bin.ground_truth_pixels),
                               static_cast<long long>(bin.estimated_pixels), 100 * bin.density());
     if (bin.estimated_pixels == 0) {
-      line += Format("%8s %7s", "-", "-");
+      line += Format("%8s %7s %7s", "-", "-", "-");
     } else {
-      line += Format("%8.1f %+7.1f", bin.depth_rmse_mm, bin.depth_bias_mm);
+      line += Format("%8.1f %+7.1f %7.1f", bin.depth_rmse_mm, bin.depth_bias_mm,
+                     bin.depth_median_abs_error_mm);
     }
     const double centre_mm = 0.5 * (bin.min_depth_mm + bin.max_depth_mm);
     for (double dd : report.theory_disparity_errors_px) {
@@ -471,17 +499,18 @@ std::string FormatEvaluationTable(const EvaluationReport& report) {
 std::string EvaluationCsv(const EvaluationReport& report) {
   std::ostringstream out;
   out << "matcher,frames,min_depth_mm,max_depth_mm,mean_true_depth_mm,ground_truth_pixels,"
-         "estimated_pixels,density,depth_rmse_mm,depth_bias_mm";
+         "estimated_pixels,density,depth_rmse_mm,depth_bias_mm,depth_median_abs_error_mm";
   for (double dd : report.theory_disparity_errors_px) out << Format(",theory_%gpx_mm", dd);
   for (const PoseResult& pose : report.poses)
     out << ",tool_rmse_" << pose.name << "_mm,tool_bias_" << pose.name << "_mm";
   out << "\n";
   const auto row = [&](const RangeBinStats& bin, bool theory) {
     out << report.matcher_name << "," << report.frames
-        << Format(",%.1f,%.1f,%.1f,%lld,%lld,%.4f,%.3f,%.3f", bin.min_depth_mm, bin.max_depth_mm,
-                  bin.mean_ground_truth_depth_mm, static_cast<long long>(bin.ground_truth_pixels),
+        << Format(",%.1f,%.1f,%.1f,%lld,%lld,%.4f,%.3f,%.3f,%.3f", bin.min_depth_mm,
+                  bin.max_depth_mm, bin.mean_ground_truth_depth_mm,
+                  static_cast<long long>(bin.ground_truth_pixels),
                   static_cast<long long>(bin.estimated_pixels), bin.density(), bin.depth_rmse_mm,
-                  bin.depth_bias_mm);
+                  bin.depth_bias_mm, bin.depth_median_abs_error_mm);
     const double centre_mm = 0.5 * (bin.min_depth_mm + bin.max_depth_mm);
     for (double dd : report.theory_disparity_errors_px) {
       out << ",";
@@ -518,6 +547,19 @@ cv::Size TextSize(const std::string& text, double scale, int thickness = 1) {
   return cv::getTextSize(text, kFont, scale, thickness, &baseline);
 }
 
+// `text` turned 90 degrees anticlockwise, its left edge at x, centred on y.
+void VerticalLabel(cv::Mat& image, const std::string& text, int x, int centre_y, double scale) {
+  const cv::Size size = TextSize(text, scale);
+  const int pad = std::max(2, cvRound(6 * scale / 0.6));
+  cv::Mat label(size.height + 2 * pad, size.width + 4, CV_8UC3, cv::Scalar(255, 255, 255));
+  Text(label, text, {2, size.height + pad / 2}, scale, kBlack);
+  cv::Mat rotated;
+  cv::rotate(label, rotated, cv::ROTATE_90_COUNTERCLOCKWISE);
+  const int y = centre_y - rotated.rows / 2;
+  if (x >= 0 && y >= 0 && x + rotated.cols <= image.cols && y + rotated.rows <= image.rows)
+    rotated.copyTo(image(cv::Rect(x, y, rotated.cols, rotated.rows)));
+}
+
 // A dashed polyline: `dash_px` drawn, `gap_px` left out, continued across vertices.
 void DashedPolyline(cv::Mat& image, const std::vector<cv::Point2d>& points,
                     const cv::Scalar& colour, int thickness, double dash_px, double gap_px) {
@@ -542,7 +584,7 @@ void DashedPolyline(cv::Mat& image, const std::vector<cv::Point2d>& points,
   }
 }
 
-enum class Marker { kCircle, kSquare, kTriangle, kDiamond };
+enum class Marker { kCircle, kRing, kSquare, kTriangle, kDiamond };
 
 void DrawMarker(cv::Mat& image, cv::Point2d centre, Marker marker, const cv::Scalar& colour,
                 int radius) {
@@ -550,6 +592,10 @@ void DrawMarker(cv::Mat& image, cv::Point2d centre, Marker marker, const cv::Sca
   switch (marker) {
     case Marker::kCircle:
       cv::circle(image, c, radius, colour, cv::FILLED, cv::LINE_AA);
+      return;
+    case Marker::kRing:
+      cv::circle(image, c, radius, cv::Scalar(255, 255, 255), cv::FILLED, cv::LINE_AA);
+      cv::circle(image, c, radius, colour, std::max(1, radius / 3), cv::LINE_AA);
       return;
     case Marker::kSquare:
       cv::rectangle(image, c - cv::Point(radius - 1, radius - 1),
@@ -588,8 +634,13 @@ cv::Mat RenderRmsePlot(const EvaluationReport& report, cv::Size size) {
   const double scale = size.width / 1200.0;  // text and marks grow with the image
   const int thin = std::max(1, cvRound(scale));
   const int thick = std::max(2, cvRound(2 * scale));
-  const cv::Rect plot(cvRound(95 * scale), cvRound(70 * scale), size.width - cvRound(125 * scale),
-                      size.height - cvRound(145 * scale));
+  // The RMSE plot above, a density strip below it on the same x axis.
+  const int left = cvRound(95 * scale), right = cvRound(30 * scale);
+  const int density_height = cvRound(100 * scale);
+  const cv::Rect plot(left, cvRound(80 * scale), size.width - left - right,
+                      size.height - cvRound(80 * scale) - density_height - cvRound(95 * scale));
+  const cv::Rect strip(left, plot.y + plot.height + cvRound(16 * scale), plot.width,
+                       density_height);
 
   // Axes: x from the first to the last bin edge [m]; y logarithmic [mm], spanning every value.
   const double x_min = report.all_bins.min_depth_mm, x_max = report.all_bins.max_depth_mm;
@@ -603,6 +654,7 @@ cv::Mat RenderRmsePlot(const EvaluationReport& report, cv::Size size) {
   for (const RangeBinStats& bin : report.bins) {
     if (bin.estimated_pixels == 0) continue;
     include(bin.depth_rmse_mm);
+    include(bin.depth_median_abs_error_mm);
     for (double rmse : bin.tool_distance_rmse_mm) include(rmse);
   }
   for (double dd : report.theory_disparity_errors_px) {
@@ -638,14 +690,42 @@ cv::Mat RenderRmsePlot(const EvaluationReport& report, cv::Size size) {
     const double edge = i < report.bins.size() ? report.bins[i].min_depth_mm : x_max;
     const int x = cvRound(to_pixel(edge, std::pow(10.0, log_min)).x);
     cv::line(image, {x, plot.y}, {x, plot.y + plot.height}, kGridGrey, thin);
-    cv::line(image, {x, plot.y + plot.height}, {x, plot.y + plot.height + cvRound(6 * scale)},
+    cv::line(image, {x, strip.y}, {x, strip.y + strip.height}, kGridGrey, thin);
+    cv::line(image, {x, strip.y + strip.height}, {x, strip.y + strip.height + cvRound(6 * scale)},
              kAxisGrey, thin);
     const std::string label = Format("%.2f", edge / 1000);
     const cv::Size text = TextSize(label, 0.5 * scale);
-    Text(image, label, {x - text.width / 2, plot.y + plot.height + cvRound(24 * scale)},
+    Text(image, label, {x - text.width / 2, strip.y + strip.height + cvRound(24 * scale)},
          0.5 * scale, kBlack);
   }
+
+  // Density strip: the share of each bin's true pixels that got a depth, as bars.
+  for (int percent : {0, 50, 100}) {
+    const int y = strip.y + strip.height - cvRound(percent / 100.0 * strip.height);
+    if (percent == 50) cv::line(image, {strip.x, y}, {strip.x + strip.width, y}, kGridGrey, thin);
+    cv::line(image, {strip.x - cvRound(6 * scale), y}, {strip.x, y}, kAxisGrey, thin);
+    const std::string label = Format("%d%%", percent);
+    const cv::Size text = TextSize(label, 0.5 * scale);
+    Text(image, label, {strip.x - cvRound(10 * scale) - text.width, y + text.height / 2},
+         0.5 * scale, kBlack);
+  }
+  for (const RangeBinStats& bin : report.bins) {
+    if (bin.ground_truth_pixels == 0) continue;
+    const int x0 = cvRound(to_pixel(bin.min_depth_mm, 1).x) + cvRound(6 * scale);
+    const int x1 = cvRound(to_pixel(bin.max_depth_mm, 1).x) - cvRound(6 * scale);
+    const int top = strip.y + strip.height - cvRound(bin.density() * strip.height);
+    cv::rectangle(image, cv::Point(x0, top), cv::Point(x1, strip.y + strip.height),
+                  cv::Scalar(214, 190, 150), cv::FILLED);
+    const std::string label = Format("%.0f%%", 100 * bin.density());
+    const cv::Size text = TextSize(label, 0.45 * scale);
+    const bool inside = top + text.height + cvRound(8 * scale) < strip.y + strip.height;
+    Text(image, label,
+         {(x0 + x1 - text.width) / 2,
+          inside ? top + text.height + cvRound(5 * scale) : top - cvRound(4 * scale)},
+         0.45 * scale, kBlack);
+  }
   cv::rectangle(image, plot, kAxisGrey, thin);
+  cv::rectangle(image, strip, kAxisGrey, thin);
 
   // Axis labels and title.
   const std::string x_label =
@@ -654,29 +734,27 @@ cv::Mat RenderRmsePlot(const EvaluationReport& report, cv::Size size) {
   Text(image, x_label,
        {plot.x + (plot.width - x_text.width) / 2, size.height - cvRound(22 * scale)}, 0.6 * scale,
        kBlack);
-  {
-    const std::string y_label = "RMSE [mm], log scale";
-    const cv::Size text = TextSize(y_label, 0.6 * scale);
-    cv::Mat label_image(text.height + cvRound(12 * scale), text.width + 4, CV_8UC3,
-                        cv::Scalar(255, 255, 255));
-    Text(label_image, y_label, {2, text.height + cvRound(4 * scale)}, 0.6 * scale, kBlack);
-    cv::Mat rotated;
-    cv::rotate(label_image, rotated, cv::ROTATE_90_COUNTERCLOCKWISE);
-    const int x = cvRound(8 * scale);
-    const int y = plot.y + (plot.height - rotated.rows) / 2;
-    if (x + rotated.cols <= image.cols && y >= 0 && y + rotated.rows <= image.rows)
-      rotated.copyTo(image(cv::Rect(x, y, rotated.cols, rotated.rows)));
-  }
+  VerticalLabel(image, "error [mm], log scale", cvRound(8 * scale), plot.y + plot.height / 2,
+                0.6 * scale);
+  VerticalLabel(image, "density", cvRound(8 * scale), strip.y + strip.height / 2, 0.6 * scale);
   const std::string title =
       Format("RMSE vs range: %s, %d frame%s of the synthetic dive (f = %.0f px, B = %.0f mm)",
              MatcherLabel(report.matcher_name).c_str(), report.frames,
              report.frames == 1 ? "" : "s", report.focal_px, report.baseline_mm);
   const cv::Size title_text = TextSize(title, 0.75 * scale, thick);
-  Text(image, title, {(size.width - title_text.width) / 2, cvRound(42 * scale)}, 0.75 * scale,
+  Text(image, title, {(size.width - title_text.width) / 2, cvRound(36 * scale)}, 0.75 * scale,
        kBlack, thick);
+  const std::string subtitle =
+      Format("sensor noise %.1f DN, marine snow %s; theory dZ = Z^2 dd / (f B); %zu arm pose%s",
+             report.noise_sigma_dn, report.marine_snow ? "on" : "off", report.poses.size(),
+             report.poses.size() == 1 ? "" : "s");
+  const cv::Size subtitle_text = TextSize(subtitle, 0.55 * scale);
+  Text(image, subtitle, {(size.width - subtitle_text.width) / 2, cvRound(62 * scale)}, 0.55 * scale,
+       kAxisGrey);
 
   // Theoretical curves, dashed, darker for larger disparity errors, labelled at the right end.
   std::vector<LegendEntry> theory_legend;
+  std::vector<std::vector<cv::Point2d>> drawn;  // every line drawn in the plot, for the legend
   for (size_t i = 0; i < report.theory_disparity_errors_px.size(); ++i) {
     const double dd = report.theory_disparity_errors_px[i];
     const double shade =
@@ -688,9 +766,16 @@ cv::Mat RenderRmsePlot(const EvaluationReport& report, cv::Size size) {
       const double z = x_min + (x_max - x_min) * k / 100.0;
       curve.push_back(to_pixel(z, report.TheoreticalDepthErrorMm(z, dd)));
     }
+    drawn.push_back(curve);
     DashedPolyline(image, curve, colour, thick, dash, gap);
-    theory_legend.push_back(
-        {Format("theory, %g px disparity error", dd), colour, std::nullopt, dash, gap});
+    const std::string end_label = Format("%g px", dd);
+    const cv::Size text = TextSize(end_label, 0.5 * scale);
+    const cv::Point2d end = curve.back();
+    if (end.y - text.height - 6 * scale > plot.y)
+      Text(image, end_label,
+           {plot.x + plot.width - text.width - cvRound(6 * scale), cvRound(end.y - 8 * scale)},
+           0.5 * scale, colour);
+    theory_legend.push_back({Format("theory, dd = %g px", dd), colour, std::nullopt, dash, gap});
   }
 
   // Measured series: the depth, then the tool distance per pose.
@@ -701,10 +786,12 @@ cv::Mat RenderRmsePlot(const EvaluationReport& report, cv::Size size) {
     std::vector<cv::Point2d> points;
   };
   std::vector<Series> series;
-  series.push_back({"camera-frame depth", kBlack, Marker::kCircle, {}});
+  series.push_back({"depth in {C}, RMSE", kBlack, Marker::kCircle, {}});
+  series.push_back({"depth in {C}, median |error|", kBlack, Marker::kRing, {}});
+  constexpr size_t kFirstPoseSeries = 2;
   const Marker pose_markers[] = {Marker::kSquare, Marker::kTriangle, Marker::kDiamond};
   for (size_t p = 0; p < report.poses.size(); ++p) {
-    series.push_back({"distance from the tool tip, " + report.poses[p].name + " pose",
+    series.push_back({"distance from tool tip, " + report.poses[p].name,
                       kPoseColours[p % std::size(kPoseColours)],
                       pose_markers[p % 3],
                       {}});
@@ -713,14 +800,17 @@ cv::Mat RenderRmsePlot(const EvaluationReport& report, cv::Size size) {
     if (bin.estimated_pixels == 0) continue;
     const double x = bin.mean_ground_truth_depth_mm;
     if (bin.depth_rmse_mm > 0) series[0].points.push_back(to_pixel(x, bin.depth_rmse_mm));
+    if (bin.depth_median_abs_error_mm > 0)
+      series[1].points.push_back(to_pixel(x, bin.depth_median_abs_error_mm));
     for (size_t p = 0; p < report.poses.size(); ++p) {
       if (bin.tool_distance_rmse_mm[p] > 0)
-        series[p + 1].points.push_back(to_pixel(x, bin.tool_distance_rmse_mm[p]));
+        series[kFirstPoseSeries + p].points.push_back(to_pixel(x, bin.tool_distance_rmse_mm[p]));
     }
   }
   const int marker_radius = std::max(3, cvRound(5 * scale));
   // Poses first so that the depth series, usually close to them, stays visible on top.
   for (size_t s = series.size(); s-- > 0;) {
+    drawn.push_back(series[s].points);
     std::vector<cv::Point> polyline;
     for (const cv::Point2d& point : series[s].points)
       polyline.emplace_back(cvRound(point.x), cvRound(point.y));
@@ -732,16 +822,46 @@ cv::Mat RenderRmsePlot(const EvaluationReport& report, cv::Size size) {
   for (const Series& s : series) legend.push_back({s.label, s.colour, s.marker, 0, 0});
   legend.insert(legend.end(), theory_legend.begin(), theory_legend.end());
 
-  // Legend in the upper left of the plot (the curves rise to the right).
+  // The legend goes into the corner of the plot that hides the least of what is drawn (upper
+  // left on a tie: the curves rise to the right).
   const double legend_scale = 0.5 * scale;
   const int row_height = cvRound(24 * scale);
   const int swatch = cvRound(44 * scale);
   int legend_width = 0;
   for (const LegendEntry& entry : legend)
     legend_width = std::max(legend_width, TextSize(entry.label, legend_scale).width);
-  const cv::Rect box(plot.x + cvRound(12 * scale), plot.y + cvRound(12 * scale),
-                     legend_width + swatch + cvRound(30 * scale),
-                     row_height * static_cast<int>(legend.size()) + cvRound(12 * scale));
+  const cv::Size box_size(legend_width + swatch + cvRound(30 * scale),
+                          row_height * static_cast<int>(legend.size()) + cvRound(12 * scale));
+  const int margin = cvRound(12 * scale);
+  const int box_left = plot.x + margin, box_top = plot.y + margin;
+  const int box_right = plot.x + plot.width - margin - box_size.width;
+  const int box_bottom = plot.y + plot.height - margin - box_size.height;
+  cv::Rect box;
+  int64_t least_hidden = std::numeric_limits<int64_t>::max();
+  for (const cv::Point corner : {cv::Point(box_left, box_top), cv::Point(box_right, box_bottom),
+                                 cv::Point(box_left, box_bottom), cv::Point(box_right, box_top)}) {
+    const cv::Rect candidate(corner, box_size);
+    const cv::Rect guard(candidate.x - marker_radius, candidate.y - marker_radius,
+                         candidate.width + 2 * marker_radius, candidate.height + 2 * marker_radius);
+    int64_t hidden = 0;
+    for (const std::vector<cv::Point2d>& line : drawn) {
+      for (size_t i = 0; i < line.size(); ++i) {
+        // The vertices (markers) count most; the segments between them are sampled every 4 px.
+        if (guard.contains(cv::Point(cvRound(line[i].x), cvRound(line[i].y)))) hidden += 20;
+        if (i == 0) continue;
+        const cv::Point2d step = line[i] - line[i - 1];
+        const int samples = std::max(1, cvRound(std::hypot(step.x, step.y) / 4));
+        for (int k = 1; k < samples; ++k) {
+          const cv::Point2d p = line[i - 1] + step * (static_cast<double>(k) / samples);
+          if (candidate.contains(cv::Point(cvRound(p.x), cvRound(p.y)))) ++hidden;
+        }
+      }
+    }
+    if (hidden < least_hidden) {
+      least_hidden = hidden;
+      box = candidate;
+    }
+  }
   cv::rectangle(image, box, cv::Scalar(255, 255, 255), cv::FILLED);
   cv::rectangle(image, box, kAxisGrey, thin);
   for (size_t i = 0; i < legend.size(); ++i) {

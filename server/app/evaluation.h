@@ -91,6 +91,9 @@ struct RangeBinStats {
   double mean_ground_truth_depth_mm = 0;  // over the estimated pixels (where the bin's points sit)
   double depth_rmse_mm = 0;               // 0 when nothing was estimated
   double depth_bias_mm = 0;               // mean error (estimated - true)
+  // Median |depth error| (to 0.05 mm): the typical error, which a few gross mismatches, unlike
+  // the RMSE, cannot move.
+  double depth_median_abs_error_mm = 0;
   std::vector<double> tool_distance_rmse_mm;  // per pose (EvaluationReport::poses order)
   std::vector<double> tool_distance_bias_mm;  // per pose
 

@@ -93,6 +93,7 @@ EvaluationReport HandMadeReport() {
     bin.mean_ground_truth_depth_mm = 0.5 * (bin.min_depth_mm + bin.max_depth_mm);
     bin.depth_rmse_mm = b == 2 ? 0 : 4.0 * (b + 1);
     bin.depth_bias_mm = -0.5;
+    bin.depth_median_abs_error_mm = b == 2 ? 0 : 1.5 * (b + 1);
     bin.tool_distance_rmse_mm = {5.0 * (b + 1), 6.0 * (b + 1)};
     bin.tool_distance_bias_mm = {0.25, -0.25};
     report.bins.push_back(bin);
@@ -125,13 +126,15 @@ TEST(EvaluationReport, CsvHasOneLinePerBinPlusAll) {
   std::getline(lines, header);
   EXPECT_EQ(header,
             "matcher,frames,min_depth_mm,max_depth_mm,mean_true_depth_mm,ground_truth_pixels,"
-            "estimated_pixels,density,depth_rmse_mm,depth_bias_mm,theory_0.25px_mm,"
+            "estimated_pixels,density,depth_rmse_mm,depth_bias_mm,depth_median_abs_error_mm,"
+            "theory_0.25px_mm,"
             "theory_0.5px_mm,theory_1px_mm,tool_rmse_retracted_mm,tool_bias_retracted_mm,"
             "tool_rmse_approach_mm,tool_bias_approach_mm");
   std::getline(lines, line);
   // Bin 0.5-1.0 m: theory at its centre, 0.75 m: 2.8125 / 5.625 / 11.25 mm.
   EXPECT_EQ(line,
-            "sgbm,2,500.0,1000.0,750.0,1000,800,0.8000,4.000,-0.500,2.812,5.625,11.250,5.000,0.250,"
+            "sgbm,2,500.0,1000.0,750.0,1000,800,0.8000,4.000,-0.500,1.500,2.812,5.625,11.250,5.000,"
+            "0.250,"
             "6.000,-0.250");
   int rows = 1;
   while (std::getline(lines, line)) {
