@@ -4,6 +4,7 @@
 #include <climits>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 
 #include "stereo/disparity.h"
 
@@ -66,16 +67,19 @@ __attribute__((target("avx2"))) Minimum ArgminAvx2(const SadSource& a, const Sad
   const __m256i bias = _mm256_set1_epi32(kEnergyBias);
   __m256i index = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
   __m256i best = _mm256_set1_epi32(-1);  // UINT32_MAX
-  int i = 0;
-  for (; i + 8 <= count; i += 8) {
+  for (int i = 0; i < count; i += 8) {
+    // The last chunk repeats the last candidate: same energy, larger index, never chosen.
     ptrdiff_t offsets[8];
-    for (int k = 0; k < 8; ++k) offsets[k] = stride * disparities[i + k];
+    alignas(32) int32_t chunk_bonus[8];
+    for (int k = 0; k < 8; ++k) {
+      const int j = std::min(i + k, count - 1);
+      offsets[k] = stride * disparities[j];
+      chunk_bonus[k] = bonus != nullptr ? bonus[j] : 0;
+    }
     __m256i energy = EightSads(a_twice, a.base, offsets);
     if (b != nullptr) energy = _mm256_add_epi32(energy, EightSads(b_twice, b->base, offsets));
-    if (bonus != nullptr) {
-      energy =
-          _mm256_add_epi32(energy, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(bonus + i)));
-    }
+    energy =
+        _mm256_add_epi32(energy, _mm256_load_si256(reinterpret_cast<const __m256i*>(chunk_bonus)));
     const __m256i key =
         _mm256_or_si256(_mm256_slli_epi32(_mm256_add_epi32(energy, bias), kIndexBits), index);
     best = _mm256_min_epu32(best, key);
@@ -84,15 +88,7 @@ __attribute__((target("avx2"))) Minimum ArgminAvx2(const SadSource& a, const Sad
   __m128i folded = _mm_min_epu32(_mm256_castsi256_si128(best), _mm256_extracti128_si256(best, 1));
   folded = _mm_min_epu32(folded, _mm_shuffle_epi32(folded, _MM_SHUFFLE(1, 0, 3, 2)));
   folded = _mm_min_epu32(folded, _mm_shuffle_epi32(folded, _MM_SHUFFLE(2, 3, 0, 1)));
-  uint32_t key = static_cast<uint32_t>(_mm_cvtsi128_si32(folded));
-  for (; i < count; ++i) {
-    const ptrdiff_t offset = stride * disparities[i];
-    int energy = DescriptorSad(a.descriptor, a.base + offset);
-    if (b != nullptr) energy += DescriptorSad(b->descriptor, b->base + offset);
-    if (bonus != nullptr) energy += bonus[i];
-    key = std::min(key, Key(energy, i));
-  }
-  return count > 0 ? FromKey(key) : Minimum{};
+  return count > 0 ? FromKey(static_cast<uint32_t>(_mm_cvtsi128_si32(folded))) : Minimum{};
 }
 
 ArgminFunction BestArgmin() { return __builtin_cpu_supports("avx2") ? ArgminAvx2 : ArgminSse2; }
@@ -108,9 +104,11 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
   const int radius = prior.radius();
   const ptrdiff_t stride = static_cast<ptrdiff_t>(in.direction) * kDescriptorBytes;
   const int step = in.step;
-  // The plane candidates mu - radius .. mu + radius and their priors.
-  int32_t plane_disparities[2 * kMaxPriorRadius + 1];
-  int32_t plane_bonus[2 * kMaxPriorRadius + 1];
+  // Candidate disparities and their priors: the grid list plus the plane range.
+  std::vector<int32_t>& candidates = *in.scratch;
+  candidates.resize(2 * (kMaxDisparityRange + 2 * kMaxPriorRadius + 1));
+  int32_t* disparities = candidates.data();
+  int32_t* bonus = disparities + kMaxDisparityRange + 2 * kMaxPriorRadius + 1;
 
   for (int r = row_begin; r < row_end; ++r) {
     const int v = r * step;
@@ -142,36 +140,29 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
       const SadSource companded_source{companded, companded_base};
       const SadSource* faint_source = faint ? &companded_source : nullptr;
 
-      // Grid candidates (ascending: cut at d_max) with SAD alone, then the plane candidates with
-      // their prior; a grid candidate that is also a plane candidate gets its lower plane energy
-      // there, so the winner is the same as with one merged list.
+      // One candidate list: the grid candidates (ascending: cut at d_max) with SAD alone, then the
+      // plane candidates with their prior. A disparity in both lists gets its lower plane energy
+      // from the second entry, or the same energy earlier: the winning disparity is the same.
       const int cell = grid.CellOf(u, v);
       const int32_t* grid_begin = grid.begin(cell);
-      int grid_count = static_cast<int>(grid.end(cell) - grid_begin);
-      while (grid_count > 0 && grid_begin[grid_count - 1] > d_max) --grid_count;
-      Minimum best = argmin(linear_source, faint_source, stride, grid_begin, nullptr, grid_count);
-      int best_d = best.index >= 0 ? grid_begin[best.index] : -1;
-
+      int count = static_cast<int>(grid.end(cell) - grid_begin);
+      while (count > 0 && grid_begin[count - 1] > d_max) --count;
+      std::memcpy(disparities, grid_begin, sizeof(int32_t) * count);
+      std::memset(bonus, 0, sizeof(int32_t) * count);
       int mu = 0, lo = 1, hi = 0;
       if (triangle.use_prior) {
         const double predicted = std::clamp(triangle.plane.At(u, v), -1e6, 1e6);
         mu = static_cast<int>(std::floor(predicted + 0.5));
         lo = std::max(d_min, mu - radius);
         hi = std::min(d_max, mu + radius);
-        const int plane_count = hi - lo + 1;
-        if (plane_count > 0) {
-          for (int i = 0; i < plane_count; ++i) {
-            plane_disparities[i] = lo + i;
-            plane_bonus[i] = prior[std::abs(lo + i - mu)];
-          }
-          const Minimum plane_best = argmin(linear_source, faint_source, stride, plane_disparities,
-                                            plane_bonus, plane_count);
-          if (best.index < 0 || plane_best.energy < best.energy) {
-            best = plane_best;
-            best_d = plane_disparities[plane_best.index];
-          }
+        for (int d = lo; d <= hi; ++d) {
+          disparities[count] = d;
+          bonus[count++] = prior[std::abs(d - mu)];
         }
       }
+      if (count == 0) continue;
+      const Minimum best = argmin(linear_source, faint_source, stride, disparities, bonus, count);
+      const int best_d = disparities[best.index];
       if (best_d < 0) continue;
       const int best_energy = best.energy;
       float result = static_cast<float>(best_d);

@@ -59,6 +59,8 @@ struct DenseMatchInputs {
   const ElasParams* params = nullptr;
   int step = 1;                     // 2: every second row and column (subsampling)
   ArgminFunction argmin = nullptr;  // nullptr: SSE2
+  // Scratch of the calling worker for the candidate list (resized once).
+  std::vector<int32_t>* scratch = nullptr;
 };
 
 // Output rows row_begin .. row_end-1 of `disparity` (CV_32FC1, (width / step) x (height / step));

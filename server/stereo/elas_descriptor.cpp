@@ -7,8 +7,11 @@
 namespace rovdepth::stereo::elas {
 
 uint8_t CompandedResponse(int response) {
-  const double magnitude = std::floor(kCompandingGain * std::sqrt(std::abs(response)));
-  const int value = static_cast<int>(std::min(127.0, magnitude));
+  // Single precision, as in the vectorised Sobel loop: floor(4 sqrt(r)) never lies within float
+  // rounding of an integer for integer r <= 1020 unless it is one exactly.
+  const float magnitude =
+      static_cast<float>(kCompandingGain) * std::sqrt(static_cast<float>(std::abs(response)));
+  const int value = std::min(127, static_cast<int>(magnitude));
   return static_cast<uint8_t>(response < 0 ? 128 - value : 128 + value);
 }
 
@@ -18,22 +21,23 @@ uint8_t LinearResponse(int response) {
 
 namespace {
 
-// The scaled value of every Sobel response -1020 .. 1020 (index response + 1020).
-struct ResponseTable {
-  uint8_t values[2 * kMaxSobelResponse + 1];
-  explicit ResponseTable(ResponseScale scale) {
-    for (int r = -kMaxSobelResponse; r <= kMaxSobelResponse; ++r) {
-      values[r + kMaxSobelResponse] =
-          scale == ResponseScale::kLinear ? LinearResponse(r) : CompandedResponse(r);
-    }
+// The byte of a Sobel response, written so that the compiler vectorises the row loop.
+template <ResponseScale kScale>
+inline uint8_t ScaledResponse(int response) {
+  if constexpr (kScale == ResponseScale::kLinear) {
+    return static_cast<uint8_t>(std::clamp(128 + response / kLinearDivisor, 0, 255));
+  } else {
+    const float magnitude =
+        static_cast<float>(kCompandingGain) * std::sqrt(static_cast<float>(std::abs(response)));
+    const int value = std::min(127, static_cast<int>(magnitude));
+    return static_cast<uint8_t>(response < 0 ? 128 - value : 128 + value);
   }
-};
-const ResponseTable kLinearTable(ResponseScale::kLinear);
-const ResponseTable kCompandedTable(ResponseScale::kCompanded);
+}
 
 // 3x3 Sobel of the interior; the 1-pixel border is 128 (no response) so no read leaves the image.
-void ComputeSobel(const uint8_t* grey, int width, int height, int stride,
-                  const ResponseTable& table, uint8_t* du, uint8_t* dv) {
+template <ResponseScale kScale>
+void ComputeSobel(const uint8_t* grey, int width, int height, int stride, uint8_t* du,
+                  uint8_t* dv) {
   // Only the border is set here; every interior value is written below.
   std::memset(du, 128, width);
   std::memset(dv, 128, width);
@@ -56,8 +60,8 @@ void ComputeSobel(const uint8_t* grey, int width, int height, int stride,
                              (below[u + 1] - below[u - 1]);
       const int vertical =
           (below[u - 1] - above[u - 1]) + 2 * (below[u] - above[u]) + (below[u + 1] - above[u + 1]);
-      out_du[u] = table.values[horizontal + kMaxSobelResponse];
-      out_dv[u] = table.values[vertical + kMaxSobelResponse];
+      out_du[u] = ScaledResponse<kScale>(horizontal);
+      out_dv[u] = ScaledResponse<kScale>(vertical);
     }
   }
 }
@@ -116,9 +120,13 @@ void DescriptorImage::Compute(const uint8_t* grey, int width, int height, int st
     sobel_dv_.assign(pixels, 128);
     descriptors_.assign(pixels * kDescriptorBytes, 128);
   }
-  ComputeSobel(grey, width, height, stride,
-               scale == ResponseScale::kLinear ? kLinearTable : kCompandedTable, sobel_du_.data(),
-               sobel_dv_.data());
+  if (scale == ResponseScale::kLinear) {
+    ComputeSobel<ResponseScale::kLinear>(grey, width, height, stride, sobel_du_.data(),
+                                         sobel_dv_.data());
+  } else {
+    ComputeSobel<ResponseScale::kCompanded>(grey, width, height, stride, sobel_du_.data(),
+                                            sobel_dv_.data());
+  }
   // The neutral border; every interior descriptor is written below.
   const int border = kDescriptorBorder;
   const size_t row_bytes = static_cast<size_t>(width) * kDescriptorBytes;

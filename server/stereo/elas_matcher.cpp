@@ -22,6 +22,8 @@ double Milliseconds(Clock::time_point from, Clock::time_point to) {
 constexpr int kRowsPerTask = 8;
 // Smallest image [px] with at least one support-lattice point.
 constexpr int kMinImageSide = 2 * elas::kSupportMargin + 1;
+// Largest image side [px]: pixel coordinates are packed into 16 bits in the segment search.
+constexpr int kMaxImageSide = 16384;
 
 }  // namespace
 
@@ -30,6 +32,7 @@ ElasMatcher::ElasMatcher(const ElasParams& params)
   if (auto why = params_.Check()) params_problem_ = *why;
   if (params_problem_.empty()) prior_.Compute(params_);
   argmin_ = elas::BestArgmin();
+  candidate_scratch_.resize(pool_.threads());
   const char* names[kStageCount] = {"descriptors", "support_points", "triangulation",
                                     "planes",      "grid",           "matching",
                                     "lr_check",    "postprocess"};
@@ -93,6 +96,9 @@ bool ElasMatcher::CheckInput(const cv::Mat& left, const cv::Mat& right) {
   } else if (!type_ok(left) || !type_ok(right)) {
     why << "unsupported image type (left type " << left.type() << ", right type " << right.type()
         << "): need 8-bit grey (CV_8UC1), BGR (CV_8UC3) or BGRA (CV_8UC4)";
+  } else if (left.cols > kMaxImageSide || left.rows > kMaxImageSide) {
+    why << "image " << left.cols << "x" << left.rows << " is too large: at most " << kMaxImageSide
+        << " px a side";
   } else if (left.cols < kMinImageSide || left.rows < kMinImageSide) {
     why << "image " << left.cols << "x" << left.rows << " is too small: need at least "
         << kMinImageSide << "x" << kMinImageSide;
@@ -215,11 +221,13 @@ bool ElasMatcher::Run(const cv::Mat& left, const cv::Mat& right, bool want_right
     inputs[k].argmin = argmin_;
   }
   const int tasks_per_view = (out_size.height + kRowsPerTask - 1) / kRowsPerTask;
-  pool_.Run(2 * tasks_per_view, [&](int task, int) {
+  pool_.Run(2 * tasks_per_view, [&](int task, int worker) {
     // Interleave the views so that two threads start on the left and right maps together.
     const int k = task % 2;
     const int first = (task / 2) * kRowsPerTask;
-    elas::MatchDenseRows(inputs[k], first, std::min(out_size.height, first + kRowsPerTask),
+    elas::DenseMatchInputs task_inputs = inputs[k];
+    task_inputs.scratch = &candidate_scratch_[worker];
+    elas::MatchDenseRows(task_inputs, first, std::min(out_size.height, first + kRowsPerTask),
                          maps_[k]);
   });
   auto t6 = Clock::now();

@@ -59,27 +59,33 @@ void RemoveSmallSegments(cv::Mat& map, float similarity, int min_size,
     if (visited[seed] || !IsValidDisparity(data[seed])) continue;
     size_t head = 0;
     size_t tail = 0;
-    queue[tail++] = static_cast<int32_t>(seed);
+    // Queue entries pack (v << 16) | u: no division per pixel.
+    queue[tail++] = static_cast<int32_t>(((seed / width) << 16) | (seed % width));
     visited[seed] = 1;
     while (head < tail) {
-      const int32_t index = queue[head++];
-      const int u = index % width;
-      const int v = index / width;
-      const float d = data[index];
-      const int neighbours[4][2] = {{u - 1, v}, {u + 1, v}, {u, v - 1}, {u, v + 1}};
-      for (const auto& n : neighbours) {
-        if (n[0] < 0 || n[0] >= width || n[1] < 0 || n[1] >= height) continue;
-        const int32_t neighbour = n[1] * width + n[0];
-        if (visited[neighbour] || !IsValidDisparity(data[neighbour])) continue;
+      const int packed = queue[head++];
+      const int u = packed & 0xFFFF;
+      const int v = packed >> 16;
+      const size_t index = static_cast<size_t>(v) * width + u;
+      const float d = std::nearbyint(data[index]);
+      auto visit = [&](int nu, int nv) {
+        const size_t neighbour = static_cast<size_t>(nv) * width + nu;
+        if (visited[neighbour] || !IsValidDisparity(data[neighbour])) return;
         // Compared as integer winners (sub-pixel refinement moves each by at most 0.5 px), so
         // that refinement does not split segments that the integer map would keep together.
-        if (std::abs(std::nearbyint(data[neighbour]) - std::nearbyint(d)) > similarity) continue;
+        if (std::abs(std::nearbyint(data[neighbour]) - d) > similarity) return;
         visited[neighbour] = 1;
-        queue[tail++] = neighbour;
-      }
+        queue[tail++] = (nv << 16) | nu;
+      };
+      if (u > 0) visit(u - 1, v);
+      if (u + 1 < width) visit(u + 1, v);
+      if (v > 0) visit(u, v - 1);
+      if (v + 1 < height) visit(u, v + 1);
     }
     if (tail < static_cast<size_t>(min_size)) {
-      for (size_t k = 0; k < tail; ++k) data[queue[k]] = kInvalidDisparity;
+      for (size_t k = 0; k < tail; ++k) {
+        data[static_cast<size_t>(queue[k] >> 16) * width + (queue[k] & 0xFFFF)] = kInvalidDisparity;
+      }
     }
   }
 }
@@ -175,30 +181,36 @@ void AdaptiveMeanPass(const cv::Mat& in, cv::Mat& out, bool along_rows, int row_
     const float* src = in.ptr<float>(v);
     float* dst = out.ptr<float>(v);
     if (along_rows) {
-      for (int u = 0; u < width; ++u) {
+      // Taps in the order -4 .. -1, +1 .. +4 everywhere; the interior loop has no bounds checks so
+      // that it vectorises across u.
+      auto border_pixel = [&](int u) {
         const float centre = src[u];
         float weight_sum = kCentreWeight;
         float sum = kCentreWeight * centre;
-        // Taps in the order -4 .. -1, +1 .. +4; branch-free in the interior so that it
-        // vectorises across u.
-        if (u >= kMeanReach && u + kMeanReach < width) {
-          for (int k = -kMeanReach; k <= kMeanReach; ++k) {
-            if (k == 0) continue;
-            const float tap = src[u + k];
-            const float weight = MeanWeight(tap, centre);
-            weight_sum += weight;
-            sum += weight * tap;
-          }
-        } else {
-          for (int k = -kMeanReach; k <= kMeanReach; ++k) {
-            if (k == 0 || u + k < 0 || u + k >= width) continue;
-            const float tap = src[u + k];
-            const float weight = MeanWeight(tap, centre);
-            weight_sum += weight;
-            sum += weight * tap;
-          }
+        for (int k = -kMeanReach; k <= kMeanReach; ++k) {
+          if (k == 0 || u + k < 0 || u + k >= width) continue;
+          const float weight = MeanWeight(src[u + k], centre);
+          weight_sum += weight;
+          sum += weight * src[u + k];
         }
         dst[u] = centre >= 0.0f ? sum / weight_sum : centre;
+      };
+      const int interior_end = std::max(kMeanReach, width - kMeanReach);
+      for (int u = 0; u < std::min(kMeanReach, width); ++u) border_pixel(u);
+      for (int u = kMeanReach; u < interior_end; ++u) {
+        const float centre = src[u];
+        float weight_sum = kCentreWeight;
+        float sum = kCentreWeight * centre;
+        for (int k = -kMeanReach; k <= kMeanReach; ++k) {
+          if (k == 0) continue;
+          const float weight = MeanWeight(src[u + k], centre);
+          weight_sum += weight;
+          sum += weight * src[u + k];
+        }
+        dst[u] = centre >= 0.0f ? sum / weight_sum : centre;
+      }
+      for (int u = std::max(interior_end, std::min(kMeanReach, width)); u < width; ++u) {
+        border_pixel(u);
       }
     } else {
       const float* taps[2 * kMeanReach];

@@ -6,8 +6,53 @@
 
 namespace rovdepth::stereo::elas {
 
+namespace {
+// Costs of disparities d_first .. (the returned d) - 1 in chunks of 8, two disparities per 32-byte
+// load: adjacent disparities are adjacent descriptors of the other row. The rest is left to the
+// caller's SSE2 loop.
+__attribute__((target("avx2"))) int SupportCostsAvx2(const DescriptorImage& self,
+                                                     const DescriptorImage& other, int u, int v,
+                                                     int direction, int d_first, int d_last,
+                                                     int* costs) {
+  const int offset = 2;
+  const __m256i taps[4] = {
+      _mm256_broadcastsi128_si256(LoadDescriptor(self.At(u - offset, v - offset))),
+      _mm256_broadcastsi128_si256(LoadDescriptor(self.At(u + offset, v - offset))),
+      _mm256_broadcastsi128_si256(LoadDescriptor(self.At(u - offset, v + offset))),
+      _mm256_broadcastsi128_si256(LoadDescriptor(self.At(u + offset, v + offset)))};
+  const uint8_t* rows[4] = {other.Row(v - offset), other.Row(v - offset), other.Row(v + offset),
+                            other.Row(v + offset)};
+  const int tap_offsets[4] = {-offset, offset, -offset, offset};
+  // Searching leftwards (direction -1) the pair (d, d+1) starts at column u - d - 1 (d+1 first);
+  // rightwards at u + d (d first). After two horizontal adds the 8 costs are in the order
+  // [low lanes of pairs 0..3 | high lanes of pairs 0..3].
+  const __m256i order = direction < 0 ? _mm256_setr_epi32(4, 0, 5, 1, 6, 2, 7, 3)
+                                      : _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);
+  int d = d_first;
+  for (; d + 7 <= d_last; d += 8) {
+    __m256i pairs[4];
+    for (int k = 0; k < 4; ++k) {
+      const int first = d + 2 * k;
+      const ptrdiff_t column = direction < 0 ? u - first - 1 : u + first;
+      __m256i sum = _mm256_setzero_si256();
+      for (int t = 0; t < 4; ++t) {
+        const __m256i two = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(
+            rows[t] + (column + tap_offsets[t]) * kDescriptorBytes));
+        sum = _mm256_add_epi64(sum, _mm256_sad_epu8(taps[t], two));
+      }
+      pairs[k] = sum;
+    }
+    const __m256i reduced = _mm256_hadd_epi32(_mm256_hadd_epi32(pairs[0], pairs[1]),
+                                              _mm256_hadd_epi32(pairs[2], pairs[3]));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(costs + d),
+                        _mm256_permutevar8x32_epi32(reduced, order));
+  }
+  return d;
+}
+}  // namespace
+
 int SearchSupportDisparity(const DescriptorImage& self, const DescriptorImage& other, int u, int v,
-                           int direction, const ElasParams& params, int* costs) {
+                           int direction, const ElasParams& params, int* costs, bool use_avx2) {
   const int width = self.width();
   const int offset = 2;  // the diagonal neighbours (u +- 2, v +- 2)
   // The other image's diagonal descriptors must lie in its non-neutral interior.
@@ -22,15 +67,19 @@ int SearchSupportDisparity(const DescriptorImage& self, const DescriptorImage& o
   }
   if (d_last < d_first) return -1;
 
-  const __m128i top_left = LoadDescriptor(self.At(u - offset, v - offset));
-  const __m128i top_right = LoadDescriptor(self.At(u + offset, v - offset));
-  const __m128i bottom_left = LoadDescriptor(self.At(u - offset, v + offset));
-  const __m128i bottom_right = LoadDescriptor(self.At(u + offset, v + offset));
   const uint8_t* other_top = other.Row(v - offset);
   const uint8_t* other_bottom = other.Row(v + offset);
   int best = INT_MAX;
   int best_d = -1;
-  for (int d = d_first; d <= d_last; ++d) {
+  int d = d_first;
+  if (use_avx2) {
+    d = SupportCostsAvx2(self, other, u, v, direction, d_first, d_last, costs);
+  }
+  const __m128i top_left = LoadDescriptor(self.At(u - offset, v - offset));
+  const __m128i top_right = LoadDescriptor(self.At(u + offset, v - offset));
+  const __m128i bottom_left = LoadDescriptor(self.At(u - offset, v + offset));
+  const __m128i bottom_right = LoadDescriptor(self.At(u + offset, v + offset));
+  for (; d <= d_last; ++d) {
     const ptrdiff_t column = u + direction * d;
     const ptrdiff_t left_byte = (column - offset) * kDescriptorBytes;
     const ptrdiff_t right_byte = (column + offset) * kDescriptorBytes;
@@ -38,11 +87,12 @@ int SearchSupportDisparity(const DescriptorImage& self, const DescriptorImage& o
     sum = _mm_add_epi64(sum, _mm_sad_epu8(top_right, LoadDescriptor(other_top + right_byte)));
     sum = _mm_add_epi64(sum, _mm_sad_epu8(bottom_left, LoadDescriptor(other_bottom + left_byte)));
     sum = _mm_add_epi64(sum, _mm_sad_epu8(bottom_right, LoadDescriptor(other_bottom + right_byte)));
-    const int cost = _mm_cvtsi128_si32(sum) + _mm_extract_epi16(sum, 4);
-    costs[d] = cost;
-    if (cost < best) {
-      best = cost;
-      best_d = d;
+    costs[d] = _mm_cvtsi128_si32(sum) + _mm_extract_epi16(sum, 4);
+  }
+  for (int k = d_first; k <= d_last; ++k) {
+    if (costs[k] < best) {
+      best = costs[k];
+      best_d = k;
     }
   }
   int second = INT_MAX;
@@ -57,23 +107,31 @@ int SearchSupportDisparity(const DescriptorImage& self, const DescriptorImage& o
 }
 
 void RemoveInconsistentSupport(std::vector<int16_t>& lattice, int columns, int rows,
-                               const ElasParams& params, std::vector<int16_t>& scratch) {
+                               const ElasParams& params, std::vector<int16_t>& scratch,
+                               ThreadPool* pool) {
   scratch.assign(lattice.begin(), lattice.end());
   const int reach = params.incon_window_size;
-  for (int j = 0; j < rows; ++j) {
+  // Reads only the copy, writes only row j: rows are independent.
+  auto filter_row = [&](int j, int) {
     for (int i = 0; i < columns; ++i) {
       const int d = scratch[static_cast<size_t>(j) * columns + i];
       if (d < 0) continue;
       int agreeing = 0;
       for (int jj = std::max(0, j - reach); jj <= std::min(rows - 1, j + reach); ++jj) {
+        const int16_t* row = scratch.data() + static_cast<size_t>(jj) * columns;
         for (int ii = std::max(0, i - reach); ii <= std::min(columns - 1, i + reach); ++ii) {
-          if (ii == i && jj == j) continue;
-          const int dn = scratch[static_cast<size_t>(jj) * columns + ii];
-          if (dn >= 0 && std::abs(dn - d) <= params.incon_threshold) ++agreeing;
+          const int dn = row[ii];
+          agreeing += dn >= 0 && std::abs(dn - d) <= params.incon_threshold;
         }
       }
+      --agreeing;  // the point itself
       if (agreeing < params.incon_min_support) lattice[static_cast<size_t>(j) * columns + i] = -1;
     }
+  };
+  if (pool != nullptr) {
+    pool->Run(rows, filter_row);
+  } else {
+    for (int j = 0; j < rows; ++j) filter_row(j, 0);
   }
 }
 
@@ -153,21 +211,22 @@ void SupportSearch::Compute(const DescriptorImage& left, const DescriptorImage& 
   costs_per_worker_.resize(pool.threads());
   for (auto& costs : costs_per_worker_) costs.resize(params.disp_max + 1);
 
+  const bool use_avx2 = __builtin_cpu_supports("avx2");
   pool.Run(rows_, [&](int j, int worker) {
     int* costs = costs_per_worker_[worker].data();
     const int v = kSupportMargin + j * step;
     for (int i = 0; i < columns_; ++i) {
       const int u = kSupportMargin + i * step;
       if (CompandedTextureOnLinearScale(left.At(u, v)) < params.support_texture) continue;
-      const int d = SearchSupportDisparity(left, right, u, v, -1, params, costs);
+      const int d = SearchSupportDisparity(left, right, u, v, -1, params, costs, use_avx2);
       if (d < 0) continue;
-      const int d_back = SearchSupportDisparity(right, left, u - d, v, +1, params, costs);
+      const int d_back = SearchSupportDisparity(right, left, u - d, v, +1, params, costs, use_avx2);
       if (d_back < 0 || std::abs(d_back - d) > params.lr_threshold) continue;
       lattice_[static_cast<size_t>(j) * columns_ + i] = static_cast<int16_t>(d);
     }
   });
 
-  RemoveInconsistentSupport(lattice_, columns_, rows_, params, scratch_);
+  RemoveInconsistentSupport(lattice_, columns_, rows_, params, scratch_, &pool);
   RemoveRedundantSupport(lattice_, columns_, rows_);
   for (int j = 0; j < rows_; ++j) {
     for (int i = 0; i < columns_; ++i) {

@@ -31,8 +31,10 @@ inline constexpr int kRedundantTolerance = 1;
 // there is no unique one. The cost of d is the SAD of the four diagonal descriptors (u +- 2,
 // v +- 2). Unique: best < support_threshold * second best, where the second best is the lowest
 // cost among disparities at least 2 away from the best. costs: scratch of disp_max + 1 ints.
+// use_avx2 (only where the CPU has it) gives the same result faster.
 int SearchSupportDisparity(const DescriptorImage& self, const DescriptorImage& other, int u, int v,
-                           int direction, const ElasParams& params, int* costs);
+                           int direction, const ElasParams& params, int* costs,
+                           bool use_avx2 = false);
 
 class SupportSearch {
  public:
@@ -60,7 +62,8 @@ class SupportSearch {
 // Drops points with fewer than incon_min_support neighbours (within incon_window_size cells, the
 // point itself excluded) whose disparity is within incon_threshold. `scratch` gets a copy.
 void RemoveInconsistentSupport(std::vector<int16_t>& lattice, int columns, int rows,
-                               const ElasParams& params, std::vector<int16_t>& scratch);
+                               const ElasParams& params, std::vector<int16_t>& scratch,
+                               ThreadPool* pool = nullptr);
 // A vertical then a horizontal pass, in place in scan order: a point that has a neighbour within
 // kRedundantTolerance of its disparity on both sides along the pass (within kRedundantReach
 // cells) is dropped.

@@ -22,3 +22,4 @@ rovdepth_test(stereo elas_triangulation SOURCES elas_triangulation_test.cpp DEPS
 rovdepth_test(stereo elas_prior SOURCES elas_prior_test.cpp DEPS rovdepth_stereo)
 rovdepth_test(stereo elas_postprocess SOURCES elas_postprocess_test.cpp DEPS rovdepth_stereo)
 rovdepth_test(stereo elas_matcher SOURCES elas_matcher_test.cpp DEPS rovdepth_stereo)
+rovdepth_test(stereo elas_dense SOURCES elas_dense_test.cpp DEPS rovdepth_stereo)

@@ -1,5 +1,6 @@
 // ELAS support points: the lattice search on a pair with a known shift, and the lattice filters.
 
+#include <algorithm>
 #include <cstdint>
 #include <random>
 #include <vector>
@@ -66,6 +67,34 @@ TEST(ElasSupport, KnownShiftIsFound) {
   EXPECT_EQ(SearchSupportDisparity(described.right, described.left, 80 - 13, 50, +1, params,
                                    costs.data()),
             13);
+}
+
+// The AVX2 cost loop must reproduce the SSE2 one exactly (costs and the chosen disparity).
+TEST(ElasSupport, Avx2MatchesSse2) {
+  if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "no AVX2 on this CPU";
+  cv::Mat left, right;
+  ShiftedPair(200, 60, 21, left, right);
+  Described described;
+  Describe(left, right, described);
+  ElasParams params = ElasParams::Robotics();
+  params.disp_min = 3;
+  params.disp_max = 77;
+  std::vector<int> sse2(params.disp_max + 1), avx2(params.disp_max + 1);
+  for (int u = kSupportMargin; u < 200 - kSupportMargin; u += 3) {
+    for (int direction : {-1, +1}) {
+      const DescriptorImage& self = direction < 0 ? described.left : described.right;
+      const DescriptorImage& other = direction < 0 ? described.right : described.left;
+      const int a = SearchSupportDisparity(self, other, u, 30, direction, params, sse2.data());
+      const int b =
+          SearchSupportDisparity(self, other, u, 30, direction, params, avx2.data(), true);
+      ASSERT_EQ(a, b) << "u " << u << " direction " << direction;
+      const int last = std::min(params.disp_max,
+                                direction < 0 ? u - kSupportMargin : 200 - 1 - kSupportMargin - u);
+      for (int d = params.disp_min; d <= last; ++d) {
+        ASSERT_EQ(sse2[d], avx2[d]) << "u " << u << " d " << d << " direction " << direction;
+      }
+    }
+  }
 }
 
 TEST(ElasSupport, FlatImagesGiveNoSupport) {

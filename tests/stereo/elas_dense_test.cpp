@@ -1,0 +1,56 @@
+// ELAS dense-matching kernels: the AVX2 argmin reproduces the SSE2 one (energy and first index).
+
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "stereo/elas_dense.h"
+
+namespace rovdepth::stereo::elas {
+namespace {
+
+TEST(ElasDense, Avx2ArgminMatchesSse2) {
+  if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "no AVX2 on this CPU";
+  std::mt19937 random(5);
+  const int columns = 300;
+  std::vector<uint8_t> row_a(columns * kDescriptorBytes), row_b(columns * kDescriptorBytes);
+  for (auto& x : row_a) x = static_cast<uint8_t>(random() % 48 + 100);  // many equal SADs
+  for (auto& x : row_b) x = static_cast<uint8_t>(random());
+  uint8_t descriptor_a[16], descriptor_b[16];
+  for (int trial = 0; trial < 400; ++trial) {
+    for (auto& x : descriptor_a) x = static_cast<uint8_t>(random() % 48 + 100);
+    for (auto& x : descriptor_b) x = static_cast<uint8_t>(random());
+    const int count = 1 + static_cast<int>(random() % 40);
+    const int u = 200;
+    std::vector<int32_t> disparities(count), bonus(count);
+    for (int i = 0; i < count; ++i) {
+      disparities[i] = static_cast<int>(random() % 200);
+      bonus[i] = -static_cast<int>(random() % 20);
+    }
+    const SadSource a{LoadDescriptor(descriptor_a), row_a.data() + u * kDescriptorBytes};
+    const SadSource b{LoadDescriptor(descriptor_b), row_b.data() + u * kDescriptorBytes};
+    for (const SadSource* second : {static_cast<const SadSource*>(nullptr), &b}) {
+      for (const int32_t* prior :
+           {static_cast<const int32_t*>(nullptr), static_cast<const int32_t*>(bonus.data())}) {
+        const Minimum sse2 =
+            ArgminSse2(a, second, -kDescriptorBytes, disparities.data(), prior, count);
+        const Minimum avx2 =
+            ArgminAvx2(a, second, -kDescriptorBytes, disparities.data(), prior, count);
+        ASSERT_EQ(sse2.index, avx2.index) << "trial " << trial << " count " << count;
+        ASSERT_EQ(sse2.energy, avx2.energy) << "trial " << trial;
+        // The first minimum: no earlier candidate has the same energy.
+        for (int i = 0; i < sse2.index; ++i) {
+          int energy = DescriptorSad(a.descriptor, a.base - kDescriptorBytes * disparities[i]);
+          if (second)
+            energy += DescriptorSad(b.descriptor, b.base - kDescriptorBytes * disparities[i]);
+          if (prior) energy += prior[i];
+          ASSERT_GT(energy, sse2.energy);
+        }
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace rovdepth::stereo::elas
