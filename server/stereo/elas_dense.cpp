@@ -116,17 +116,19 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
     const int32_t* triangle_row = in.triangle_of_pixel->data() + static_cast<size_t>(v) * width;
     const uint8_t* other_linear_row = other.Row(v);
     const uint8_t* other_companded_row = in.other_companded->Row(v);
+    const uint16_t* linear_texture_row = self.TextureRow(v);
+    const uint16_t* companded_texture_row = in.texture->TextureRow(v);
     for (int c = 0; c < disparity.cols; ++c) {
       const int u = c * step;
       out[c] = kInvalidDisparity;
       const int triangle_index = triangle_row[u];
       if (triangle_index < 0) continue;
-      const uint8_t* companded_bytes = in.texture->At(u, v);
-      if (DescriptorTexture(companded_bytes) < params.match_texture) continue;
+      if (companded_texture_row[u] < params.match_texture) continue;
       const __m128i descriptor = LoadDescriptor(self.At(u, v));
-      const __m128i companded = LoadDescriptor(companded_bytes);
-      const bool faint = DescriptorTexture(descriptor) < kFaintTexture &&
+      const uint8_t* companded_bytes = in.texture->At(u, v);
+      const bool faint = linear_texture_row[u] < kFaintTexture &&
                          CompandedTextureOnLinearScale(companded_bytes) >= kFaintMinTexture;
+      const __m128i companded = faint ? LoadDescriptor(companded_bytes) : descriptor;
       const Triangle& triangle = (*in.triangles)[triangle_index];
       // Largest disparity whose match column stays inside the other image.
       const int d_max = std::min(params.disp_max, in.direction < 0 ? u : width - 1 - u);

@@ -81,7 +81,7 @@ constexpr int BitReverse4(int x) {
 // Descriptors of 16 consecutive pixels: 16 tap loads (tap t of pixels u0..u0+15) and a 16x16 byte
 // transpose in 4 unpack stages. After the 4 stages register r holds pixel BitReverse4(r).
 inline void SixteenDescriptors(const uint8_t* du, const uint8_t* dv, int width, int u0, int v,
-                               uint8_t* out) {
+                               uint8_t* out, uint16_t* texture) {
   __m128i a[16];
   __m128i b[16];
   for (int t = 0; t < 16; ++t) {
@@ -105,6 +105,7 @@ inline void SixteenDescriptors(const uint8_t* du, const uint8_t* dv, int width, 
   }
   for (int r = 0; r < 16; ++r) {
     _mm_storeu_si128(reinterpret_cast<__m128i*>(out + BitReverse4(r) * kDescriptorBytes), a[r]);
+    texture[BitReverse4(r)] = static_cast<uint16_t>(DescriptorTexture(a[r]));
   }
 }
 
@@ -119,6 +120,7 @@ void DescriptorImage::Compute(const uint8_t* grey, int width, int height, int st
     sobel_du_.assign(pixels, 128);
     sobel_dv_.assign(pixels, 128);
     descriptors_.assign(pixels * kDescriptorBytes, 128);
+    texture_.assign(pixels, 0);  // the border stays 0: neutral descriptors
   }
   if (scale == ResponseScale::kLinear) {
     ComputeSobel<ResponseScale::kLinear>(grey, width, height, stride, sobel_du_.data(),
@@ -147,11 +149,13 @@ void DescriptorImage::Compute(const uint8_t* grey, int width, int height, int st
     int u = border;
     // Taps reach 2 columns right of the last pixel of a block of 16.
     for (; u + 15 + 2 < width; u += 16) {
-      SixteenDescriptors(du, dv, width, u, v, row + static_cast<size_t>(u) * kDescriptorBytes);
+      SixteenDescriptors(du, dv, width, u, v, row + static_cast<size_t>(u) * kDescriptorBytes,
+                         texture_.data() + static_cast<size_t>(v) * width + u);
     }
     for (; u < width - border; ++u) {
       uint8_t* out = row + static_cast<size_t>(u) * kDescriptorBytes;
       for (int t = 0; t < 16; ++t) out[t] = *TapPointer(du, dv, width, u, v, t);
+      texture_[static_cast<size_t>(v) * width + u] = static_cast<uint16_t>(DescriptorTexture(out));
     }
   }
 }

@@ -53,6 +53,10 @@ class DescriptorImage {
   const uint8_t* horizontal_sobel() const { return sobel_du_.data(); }
   const uint8_t* vertical_sobel() const { return sobel_dv_.data(); }
   const uint8_t* data() const { return descriptors_.data(); }
+  // DescriptorTexture of every pixel, row-major, computed with the descriptors.
+  const uint16_t* TextureRow(int v) const {
+    return texture_.data() + static_cast<size_t>(v) * width_;
+  }
 
  private:
   int width_ = 0;
@@ -60,6 +64,7 @@ class DescriptorImage {
   std::vector<uint8_t> sobel_du_;
   std::vector<uint8_t> sobel_dv_;
   std::vector<uint8_t> descriptors_;
+  std::vector<uint16_t> texture_;
 };
 
 inline __m128i LoadDescriptor(const uint8_t* d) {

@@ -69,6 +69,7 @@ TEST(ElasDescriptor, BorderIsNeutral) {
       const uint8_t* d = descriptors.At(u, v);
       for (int t = 0; t < kDescriptorBytes; ++t) ASSERT_EQ(d[t], 128);
       EXPECT_EQ(DescriptorTexture(d), 0);
+      EXPECT_EQ(descriptors.TextureRow(v)[u], 0);
     }
   }
 }
@@ -98,6 +99,7 @@ TEST(ElasDescriptor, SimdMatchesTapLayout) {
     for (int v = kDescriptorBorder; v < height - kDescriptorBorder; ++v) {
       for (int u = kDescriptorBorder; u < width - kDescriptorBorder; ++u) {
         const uint8_t* d = descriptors.At(u, v);
+        ASSERT_EQ(descriptors.TextureRow(v)[u], DescriptorTexture(d)) << "u " << u << " v " << v;
         for (int t = 0; t < 12; ++t) {
           const Tap tap = kHorizontalTaps[t];
           ASSERT_EQ(d[t], sobel(u + tap.du, v + tap.dv, true))
