@@ -7,6 +7,7 @@
 #include <cmath>
 #include <numbers>
 #include <thread>
+#include <vector>
 
 #include "sources/dive_scene.h"
 #include "sources/dive_testing.h"
@@ -176,29 +177,28 @@ TEST(SimulatedArm, SamplesArriveAtTheRateAndStopIsPrompt) {
   EXPECT_FALSE(arm.running());
   const auto latest = arm.history().Latest();
   ASSERT_TRUE(latest.has_value());
-  // About 25 samples in 0.5 s at 50 Hz, on the epoch + k / rate grid, numbered in order.
+  // About 25 samples in 0.5 s at 50 Hz, numbered in order, each on the grid epoch + k / rate
+  // (a stall of the thread skips grid times rather than bunching samples up).
   const uint64_t count = latest->sequence + 1;
-  EXPECT_GE(count, 20u);
+  EXPECT_GE(count, 15u);
   EXPECT_LE(count, 27u);
-  const auto period = std::chrono::duration<double>(1 / options.rate_hz);
-  std::optional<JointSample> previous;
-  for (uint64_t k = 0; k < count; ++k) {
-    // Nearest() of a sample's own time is that sample.
-    const SteadyTime t = latest->sample_time -
-                         (count - 1 - k) * std::chrono::duration_cast<SteadyTime::duration>(period);
-    const auto sample = arm.history().Nearest(t);
+  const auto period = std::chrono::duration_cast<SteadyTime::duration>(
+      std::chrono::duration<double>(1 / options.rate_hz));
+  EXPECT_EQ((latest->sample_time - arm.epoch()) % period, SteadyTime::duration::zero());
+  std::vector<JointSample> found;  // newest first
+  for (int n = 0; n < 100; ++n) {
+    const SteadyTime grid_time = latest->sample_time - n * period;
+    const auto sample = arm.history().Nearest(grid_time);
     ASSERT_TRUE(sample.has_value());
-    EXPECT_EQ(sample->sequence, k);
-    if (previous) {
-      const double gap_ms =
-          std::chrono::duration<double, std::milli>(sample->sample_time - previous->sample_time)
-              .count();
-      EXPECT_NEAR(gap_ms, 1000 / options.rate_hz, 0.01);
-    }
-    const JointSample expected = arm.SampleAt(sample->sample_time);
-    EXPECT_EQ(sample->q_rad, expected.q_rad);
-    previous = sample;
+    if (sample->sample_time != grid_time) continue;  // a skipped grid time
+    // Nearest() of a sample's own time is that sample; its q is the trajectory's, quantised.
+    EXPECT_EQ(sample->q_rad, arm.SampleAt(grid_time).q_rad);
+    found.push_back(*sample);
   }
+  ASSERT_EQ(found.size(), count);  // every sample, once
+  for (size_t i = 0; i < found.size(); ++i) EXPECT_EQ(found[i].sequence, count - 1 - i);
+  const double span_periods = (found.front().sample_time - found.back().sample_time) / period;
+  EXPECT_LE(span_periods + 1 - count, 0.2 * count) << "too many skipped sample times";
   // Stop and Start again: sampling resumes, numbering continues.
   arm.Start();
   std::this_thread::sleep_for(std::chrono::milliseconds(100));

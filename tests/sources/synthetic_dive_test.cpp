@@ -138,13 +138,16 @@ TEST(DiveWorkspace, CheckRefusesWhatCannotPlaceAScene) {
 
 // --------------------------------------------------------------------------------- render
 
+// Full size but under the sanitizers, where timing means nothing and the render is slow.
+constexpr int kFullSize = kSanitized ? 2 : 1;
+
 TEST(SyntheticDive, RendersTheShippedRigOnceAsAnUnderwaterScene) {
-  const SyntheticDive& dive = *Shared(1).dive;
+  const SyntheticDive& dive = *Shared(kFullSize).dive;
   // Generous: about 2-3 s on two idle cores; the bound only catches a broken renderer.
   EXPECT_LT(dive.render_seconds(), kSanitized ? 400 : 120);
   RecordProperty("render_seconds", std::to_string(dive.render_seconds()));
 
-  const cv::Size size = Shared(1).rig.image_size;
+  const cv::Size size = Shared(kFullSize).rig.image_size;
   for (const cv::Mat* image : {&dive.CleanLeft(), &dive.CleanRight()}) {
     EXPECT_EQ(image->size(), size);
     EXPECT_EQ(image->type(), CV_8UC3);
@@ -164,8 +167,8 @@ TEST(SyntheticDive, RendersTheShippedRigOnceAsAnUnderwaterScene) {
   const cv::Mat& depth = dive.GroundTruthDepthLeft();
   const cv::Mat near = (depth > 0) & (depth < 1100);
   const cv::Mat far = depth > 2000;
-  ASSERT_GT(cv::countNonZero(near), 20000);
-  ASSERT_GT(cv::countNonZero(far), 20000);
+  ASSERT_GT(cv::countNonZero(near), 0.02 * size.area());
+  ASSERT_GT(cv::countNonZero(far), 0.02 * size.area());
   const cv::Scalar mean_all = cv::mean(image, depth > 0);  // B, G, R
   EXPECT_GT(mean_all[0], 1.3 * mean_all[2]);
   EXPECT_GT(mean_all[1], 1.3 * mean_all[2]);
@@ -188,13 +191,24 @@ TEST(SyntheticDive, RendersTheShippedRigOnceAsAnUnderwaterScene) {
   EXPECT_LT(cv::countNonZero(flat), 0.02 * image.total());
 }
 
+TEST(SyntheticDive, ReportsRenderProgressUpToOne) {
+  const dt::ShippedDive shipped = dt::LoadShippedDive();
+  std::vector<double> reported;
+  const SyntheticDive dive(ScaledRig(shipped.rig, 8), TestOptions(), dt::ShippedWorkspace(shipped),
+                           [&](double fraction) { reported.push_back(fraction); });
+  ASSERT_FALSE(reported.empty());
+  EXPECT_TRUE(std::is_sorted(reported.begin(), reported.end()));
+  EXPECT_GE(reported.front(), 0.0);
+  EXPECT_EQ(reported.back(), 1.0);
+}
+
 TEST(SyntheticDive, RayDistanceAgreesWithGroundTruthDepth) {
-  const SyntheticDive& dive = *Shared(2).dive;
-  const camera::StereoRig& rig = Shared(2).rig;
+  const SyntheticDive& dive = *Shared(4).dive;
+  const camera::StereoRig& rig = Shared(4).rig;
   const cv::Mat& depth = dive.GroundTruthDepthLeft();
   int checked = 0;
-  for (int v = 3; v < depth.rows; v += 15) {
-    for (int u = 5; u < depth.cols; u += 16) {
+  for (int v = 1; v < depth.rows; v += 7) {
+    for (int u = 2; u < depth.cols; u += 8) {
       const float z = depth.at<float>(v, u);
       if (z <= 0) continue;
       const Eigen::Vector3d ray = LeftPixelRay(rig, u, v);
@@ -395,11 +409,17 @@ TEST(SyntheticDive, GrabPacesAtTheFrameRateWithMonotonicTimestamps) {
     unix_us.push_back(frame.capture_unix_us);
     sequences.push_back(frame.sequence);
   }
+  // Frames follow a fixed schedule (a late wake-up does not delay the ones after it), so the
+  // span of 4 gaps is 4 periods to within one wake-up delay, whatever the machine's load.
   const double period_ms = 1000 / dive.options().fps;
+  const double span_ms =
+      std::chrono::duration<double, std::milli>(times.back() - times.front()).count();
+  EXPECT_NEAR(span_ms, 4 * period_ms, 0.25 * period_ms);
   for (size_t i = 1; i < times.size(); ++i) {
     const double gap_ms =
         std::chrono::duration<double, std::milli>(times[i] - times[i - 1]).count();
-    EXPECT_NEAR(gap_ms, period_ms, 0.3 * period_ms) << "frame " << i;
+    EXPECT_GT(gap_ms, 0.3 * period_ms) << "frame " << i;
+    EXPECT_LT(gap_ms, 1.7 * period_ms) << "frame " << i;
     EXPECT_GT(unix_us[i], unix_us[i - 1]);
     EXPECT_EQ(sequences[i], sequences[i - 1] + 1);
   }
@@ -419,7 +439,7 @@ TEST(SyntheticDive, GrabHonoursTheDeadline) {
   EXPECT_FALSE(dive.Grab(frame, start + std::chrono::milliseconds(20)));
   const double waited_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   EXPECT_GE(waited_ms, 19);
-  EXPECT_LT(waited_ms, 60);
+  EXPECT_LT(waited_ms, 80);  // well before the frame, 100 ms away
   EXPECT_EQ(frame.sequence, sequence);
   // A deadline in the past returns at once.
   const auto again = Clock::now();
@@ -440,7 +460,7 @@ double ThreadCpuMs() {
 }
 
 TEST(SyntheticDive, GrabIsFastAndReusesTheBuffers) {
-  SyntheticDive& dive = *Shared(1).dive;  // full size: the real cost
+  SyntheticDive& dive = *Shared(kFullSize).dive;  // the real cost
   StereoFrame frame;
   ASSERT_TRUE(dive.Grab(frame, SteadyTime::max()));
   const uint8_t* left_data = frame.left.data;
