@@ -61,6 +61,7 @@ std::string Format(const char* format, auto... values) {
 struct ErrorSums {
   int64_t ground_truth_pixels = 0;
   int64_t estimated_pixels = 0;
+  int64_t gross_error_pixels = 0;
   double sum_true_depth_mm = 0;
   double sum_depth_error_mm = 0, sum_depth_error_sq = 0;
   std::vector<int64_t> tool_pixels;
@@ -99,6 +100,7 @@ struct ErrorSums {
     stats.max_depth_mm = max_depth_mm;
     stats.ground_truth_pixels = ground_truth_pixels;
     stats.estimated_pixels = estimated_pixels;
+    stats.gross_error_pixels = gross_error_pixels;
     if (estimated_pixels > 0) {
       const double n = static_cast<double>(estimated_pixels);
       stats.mean_ground_truth_depth_mm = sum_true_depth_mm / n;
@@ -347,6 +349,9 @@ EvaluationReport DiveEvaluator::Evaluate(config::MatcherType matcher,
     report.poses.push_back(std::move(pose));
   }
 
+  // |dZ| > Z^2 * kGrossDisparityErrorPx / (f B) is a gross error.
+  const double gross_error_per_mm2 =
+      kGrossDisparityErrorPx / (rectified_.focal_px * rectified_.baseline_mm);
   const std::string stage = report.matcher_name + " frames";
   ProgressThrottle throttle(progress, stage);
   throttle.Report(0);
@@ -397,6 +402,8 @@ EvaluationReport DiveEvaluator::Evaluate(config::MatcherType matcher,
               sums->sum_depth_error_mm += depth_error;
               sums->sum_depth_error_sq += depth_error * depth_error;
               sums->AddDepthError(depth_error);
+              if (std::abs(depth_error) > gross_error_per_mm2 * true_z[u] * true_z[u])
+                ++sums->gross_error_pixels;
             }
           }
         }
@@ -434,11 +441,11 @@ std::string FormatEvaluationTable(const EvaluationReport& report) {
       << "); rectified f = " << Format("%.1f", report.focal_px)
       << " px, B = " << Format("%.1f", report.baseline_mm) << " mm\n";
   out << "pixels summed over the frames; depth = camera-frame z, tool = distance from the tool "
-         "tip: RMSE, bias (estimated - true) and median |error| in mm; theory dZ = Z^2 dd / (f B) "
-         "at the bin "
+         "tip: RMSE, bias (estimated - true) and median |error| in mm; gross = share of the "
+         "depths off by more than a 3 px disparity error; theory dZ = Z^2 dd / (f B) at the bin "
          "centre\n";
-  std::string header = Format("%-11s %9s %9s %7s %8s %7s %7s", "range [m]", "true px", "estimated",
-                              "density", "depth", "bias", "med|e|");
+  std::string header = Format("%-11s %9s %9s %7s %8s %7s %7s %6s", "range [m]", "true px",
+                              "estimated", "density", "depth", "bias", "med|e|", "gross");
   for (double dd : report.theory_disparity_errors_px)
     header += Format(" %9s", Format("th %.2gpx", dd).c_str());
   for (const PoseResult& pose : report.poses)
@@ -449,10 +456,10 @@ std::string FormatEvaluationTable(const EvaluationReport& report) {
                               static_cast<long long>(bin.ground_truth_pixels),
                               static_cast<long long>(bin.estimated_pixels), 100 * bin.density());
     if (bin.estimated_pixels == 0) {
-      line += Format("%8s %7s %7s", "-", "-", "-");
+      line += Format("%8s %7s %7s %6s", "-", "-", "-", "-");
     } else {
-      line += Format("%8.1f %+7.1f %7.1f", bin.depth_rmse_mm, bin.depth_bias_mm,
-                     bin.depth_median_abs_error_mm);
+      line += Format("%8.1f %+7.1f %7.1f %5.2f%%", bin.depth_rmse_mm, bin.depth_bias_mm,
+                     bin.depth_median_abs_error_mm, 100 * bin.gross_error_share());
     }
     const double centre_mm = 0.5 * (bin.min_depth_mm + bin.max_depth_mm);
     for (double dd : report.theory_disparity_errors_px) {
@@ -499,18 +506,19 @@ std::string FormatEvaluationTable(const EvaluationReport& report) {
 std::string EvaluationCsv(const EvaluationReport& report) {
   std::ostringstream out;
   out << "matcher,frames,min_depth_mm,max_depth_mm,mean_true_depth_mm,ground_truth_pixels,"
-         "estimated_pixels,density,depth_rmse_mm,depth_bias_mm,depth_median_abs_error_mm";
+         "estimated_pixels,density,depth_rmse_mm,depth_bias_mm,depth_median_abs_error_mm,"
+         "gross_error_share";
   for (double dd : report.theory_disparity_errors_px) out << Format(",theory_%gpx_mm", dd);
   for (const PoseResult& pose : report.poses)
     out << ",tool_rmse_" << pose.name << "_mm,tool_bias_" << pose.name << "_mm";
   out << "\n";
   const auto row = [&](const RangeBinStats& bin, bool theory) {
     out << report.matcher_name << "," << report.frames
-        << Format(",%.1f,%.1f,%.1f,%lld,%lld,%.4f,%.3f,%.3f,%.3f", bin.min_depth_mm,
+        << Format(",%.1f,%.1f,%.1f,%lld,%lld,%.4f,%.3f,%.3f,%.3f,%.5f", bin.min_depth_mm,
                   bin.max_depth_mm, bin.mean_ground_truth_depth_mm,
                   static_cast<long long>(bin.ground_truth_pixels),
                   static_cast<long long>(bin.estimated_pixels), bin.density(), bin.depth_rmse_mm,
-                  bin.depth_bias_mm, bin.depth_median_abs_error_mm);
+                  bin.depth_bias_mm, bin.depth_median_abs_error_mm, bin.gross_error_share());
     const double centre_mm = 0.5 * (bin.min_depth_mm + bin.max_depth_mm);
     for (double dd : report.theory_disparity_errors_px) {
       out << ",";

@@ -82,12 +82,17 @@ RectifiedGroundTruth ComputeRectifiedGroundTruth(const sources::SyntheticDive& d
                                                  int threads,
                                                  const EvaluationProgress& progress = {});
 
+inline constexpr double kGrossDisparityErrorPx = 3.0;
+
 // Errors of the pixels whose ground-truth camera depth lies in [min_depth_mm, max_depth_mm),
 // summed over all evaluated frames.
 struct RangeBinStats {
   double min_depth_mm = 0, max_depth_mm = 0;
-  int64_t ground_truth_pixels = 0;        // pixels with ground truth in the bin, times frames
-  int64_t estimated_pixels = 0;           // of those, the ones with an estimate
+  int64_t ground_truth_pixels = 0;  // pixels with ground truth in the bin, times frames
+  int64_t estimated_pixels = 0;     // of those, the ones with an estimate
+  // Of those, the ones whose depth is off by more than a disparity error of
+  // kGrossDisparityErrorPx would explain (KITTI's outlier threshold): mismatches, not noise.
+  int64_t gross_error_pixels = 0;
   double mean_ground_truth_depth_mm = 0;  // over the estimated pixels (where the bin's points sit)
   double depth_rmse_mm = 0;               // 0 when nothing was estimated
   double depth_bias_mm = 0;               // mean error (estimated - true)
@@ -100,6 +105,10 @@ struct RangeBinStats {
   // Share of the bin's ground-truth pixels that got an estimate (0 when the bin is empty).
   double density() const {
     return ground_truth_pixels ? static_cast<double>(estimated_pixels) / ground_truth_pixels : 0.0;
+  }
+  // Share of the estimates that are gross errors (0 when nothing was estimated).
+  double gross_error_share() const {
+    return estimated_pixels ? static_cast<double>(gross_error_pixels) / estimated_pixels : 0.0;
   }
 };
 

@@ -2,21 +2,30 @@
 // a laser scan), through the same library code as rovdepth-evaluate: the shipped config, its
 // dive rendered once and shared by SGBM and ELAS, 2 frames each with fresh sensor noise.
 //
+// Marine snow is switched off here: its specks drift with the wall clock since the dive was
+// built, so every run would see other frames. The matchers place a speck at its own depth while
+// the ground truth has only the scene behind it, and specks close to the camera moved SGBM's
+// 1.25-1.5 m RMSE from 19 mm to 77 mm in one 5-frame run of rovdepth-evaluate (which keeps the
+// shipped setting). The sensor noise is seeded, so without the snow the test sees the same
+// frames every run and cannot flake.
+//
 // Per range bin of true camera-frame depth in 0.5 .. 1.5 m (the arm's working range):
 //   - depth RMSE      < dZ(Z_hi) = Z_hi^2 * dd / (f * B)   at the bin's upper edge Z_hi
 //   - density         > 50 %
-//   - tool-distance RMSE per pose < k * dZ(Z_hi), and < k * that bin's depth RMSE
-// with k the longest viewing ray per unit depth (see kRayFactor below), and the nearest-surface
-// readout per pose within dZ of the truth.
+//   - gross errors (depth off by more than 3 px of disparity, KITTI's outlier threshold) < 2 %
+//   - tool-distance RMSE per pose < k * dZ(Z_hi), and <= k * that bin's depth RMSE
+// with k the longest viewing ray per unit depth (see RayFactor below), and the nearest-surface
+// readout per pose within k * dZ of the truth.
 //
-// dd = 1 px, the disparity error budget: on inliers the sub-pixel matchers reach a few tenths of a
-// pixel on this texture (2 DN sensor noise, haze, anti-aliased rendering), but an RMSE also
-// carries the mismatches at occluding edges (amphora and rocks against the seabed), marine snow
-// drifting in front of the scene (not in the ground truth), the bilinear interpolation of the
-// rectification (fixed-point maps, 1/32 px) and the sub-pixel fit's bias towards whole pixels.
-// Half a pixel would be a claim the measurements do not support at every range (see the printed
-// tables); 1 px is the conventional stereo accuracy claim and still fails a matcher that loses
-// its sub-pixel refinement or a chain that misplaces the points (wrong R1, baseline, transform).
+// dd = 1 px, the disparity error budget: on most pixels the sub-pixel matchers are within a few
+// tenths of a pixel on this texture (2 DN sensor noise, haze, anti-aliased rendering; see the
+// median |error| column), but an RMSE also carries the mismatches at occluding edges (amphora and
+// rocks against the seabed) and on the hazy far seabed, the bilinear interpolation of the
+// rectification (fixed-point maps, 1/32 px) and the sub-pixel fit's pull towards whole pixels.
+// Half a pixel would be a claim the measurements do not support in every bin (see the printed
+// tables: SGBM's 1.25-1.5 m bin sits at 0.6 px). 1 px still fails a chain that misplaces the
+// points by a few per cent (a wrong baseline, focal length or transform) and a matcher whose
+// mismatches reach about 1 % of the near pixels.
 //
 // Too slow for the sanitizer build (rendering and ray casting 1.2 Mpx each at -O0), so this runs
 // as the CTest test app/evaluation_accuracy with the label "accuracy", not "unit".
@@ -42,6 +51,7 @@ namespace {
 
 constexpr double kDisparityErrorPx = 1.0;  // dd, see the top of this file
 constexpr double kMinDensity = 0.5;
+constexpr double kMaxGrossErrorShare = 0.02;
 constexpr double kTestedMinDepthMm = 500, kTestedMaxDepthMm = 1500;
 // A bin with fewer true pixels than this (per frame) is too sparse to judge and is skipped; at
 // least kMinTestedBins bins of the tested range must remain, so the test cannot pass vacuously.
@@ -106,6 +116,7 @@ class EvaluationAccuracy : public ::testing::Test {
     config::LoadResult loaded = config::LoadConfig(std::filesystem::path(ROVDEPTH_SOURCE_DIR) /
                                                    "config/synthetic-dive.json");
     ASSERT_TRUE(loaded.ok()) << loaded.error;
+    loaded.config->synthetic_dive.marine_snow = false;  // see the top of this file
     options_ = new EvaluationOptions();
     options_->frames = kFrames;
     std::string error;
@@ -144,6 +155,7 @@ class EvaluationAccuracy : public ::testing::Test {
       SCOPED_TRACE(testing::Message() << "bin " << bin.min_depth_mm << " .. " << bin.max_depth_mm
                                       << " mm, depth bound " << bound_mm << " mm");
       EXPECT_GT(bin.density(), kMinDensity);
+      EXPECT_LT(bin.gross_error_share(), kMaxGrossErrorShare);
       EXPECT_LT(bin.depth_rmse_mm, bound_mm);
       for (size_t p = 0; p < report.poses.size(); ++p) {
         SCOPED_TRACE(report.poses[p].name);

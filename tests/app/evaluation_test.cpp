@@ -90,6 +90,7 @@ EvaluationReport HandMadeReport() {
     bin.max_depth_mm = 1000 + 500 * b;
     bin.ground_truth_pixels = 1000;
     bin.estimated_pixels = b == 2 ? 0 : 800;  // the far bin got nothing
+    bin.gross_error_pixels = b == 2 ? 0 : 8;
     bin.mean_ground_truth_depth_mm = 0.5 * (bin.min_depth_mm + bin.max_depth_mm);
     bin.depth_rmse_mm = b == 2 ? 0 : 4.0 * (b + 1);
     bin.depth_bias_mm = -0.5;
@@ -114,7 +115,9 @@ TEST(EvaluationReport, TheoryIsStereoGeometry) {
 TEST(EvaluationReport, DensityAndMeanNearest) {
   const EvaluationReport report = HandMadeReport();
   EXPECT_DOUBLE_EQ(report.bins[0].density(), 0.8);
+  EXPECT_DOUBLE_EQ(report.bins[0].gross_error_share(), 0.01);
   EXPECT_DOUBLE_EQ(RangeBinStats().density(), 0.0);  // empty bin, no division by zero
+  EXPECT_DOUBLE_EQ(RangeBinStats().gross_error_share(), 0.0);
   EXPECT_DOUBLE_EQ(report.poses[0].MeanNearestMm().value(), 215.0);  // frames without a reading
   EXPECT_EQ(PoseResult().MeanNearestMm(), std::nullopt);             // are left out
 }
@@ -127,15 +130,17 @@ TEST(EvaluationReport, CsvHasOneLinePerBinPlusAll) {
   EXPECT_EQ(header,
             "matcher,frames,min_depth_mm,max_depth_mm,mean_true_depth_mm,ground_truth_pixels,"
             "estimated_pixels,density,depth_rmse_mm,depth_bias_mm,depth_median_abs_error_mm,"
-            "theory_0.25px_mm,"
+            "gross_error_share,theory_0.25px_mm,"
             "theory_0.5px_mm,theory_1px_mm,tool_rmse_retracted_mm,tool_bias_retracted_mm,"
             "tool_rmse_approach_mm,tool_bias_approach_mm");
   std::getline(lines, line);
   // Bin 0.5-1.0 m: theory at its centre, 0.75 m: 2.8125 / 5.625 / 11.25 mm.
-  EXPECT_EQ(line,
-            "sgbm,2,500.0,1000.0,750.0,1000,800,0.8000,4.000,-0.500,1.500,2.812,5.625,11.250,5.000,"
-            "0.250,"
-            "6.000,-0.250");
+  EXPECT_EQ(
+      line,
+      "sgbm,2,500.0,1000.0,750.0,1000,800,0.8000,4.000,-0.500,1.500,0.01000,2.812,5.625,11.250,"
+      "5.000,"
+      "0.250,"
+      "6.000,-0.250");
   int rows = 1;
   while (std::getline(lines, line)) {
     ++rows;
