@@ -89,16 +89,13 @@ int SearchSupportDisparity(const DescriptorImage& self, const DescriptorImage& o
     sum = _mm_add_epi64(sum, _mm_sad_epu8(bottom_right, LoadDescriptor(other_bottom + right_byte)));
     costs[d] = _mm_cvtsi128_si32(sum) + _mm_extract_epi16(sum, 4);
   }
-  for (int k = d_first; k <= d_last; ++k) {
-    if (costs[k] < best) {
-      best = costs[k];
-      best_d = k;
-    }
-  }
+  // Plain min-reductions (vectorised by the compiler), then the first disparity with the minimum.
+  for (int k = d_first; k <= d_last; ++k) best = std::min(best, costs[k]);
+  best_d = d_first;
+  while (costs[best_d] != best) ++best_d;
   int second = INT_MAX;
-  for (int d = d_first; d <= d_last; ++d) {
-    if (std::abs(d - best_d) >= 2) second = std::min(second, costs[d]);
-  }
+  for (int k = d_first; k <= best_d - 2; ++k) second = std::min(second, costs[k]);
+  for (int k = best_d + 2; k <= d_last; ++k) second = std::min(second, costs[k]);
   if (second == INT_MAX) return -1;
   if (!(static_cast<double>(best) < params.support_threshold * static_cast<double>(second))) {
     return -1;
