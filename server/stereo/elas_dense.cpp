@@ -35,7 +35,7 @@ Minimum ArgminSse2(const SadSource& a, const SadSource* b, ptrdiff_t stride,
     const ptrdiff_t offset = stride * disparities[i];
     int energy = DescriptorSad(a.descriptor, a.base + offset);
     if (b != nullptr) energy += DescriptorSad(b->descriptor, b->base + offset);
-    if (bonus != nullptr) energy += bonus[i];
+    energy += bonus[i];
     best = std::min(best, Key(energy, i));
   }
   return count > 0 ? FromKey(best) : Minimum{};
@@ -68,18 +68,13 @@ __attribute__((target("avx2"))) Minimum ArgminAvx2(const SadSource& a, const Sad
   __m256i index = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
   __m256i best = _mm256_set1_epi32(-1);  // UINT32_MAX
   for (int i = 0; i < count; i += 8) {
-    // The last chunk repeats the last candidate: same energy, larger index, never chosen.
+    // Candidates i .. i+7 exist: the caller pads the lists (kArgminPadding).
     ptrdiff_t offsets[8];
-    alignas(32) int32_t chunk_bonus[8];
-    for (int k = 0; k < 8; ++k) {
-      const int j = std::min(i + k, count - 1);
-      offsets[k] = stride * disparities[j];
-      chunk_bonus[k] = bonus != nullptr ? bonus[j] : 0;
-    }
+    for (int k = 0; k < 8; ++k) offsets[k] = stride * disparities[i + k];
     __m256i energy = EightSads(a_twice, a.base, offsets);
     if (b != nullptr) energy = _mm256_add_epi32(energy, EightSads(b_twice, b->base, offsets));
     energy =
-        _mm256_add_epi32(energy, _mm256_load_si256(reinterpret_cast<const __m256i*>(chunk_bonus)));
+        _mm256_add_epi32(energy, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(bonus + i)));
     const __m256i key =
         _mm256_or_si256(_mm256_slli_epi32(_mm256_add_epi32(energy, bias), kIndexBits), index);
     best = _mm256_min_epu32(best, key);
@@ -106,9 +101,10 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
   const int step = in.step;
   // Candidate disparities and their priors: the grid list plus the plane range.
   std::vector<int32_t>& candidates = *in.scratch;
-  candidates.resize(2 * (kMaxDisparityRange + 2 * kMaxPriorRadius + 1));
+  const int capacity = kMaxDisparityRange + 2 * kMaxPriorRadius + 1 + kArgminPadding;
+  candidates.resize(2 * capacity);
   int32_t* disparities = candidates.data();
-  int32_t* bonus = disparities + kMaxDisparityRange + 2 * kMaxPriorRadius + 1;
+  int32_t* bonus = disparities + capacity;
 
   for (int r = row_begin; r < row_end; ++r) {
     const int v = r * step;
@@ -163,6 +159,11 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
         }
       }
       if (count == 0) continue;
+      // Padding for the AVX2 kernel: repeats of the last candidate (same energy, later index).
+      for (int i = count; i < count + kArgminPadding; ++i) {
+        disparities[i] = disparities[count - 1];
+        bonus[i] = bonus[count - 1];
+      }
       const Minimum best = argmin(linear_source, faint_source, stride, disparities, bonus, count);
       const int best_d = disparities[best.index];
       if (best_d < 0) continue;

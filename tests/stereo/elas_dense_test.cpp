@@ -23,16 +23,21 @@ TEST(ElasDense, Avx2ArgminMatchesSse2) {
     for (auto& x : descriptor_b) x = static_cast<uint8_t>(random());
     const int count = 1 + static_cast<int>(random() % 40);
     const int u = 200;
-    std::vector<int32_t> disparities(count), bonus(count);
+    std::vector<int32_t> disparities(count + kArgminPadding), bonus(count + kArgminPadding);
     for (int i = 0; i < count; ++i) {
       disparities[i] = static_cast<int>(random() % 200);
       bonus[i] = -static_cast<int>(random() % 20);
     }
+    for (int i = count; i < count + kArgminPadding; ++i) {
+      disparities[i] = disparities[count - 1];
+      bonus[i] = bonus[count - 1];
+    }
+    std::vector<int32_t> zeros(count + kArgminPadding, 0);
     const SadSource a{LoadDescriptor(descriptor_a), row_a.data() + u * kDescriptorBytes};
     const SadSource b{LoadDescriptor(descriptor_b), row_b.data() + u * kDescriptorBytes};
     for (const SadSource* second : {static_cast<const SadSource*>(nullptr), &b}) {
       for (const int32_t* prior :
-           {static_cast<const int32_t*>(nullptr), static_cast<const int32_t*>(bonus.data())}) {
+           {static_cast<const int32_t*>(zeros.data()), static_cast<const int32_t*>(bonus.data())}) {
         const Minimum sse2 =
             ArgminSse2(a, second, -kDescriptorBytes, disparities.data(), prior, count);
         const Minimum avx2 =
@@ -44,7 +49,7 @@ TEST(ElasDense, Avx2ArgminMatchesSse2) {
           int energy = DescriptorSad(a.descriptor, a.base - kDescriptorBytes * disparities[i]);
           if (second)
             energy += DescriptorSad(b.descriptor, b.base - kDescriptorBytes * disparities[i]);
-          if (prior) energy += prior[i];
+          energy += prior[i];
           ASSERT_GT(energy, sse2.energy);
         }
       }
