@@ -1,5 +1,7 @@
 #include "stereo/elas_postprocess.h"
 
+#include <emmintrin.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -172,6 +174,29 @@ inline float MeanWeight(float tap, float centre) {
 }
 constexpr int kMeanReach = 4;
 constexpr float kCentreWeight = 4.0f;
+
+inline void Accumulate(float tap, float centre, float& weight_sum, float& sum) {
+  const float weight = MeanWeight(tap, centre);
+  weight_sum += weight;
+  sum += weight * tap;
+}
+inline float Mean(float centre, float weight_sum, float sum) {
+  return centre >= 0.0f ? sum / weight_sum : centre;
+}
+// Four pixels at once: the same operations in the same order as Accumulate / Mean, so the
+// result is bit-identical to the scalar code (no fused multiply-add in either).
+inline void Accumulate4(__m128 tap, __m128 centre, __m128& weight_sum, __m128& sum) {
+  const __m128 magnitude = _mm_andnot_ps(_mm_set1_ps(-0.0f), _mm_sub_ps(tap, centre));
+  __m128 weight = _mm_max_ps(_mm_setzero_ps(), _mm_sub_ps(_mm_set1_ps(4.0f), magnitude));
+  weight = _mm_and_ps(weight, _mm_cmpge_ps(tap, _mm_setzero_ps()));
+  weight_sum = _mm_add_ps(weight_sum, weight);
+  sum = _mm_add_ps(sum, _mm_mul_ps(weight, tap));
+}
+inline void StoreMean4(__m128 centre, __m128 weight_sum, __m128 sum, float* out) {
+  const __m128 mean = _mm_div_ps(sum, weight_sum);  // weight_sum >= 4
+  const __m128 valid = _mm_cmpge_ps(centre, _mm_setzero_ps());
+  _mm_storeu_ps(out, _mm_or_ps(_mm_and_ps(valid, mean), _mm_andnot_ps(valid, centre)));
+}
 }  // namespace
 
 void AdaptiveMeanPass(const cv::Mat& in, cv::Mat& out, bool along_rows, int row_begin,
@@ -180,57 +205,48 @@ void AdaptiveMeanPass(const cv::Mat& in, cv::Mat& out, bool along_rows, int row_
   for (int v = row_begin; v < row_end; ++v) {
     const float* src = in.ptr<float>(v);
     float* dst = out.ptr<float>(v);
-    if (along_rows) {
-      // Taps in the order -4 .. -1, +1 .. +4 everywhere; the interior loop has no bounds checks so
-      // that it vectorises across u.
-      auto border_pixel = [&](int u) {
-        const float centre = src[u];
-        float weight_sum = kCentreWeight;
-        float sum = kCentreWeight * centre;
-        for (int k = -kMeanReach; k <= kMeanReach; ++k) {
-          if (k == 0 || u + k < 0 || u + k >= width) continue;
-          const float weight = MeanWeight(src[u + k], centre);
-          weight_sum += weight;
-          sum += weight * src[u + k];
-        }
-        dst[u] = centre >= 0.0f ? sum / weight_sum : centre;
-      };
-      const int interior_end = std::max(kMeanReach, width - kMeanReach);
-      for (int u = 0; u < std::min(kMeanReach, width); ++u) border_pixel(u);
-      for (int u = kMeanReach; u < interior_end; ++u) {
-        const float centre = src[u];
-        float weight_sum = kCentreWeight;
-        float sum = kCentreWeight * centre;
-        for (int k = -kMeanReach; k <= kMeanReach; ++k) {
-          if (k == 0) continue;
-          const float weight = MeanWeight(src[u + k], centre);
-          weight_sum += weight;
-          sum += weight * src[u + k];
-        }
-        dst[u] = centre >= 0.0f ? sum / weight_sum : centre;
-      }
-      for (int u = std::max(interior_end, std::min(kMeanReach, width)); u < width; ++u) {
-        border_pixel(u);
-      }
-    } else {
-      const float* taps[2 * kMeanReach];
-      int count = 0;
-      for (int k = -kMeanReach; k <= kMeanReach; ++k) {
-        if (k != 0 && v + k >= 0 && v + k < in.rows) taps[count++] = in.ptr<float>(v + k);
-      }
-      for (int u = 0; u < width; ++u) {
-        const float centre = src[u];
-        float weight_sum = kCentreWeight;
-        float sum = kCentreWeight * centre;
-        for (int t = 0; t < count; ++t) {
-          const float tap = taps[t][u];
-          const float weight = MeanWeight(tap, centre);
-          weight_sum += weight;
-          sum += weight * tap;
-        }
-        dst[u] = centre >= 0.0f ? sum / weight_sum : centre;
+    // Taps in the order -4 .. -1, +1 .. +4 everywhere; where all 8 exist, 4 pixels at a time.
+    // Tap t of pixel u is rows[t][u + shifts[t]].
+    const float* rows[2 * kMeanReach] = {};
+    int shifts[2 * kMeanReach] = {};
+    int count = 0;
+    for (int k = -kMeanReach; k <= kMeanReach; ++k) {
+      if (k == 0) continue;
+      if (along_rows) {
+        rows[count] = src;
+        shifts[count++] = k;
+      } else if (v + k >= 0 && v + k < in.rows) {
+        rows[count] = in.ptr<float>(v + k);
+        shifts[count++] = 0;
       }
     }
+    auto scalar_pixel = [&](int u) {
+      const float centre = src[u];
+      float weight_sum = kCentreWeight;
+      float sum = kCentreWeight * centre;
+      for (int t = 0; t < count; ++t) {
+        const int column = u + shifts[t];
+        if (column >= 0 && column < width) Accumulate(rows[t][column], centre, weight_sum, sum);
+      }
+      dst[u] = Mean(centre, weight_sum, sum);
+    };
+    // Pixels whose taps all lie inside the row.
+    const int first = along_rows ? kMeanReach : 0;
+    const int last = along_rows ? width - kMeanReach : width;  // exclusive
+    int u = 0;
+    for (; u < std::min(first, width); ++u) scalar_pixel(u);
+    if (count == 2 * kMeanReach) {
+      for (; u + 4 <= last; u += 4) {
+        const __m128 centre = _mm_loadu_ps(src + u);
+        __m128 weight_sum = _mm_set1_ps(kCentreWeight);
+        __m128 sum = _mm_mul_ps(weight_sum, centre);
+        for (int t = 0; t < 2 * kMeanReach; ++t) {
+          Accumulate4(_mm_loadu_ps(rows[t] + u + shifts[t]), centre, weight_sum, sum);
+        }
+        StoreMean4(centre, weight_sum, sum, dst + u);
+      }
+    }
+    for (; u < width; ++u) scalar_pixel(u);
   }
 }
 

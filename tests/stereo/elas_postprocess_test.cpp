@@ -1,5 +1,7 @@
 // ELAS post-processing: left-right check, small-segment removal, gap interpolation rules, filters.
 
+#include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -98,6 +100,45 @@ TEST(ElasFilters, AdaptiveMeanWeightsByDisparityDifference) {
   EXPECT_FLOAT_EQ(map.at<float>(0, 4), (4 * 10.0f + 3 * 11.0f) / 7.0f);
   EXPECT_FLOAT_EQ(map.at<float>(0, 5), 20.0f);  // no neighbour within 4 px of disparity
   EXPECT_FALSE(IsValidDisparity(map.at<float>(0, 0)));
+}
+
+// The 4-wide SIMD interior must give exactly what the plain definition gives.
+TEST(ElasFilters, AdaptiveMeanMatchesPlainDefinition) {
+  cv::Mat map(23, 37, CV_32FC1);
+  cv::RNG random(9);
+  for (int v = 0; v < map.rows; ++v) {
+    for (int u = 0; u < map.cols; ++u) {
+      map.at<float>(v, u) = random.uniform(0, 5) == 0 ? kX : 20.0f + random.uniform(-3.0f, 3.0f);
+    }
+  }
+  auto pass = [](const cv::Mat& in, bool along_rows) {
+    cv::Mat out = in.clone();
+    for (int v = 0; v < in.rows; ++v) {
+      for (int u = 0; u < in.cols; ++u) {
+        const float centre = in.at<float>(v, u);
+        if (centre < 0) continue;
+        float weight_sum = 4.0f, sum = 4.0f * centre;
+        for (int k = -4; k <= 4; ++k) {
+          const int uu = along_rows ? u + k : u, vv = along_rows ? v : v + k;
+          if (k == 0 || uu < 0 || vv < 0 || uu >= in.cols || vv >= in.rows) continue;
+          const float tap = in.at<float>(vv, uu);
+          const float weight = tap >= 0 ? std::max(0.0f, 4.0f - std::abs(tap - centre)) : 0.0f;
+          weight_sum += weight;
+          sum += weight * tap;
+        }
+        out.at<float>(v, u) = sum / weight_sum;
+      }
+    }
+    return out;
+  };
+  const cv::Mat expected = pass(pass(map, true), false);
+  cv::Mat scratch;
+  AdaptiveMeanFilter(map, scratch);
+  for (int v = 0; v < map.rows; ++v) {
+    for (int u = 0; u < map.cols; ++u) {
+      ASSERT_EQ(map.at<float>(v, u), expected.at<float>(v, u)) << "at " << u << "," << v;
+    }
+  }
 }
 
 TEST(ElasFilters, MedianRemovesASpike) {
