@@ -160,7 +160,7 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
       }
       if (count == 0) continue;
       // Padding for the AVX2 kernel: repeats of the last candidate (same energy, later index).
-      for (int i = count; i < count + kArgminPadding; ++i) {
+      for (int i = count; i < ((count + kArgminPadding) & ~kArgminPadding); ++i) {
         disparities[i] = disparities[count - 1];
         bonus[i] = bonus[count - 1];
       }

@@ -25,9 +25,9 @@ inline constexpr int kFaintTexture = 1;
 inline constexpr int kFaintMinTexture = 1;
 // The first minimum over i < count of the energy SAD(a, a_base + stride * disparities[i]) (+ SAD(b,
 // b_base + ...) when b is not null) + bonus[i]. Both kernels return the same index: ties go to the
-// smaller i. The arrays must hold kArgminPadding valid entries past count (the AVX2 kernel reads
-// whole chunks of 8; repeats of the last candidate never change the result).
-inline constexpr int kArgminPadding = 7;
+// smaller i. The arrays must be valid up to the next multiple of 8 past count (the AVX2 kernel
+// reads whole chunks of 8; repeats of the last candidate never change the result).
+inline constexpr int kArgminPadding = 7;  // pad to the next multiple of 8
 struct Minimum {
   int energy = 0;
   int index = -1;
