@@ -88,6 +88,60 @@ __attribute__((target("avx2"))) Minimum ArgminAvx2(const SadSource& a, const Sad
 
 ArgminFunction BestArgmin() { return __builtin_cpu_supports("avx2") ? ArgminAvx2 : ArgminSse2; }
 
+Minimum RangeArgminSse2(const SadSource& a, const SadSource* b, int direction, int first,
+                        const int32_t* bonus, int count) {
+  const ptrdiff_t stride = static_cast<ptrdiff_t>(direction) * kDescriptorBytes;
+  uint32_t best = UINT32_MAX;
+  for (int i = 0; i < count; ++i) {
+    const ptrdiff_t offset = stride * (first + i);
+    int energy = DescriptorSad(a.descriptor, a.base + offset);
+    if (b != nullptr) energy += DescriptorSad(b->descriptor, b->base + offset);
+    best = std::min(best, Key(energy + bonus[i], i));
+  }
+  return count > 0 ? FromKey(best) : Minimum{};
+}
+
+// Adjacent disparities are adjacent descriptors: one 32-byte load gives two candidates (searching
+// leftwards the higher disparity comes first in memory).
+__attribute__((target("avx2"))) Minimum RangeArgminAvx2(const SadSource& a, const SadSource* b,
+                                                        int direction, int first,
+                                                        const int32_t* bonus, int count) {
+  const __m256i a_twice = _mm256_broadcastsi128_si256(a.descriptor);
+  const __m256i b_twice = _mm256_broadcastsi128_si256(b != nullptr ? b->descriptor : a.descriptor);
+  const ptrdiff_t stride = static_cast<ptrdiff_t>(direction) * kDescriptorBytes;
+  uint32_t best = UINT32_MAX;
+  int i = 0;
+  for (; i + 2 <= count; i += 2) {
+    // Byte offset of the lower-addressed descriptor of the pair (first + i, first + i + 1).
+    const ptrdiff_t low = direction < 0 ? stride * (first + i + 1) : stride * (first + i);
+    __m256i sums = _mm256_sad_epu8(
+        a_twice, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(a.base + low)));
+    if (b != nullptr) {
+      sums = _mm256_add_epi64(
+          sums, _mm256_sad_epu8(
+                    b_twice, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b->base + low))));
+    }
+    sums = _mm256_add_epi64(sums, _mm256_shuffle_epi32(sums, _MM_SHUFFLE(1, 0, 3, 2)));
+    const int lower_address = _mm256_extract_epi32(sums, 0);
+    const int higher_address = _mm256_extract_epi32(sums, 4);
+    const int energy_i = direction < 0 ? higher_address : lower_address;
+    const int energy_next = direction < 0 ? lower_address : higher_address;
+    best = std::min(best, Key(energy_i + bonus[i], i));
+    best = std::min(best, Key(energy_next + bonus[i + 1], i + 1));
+  }
+  for (; i < count; ++i) {
+    const ptrdiff_t offset = stride * (first + i);
+    int energy = DescriptorSad(a.descriptor, a.base + offset);
+    if (b != nullptr) energy += DescriptorSad(b->descriptor, b->base + offset);
+    best = std::min(best, Key(energy + bonus[i], i));
+  }
+  return count > 0 ? FromKey(best) : Minimum{};
+}
+
+RangeArgminFunction BestRangeArgmin() {
+  return __builtin_cpu_supports("avx2") ? RangeArgminAvx2 : RangeArgminSse2;
+}
+
 void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::Mat& disparity) {
   const DescriptorImage& self = *in.self;
   const DescriptorImage& other = *in.other;
@@ -95,6 +149,8 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
   const PriorTable& prior = *in.prior;
   const CandidateGrid& grid = *in.grid;
   const ArgminFunction argmin = in.argmin != nullptr ? in.argmin : ArgminSse2;
+  const RangeArgminFunction range_argmin =
+      in.range_argmin != nullptr ? in.range_argmin : RangeArgminSse2;
   const int width = self.width();
   const int radius = prior.radius();
   const ptrdiff_t stride = static_cast<ptrdiff_t>(in.direction) * kDescriptorBytes;
@@ -105,6 +161,12 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
   candidates.resize(2 * capacity);
   int32_t* disparities = candidates.data();
   int32_t* bonus = disparities + capacity;
+  // prior_around_mu[delta] = P(|delta|) for delta = -radius .. radius.
+  int32_t prior_table[2 * kMaxPriorRadius + 1];
+  const int32_t* prior_around_mu = prior_table + radius;
+  for (int delta = -radius; delta <= radius; ++delta) {
+    prior_table[delta + radius] = prior[std::abs(delta)];
+  }
 
   for (int r = row_begin; r < row_end; ++r) {
     const int v = r * step;
@@ -145,27 +207,37 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
       const int32_t* grid_begin = grid.begin(cell);
       int count = static_cast<int>(grid.end(cell) - grid_begin);
       while (count > 0 && grid_begin[count - 1] > d_max) --count;
-      std::memcpy(disparities, grid_begin, sizeof(int32_t) * count);
-      std::memset(bonus, 0, sizeof(int32_t) * count);
+      Minimum best;
+      int best_d = -1;
+      if (count > 0) {
+        std::memcpy(disparities, grid_begin, sizeof(int32_t) * count);
+        std::memset(bonus, 0, sizeof(int32_t) * count);
+        // Padding for the AVX2 kernel: repeats of the last candidate (same energy, later index).
+        for (int i = count; i < ((count + kArgminPadding) & ~kArgminPadding); ++i) {
+          disparities[i] = disparities[count - 1];
+          bonus[i] = 0;
+        }
+        best = argmin(linear_source, faint_source, stride, disparities, bonus, count);
+        best_d = disparities[best.index];
+      }
+      // Then the plane candidates with their prior; on equal energy the grid candidate (listed
+      // first) stays, as in one merged list.
       int mu = 0, lo = 1, hi = 0;
       if (triangle.use_prior) {
         const double predicted = std::clamp(triangle.plane.At(u, v), -1e6, 1e6);
         mu = static_cast<int>(std::floor(predicted + 0.5));
         lo = std::max(d_min, mu - radius);
         hi = std::min(d_max, mu + radius);
-        for (int d = lo; d <= hi; ++d) {
-          disparities[count] = d;
-          bonus[count++] = prior[std::abs(d - mu)];
+        if (lo <= hi) {
+          const int32_t* plane_bonus = prior_around_mu + (lo - mu);
+          const Minimum plane =
+              range_argmin(linear_source, faint_source, in.direction, lo, plane_bonus, hi - lo + 1);
+          if (best.index < 0 || plane.energy < best.energy) {
+            best = plane;
+            best_d = lo + plane.index;
+          }
         }
       }
-      if (count == 0) continue;
-      // Padding for the AVX2 kernel: repeats of the last candidate (same energy, later index).
-      for (int i = count; i < ((count + kArgminPadding) & ~kArgminPadding); ++i) {
-        disparities[i] = disparities[count - 1];
-        bonus[i] = bonus[count - 1];
-      }
-      const Minimum best = argmin(linear_source, faint_source, stride, disparities, bonus, count);
-      const int best_d = disparities[best.index];
       if (best_d < 0) continue;
       const int best_energy = best.energy;
       float result = static_cast<float>(best_d);

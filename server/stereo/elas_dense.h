@@ -42,8 +42,17 @@ Minimum ArgminSse2(const SadSource& a, const SadSource* b, ptrdiff_t stride,
                    const int32_t* disparities, const int32_t* bonus, int count);
 Minimum ArgminAvx2(const SadSource& a, const SadSource* b, ptrdiff_t stride,
                    const int32_t* disparities, const int32_t* bonus, int count);  // needs AVX2
-// The AVX2 kernel where the CPU has it (checked at run time), else SSE2.
+// The same minimum over the contiguous disparities first .. first + count - 1 (the plane
+// candidates), bonus[i] for disparity first + i; direction -1 / +1 as the matched view.
+using RangeArgminFunction = Minimum (*)(const SadSource& a, const SadSource* b, int direction,
+                                        int first, const int32_t* bonus, int count);
+Minimum RangeArgminSse2(const SadSource& a, const SadSource* b, int direction, int first,
+                        const int32_t* bonus, int count);
+Minimum RangeArgminAvx2(const SadSource& a, const SadSource* b, int direction, int first,
+                        const int32_t* bonus, int count);  // needs AVX2
+// The AVX2 kernels where the CPU has them (checked at run time), else SSE2.
 ArgminFunction BestArgmin();
+RangeArgminFunction BestRangeArgmin();
 
 struct DenseMatchInputs {
   const DescriptorImage* self = nullptr;   // the image whose disparity map is computed
@@ -59,8 +68,9 @@ struct DenseMatchInputs {
   const CandidateGrid* grid = nullptr;
   const PriorTable* prior = nullptr;
   const ElasParams* params = nullptr;
-  int step = 1;                     // 2: every second row and column (subsampling)
-  ArgminFunction argmin = nullptr;  // nullptr: SSE2
+  int step = 1;                                // 2: every second row and column (subsampling)
+  ArgminFunction argmin = nullptr;             // nullptr: SSE2
+  RangeArgminFunction range_argmin = nullptr;  // nullptr: SSE2
   // Scratch of the calling worker for the candidate list (resized once).
   std::vector<int32_t>* scratch = nullptr;
 };

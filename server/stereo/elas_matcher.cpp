@@ -32,6 +32,7 @@ ElasMatcher::ElasMatcher(const ElasParams& params)
   if (auto why = params_.Check()) params_problem_ = *why;
   if (params_problem_.empty()) prior_.Compute(params_);
   argmin_ = elas::BestArgmin();
+  range_argmin_ = elas::BestRangeArgmin();
   candidate_scratch_.resize(pool_.threads());
   const char* names[kStageCount] = {"descriptors", "support_points", "triangulation",
                                     "planes",      "grid",           "matching",
@@ -219,6 +220,7 @@ bool ElasMatcher::Run(const cv::Mat& left, const cv::Mat& right, bool want_right
     inputs[k].params = &params_;
     inputs[k].step = step;
     inputs[k].argmin = argmin_;
+    inputs[k].range_argmin = range_argmin_;
   }
   const int tasks_per_view = (out_size.height + kRowsPerTask - 1) / kRowsPerTask;
   pool_.Run(2 * tasks_per_view, [&](int task, int worker) {

@@ -104,6 +104,7 @@ class ElasMatcher final : public Matcher {
   std::vector<uint8_t> visited_[2];
   std::vector<int32_t> queue_[2];
   elas::ArgminFunction argmin_ = elas::ArgminSse2;
+  elas::RangeArgminFunction range_argmin_ = elas::RangeArgminSse2;
   std::vector<std::vector<int32_t>> candidate_scratch_;  // per worker
 };
 

@@ -57,5 +57,34 @@ TEST(ElasDense, Avx2ArgminMatchesSse2) {
   }
 }
 
+TEST(ElasDense, Avx2RangeArgminMatchesSse2) {
+  if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "no AVX2 on this CPU";
+  std::mt19937 random(8);
+  const int columns = 300;
+  std::vector<uint8_t> row_a(columns * kDescriptorBytes), row_b(columns * kDescriptorBytes);
+  for (auto& x : row_a) x = static_cast<uint8_t>(random() % 40 + 100);
+  for (auto& x : row_b) x = static_cast<uint8_t>(random());
+  uint8_t descriptor_a[16], descriptor_b[16];
+  for (int trial = 0; trial < 400; ++trial) {
+    for (auto& x : descriptor_a) x = static_cast<uint8_t>(random() % 40 + 100);
+    for (auto& x : descriptor_b) x = static_cast<uint8_t>(random());
+    const int count = 1 + static_cast<int>(random() % 9);
+    const int first = static_cast<int>(random() % 100);
+    std::vector<int32_t> bonus(count);
+    for (auto& x : bonus) x = -static_cast<int>(random() % 15);
+    for (const int direction : {-1, +1}) {
+      // Column 150: both directions stay inside the row for disparities up to 109.
+      const SadSource a{LoadDescriptor(descriptor_a), row_a.data() + 150 * kDescriptorBytes};
+      const SadSource b{LoadDescriptor(descriptor_b), row_b.data() + 150 * kDescriptorBytes};
+      for (const SadSource* second : {static_cast<const SadSource*>(nullptr), &b}) {
+        const Minimum sse2 = RangeArgminSse2(a, second, direction, first, bonus.data(), count);
+        const Minimum avx2 = RangeArgminAvx2(a, second, direction, first, bonus.data(), count);
+        ASSERT_EQ(sse2.index, avx2.index) << "trial " << trial << " direction " << direction;
+        ASSERT_EQ(sse2.energy, avx2.energy) << "trial " << trial;
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace rovdepth::stereo::elas
