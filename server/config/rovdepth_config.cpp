@@ -170,7 +170,7 @@ static_assert(BindsEveryField(kOverlayFields),
               "OverlayOptions changed: bind every field here and in shared/config.schema.json");
 
 constexpr std::array<Field<NearestSurfaceOptions>, 2> kNearestSurfaceFields = {{
-    {"percentile", &NearestSurfaceOptions::percentile},
+    {"closest_pixels", &NearestSurfaceOptions::closest_pixels},
     {"min_points", &NearestSurfaceOptions::min_points},
 }};
 static_assert(BindsEveryField(kNearestSurfaceFields),

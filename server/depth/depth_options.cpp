@@ -22,8 +22,8 @@ std::optional<std::string> OverlayOptions::Check() const {
 
 std::optional<std::string> NearestSurfaceOptions::Check() const {
   std::ostringstream why;
-  if (!(percentile >= 0 && percentile <= 50))
-    why << "nearest_surface.percentile = " << percentile << " is outside 0 .. 50";
+  if (closest_pixels < 1 || closest_pixels > 1000000)
+    why << "nearest_surface.closest_pixels = " << closest_pixels << " is outside 1 .. 1000000";
   else if (min_points < 1 || min_points > 10000000)
     why << "nearest_surface.min_points = " << min_points << " is outside 1 .. 10000000";
   else

@@ -14,12 +14,11 @@ struct OverlayOptions {
   std::optional<std::string> Check() const;
 };
 
-// The nearest-surface distance shown to the pilot: the `percentile`-th percentile of the
-// distances from the tool tip of all valid points, computed only when at least `min_points`
-// are valid (else no reading). A low percentile rather than the minimum, so that a few stray
-// pixels cannot make the scene look closer than it is.
+// The nearest-surface distance shown to the pilot (see depth/nearest_surface.h): the distance
+// that at least `closest_pixels` pixels reach, shown only when at least `min_points` pixels have
+// a distance at all.
 struct NearestSurfaceOptions {
-  double percentile = 1.0;  // 0 .. 50 [%]
+  int closest_pixels = 200;  // pixels a surface must cover to count (a 14x14 px patch)
   int min_points = 500;
   std::optional<std::string> Check() const;
 };

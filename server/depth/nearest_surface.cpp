@@ -19,9 +19,9 @@ NearestSurfaceReading NearestSurfaceEstimator::Compute(const cv::Mat& distance_m
   reading.valid_points = static_cast<int>(valid_.size());
   reading.valid_fraction =
       distance_mm.total() ? static_cast<double>(valid_.size()) / distance_mm.total() : 0.0;
-  if (reading.valid_points < options.min_points) return reading;
-  const size_t rank = static_cast<size_t>(
-      std::floor(options.percentile / 100.0 * static_cast<double>(valid_.size() - 1)));
+  if (reading.valid_points < options.min_points || reading.valid_points < options.closest_pixels)
+    return reading;
+  const size_t rank = static_cast<size_t>(options.closest_pixels - 1);
   std::nth_element(valid_.begin(), valid_.begin() + rank, valid_.end());
   reading.distance_mm = valid_[rank];
   return reading;

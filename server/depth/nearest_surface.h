@@ -1,12 +1,14 @@
 #pragma once
 // The nearest-surface distance shown to the pilot in large type.
 //
-// Definition: the `percentile`-th percentile (default 1 %) of the distances from the tool tip
-// of every pixel that has a distance, reported only when at least `min_points` pixels have one.
-// A low percentile instead of the minimum so that a handful of stray matches (speckle, marine
-// snow) cannot make a surface look closer than it is, while a real surface covering more than
-// 1 % of the valid pixels is seen. Distances are to all surfaces in view, whatever their direction
-// from the tool (the brush can touch in any direction).
+// Definition: the distance from the tool tip that at least `closest_pixels` (default 200) of
+// the pixels with a distance reach — the 200th-smallest distance — reported only when at least
+// `min_points` pixels have a distance. Not the minimum, so that a few stray matches (speckle,
+// marine snow: isolated pixels or small clusters) cannot make a surface look closer than it is;
+// not a percentile of the whole image either, because a surface close to the tool covers few
+// pixels (at 1 m, the part of an amphora within 40 mm of a tool 30 mm away covers ~900 px of
+// 1.2 M) and a percentile would report the scene behind it. Distances are to all surfaces in
+// view, whatever their direction from the tool: the brush can touch in any direction.
 
 #include <optional>
 #include <vector>

@@ -258,7 +258,7 @@ TEST_F(ConfigFiles, ValuesAreBoundToTheirFields) {
   config_["joints"]["encoder_bits"] = 12;
   config_["matcher"]["sgbm"]["disp12_max_diff"] = -1;
   config_["overlay"]["jpeg_quality"] = 65.0;  // an integer written with a decimal point
-  config_["nearest_surface"]["percentile"] = 2.5;
+  config_["nearest_surface"]["closest_pixels"] = 350;
   config_["staleness"]["stereo_limit_ms"] = 750;
   config_["server"] = {{"bind", "127.0.0.1"}, {"port", 0}};
   config_["rig"]["right"]["k3"] = -0.02;
@@ -272,7 +272,7 @@ TEST_F(ConfigFiles, ValuesAreBoundToTheirFields) {
   EXPECT_EQ(config.simulated_arm.encoder_bits, 12);
   EXPECT_EQ(config.sgbm.disp12_max_diff, -1);
   EXPECT_EQ(config.overlay.jpeg_quality, 65);
-  EXPECT_EQ(config.nearest_surface.percentile, 2.5);
+  EXPECT_EQ(config.nearest_surface.closest_pixels, 350);
   EXPECT_EQ(config.staleness.stereo_limit_ms, 750);
   EXPECT_EQ(config.server.bind, "127.0.0.1");
   EXPECT_EQ(config.server.port, 0);

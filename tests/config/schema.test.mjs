@@ -91,7 +91,7 @@ const badConfigs = [
   ["section of wrong type", (c) => { c.staleness = [1000, 200]; }],
   ["many at once", (c) => {
     c.source.seed = -1; c.source.haze = 2; c.joints.type = "can"; c.rig.image_width_px = 8.5;
-    c.matcher.elas.ipol_gap_width = 100001; c.nearest_surface.percentile = 51; c.extra = {};
+    c.matcher.elas.ipol_gap_width = 100001; c.nearest_surface.closest_pixels = 0; c.extra = {};
   }],
   ["document not an object", () => [1, 2, 3]],
 ].map(([name, edit]) => [name, "", edit, shippedConfig]);

@@ -148,21 +148,29 @@ TEST(Overlay, BlendsOnlyWhereThereIsADistance) {
   EXPECT_EQ(overlay.at<cv::Vec3b>(1, 1), cv::Vec3b(100, 100, 100));
 }
 
-TEST(NearestSurface, LowPercentileIgnoresStrayPixels) {
-  cv::Mat distance(100, 100, CV_32FC1, cv::Scalar(kNoDistance));
+TEST(NearestSurface, IgnoresStrayPixelsButSeesASmallCloseSurface) {
+  cv::Mat distance(200, 200, CV_32FC1, cv::Scalar(kNoDistance));
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> far(500, 1500);
-  for (int v = 0; v < 100; ++v)
-    for (int u = 0; u < 80; ++u) distance.at<float>(v, u) = far(rng);
-  for (int i = 0; i < 20; ++i) distance.at<float>(i, 90) = 5;  // stray matches, 0.25 %
+  for (int v = 0; v < 200; ++v)
+    for (int u = 0; u < 160; ++u) distance.at<float>(v, u) = far(rng);
+  for (int i = 0; i < 20; ++i) distance.at<float>(i, 190) = 5;  // stray matches
   NearestSurfaceEstimator estimator;
-  const NearestSurfaceReading reading = estimator.Compute(distance, {1.0, 100});
+  NearestSurfaceReading reading = estimator.Compute(distance, {200, 100});
   ASSERT_TRUE(reading.distance_mm);
-  EXPECT_GT(*reading.distance_mm, 500);
-  EXPECT_LT(*reading.distance_mm, 530);
-  EXPECT_EQ(reading.valid_points, 8020);
-  EXPECT_NEAR(reading.valid_fraction, 0.802, 1e-9);
-  EXPECT_FALSE(estimator.Compute(distance, {1.0, 9000}).distance_mm);
+  EXPECT_GT(*reading.distance_mm, 500) << "20 stray pixels made the scene look closer";
+  EXPECT_LT(*reading.distance_mm, 510);
+  EXPECT_EQ(reading.valid_points, 32020);
+  EXPECT_NEAR(reading.valid_fraction, 32020.0 / 40000, 1e-9);
+  // A real surface 30..40 mm from the tool covering 30x30 px (0.7 % of the valid pixels, where
+  // a 1st-percentile rule would not see it) is what the pilot must be shown.
+  for (int v = 100; v < 130; ++v)
+    for (int u = 100; u < 130; ++u) distance.at<float>(v, u) = 30 + (u - 100) / 3.0f;
+  reading = estimator.Compute(distance, {200, 100});
+  ASSERT_TRUE(reading.distance_mm);
+  EXPECT_GE(*reading.distance_mm, 30);
+  EXPECT_LT(*reading.distance_mm, 33);
+  EXPECT_FALSE(estimator.Compute(distance, {200, 40000}).distance_mm) << "too few valid pixels";
 }
 
 }  // namespace

@@ -115,7 +115,7 @@ struct Harness {
   TestArm arm;
   Pipeline pipeline;
   explicit Harness(const StalenessOptions& staleness = {})
-      : pipeline(source, arm, MakeProcessor(), {depth::OverlayOptions{}, {1.0, 100}, staleness}) {}
+      : pipeline(source, arm, MakeProcessor(), {depth::OverlayOptions{}, {200, 100}, staleness}) {}
   static std::unique_ptr<FrameProcessor> MakeProcessor() {
     stereo::SgbmParams sgbm;
     sgbm.disp_max = 63;
