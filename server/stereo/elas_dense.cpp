@@ -160,7 +160,8 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
   const int capacity = kMaxDisparityRange + 2 * kMaxPriorRadius + 1 + kArgminPadding;
   candidates.resize(2 * capacity);
   int32_t* disparities = candidates.data();
-  int32_t* bonus = disparities + capacity;
+  int32_t* zero_bonus = disparities + capacity;
+  std::memset(zero_bonus, 0, sizeof(int32_t) * capacity);
   // prior_around_mu[delta] = P(|delta|) for delta = -radius .. radius.
   int32_t prior_table[2 * kMaxPriorRadius + 1];
   const int32_t* prior_around_mu = prior_table + radius;
@@ -210,15 +211,18 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
       Minimum best;
       int best_d = -1;
       if (count > 0) {
-        std::memcpy(disparities, grid_begin, sizeof(int32_t) * count);
-        std::memset(bonus, 0, sizeof(int32_t) * count);
-        // Padding for the AVX2 kernel: repeats of the last candidate (same energy, later index).
-        for (int i = count; i < ((count + kArgminPadding) & ~kArgminPadding); ++i) {
-          disparities[i] = disparities[count - 1];
-          bonus[i] = 0;
+        // The grid stores each list padded for the AVX2 kernel; a list cut at d_max (near the
+        // image border) is copied and padded here.
+        const int32_t* list = grid_begin;
+        if (count < grid.end(cell) - grid_begin) {
+          std::memcpy(disparities, grid_begin, sizeof(int32_t) * count);
+          for (int i = count; i < ((count + kArgminPadding) & ~kArgminPadding); ++i) {
+            disparities[i] = disparities[count - 1];
+          }
+          list = disparities;
         }
-        best = argmin(linear_source, faint_source, stride, disparities, bonus, count);
-        best_d = disparities[best.index];
+        best = argmin(linear_source, faint_source, stride, list, zero_bonus, count);
+        best_d = list[best.index];
       }
       // Then the plane candidates with their prior; on equal energy the grid candidate (listed
       // first) stays, as in one merged list.

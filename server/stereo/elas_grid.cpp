@@ -16,6 +16,7 @@ void CandidateGrid::Compute(const std::vector<SupportPoint>& points, View view, 
   votes_.assign(cells * words_, 0);
   dilated_.assign(cells * words_, 0);
   offsets_.resize(cells + 1);
+  counts_.resize(cells);
   if (values_.capacity() < cells * 3 * 9) values_.reserve(cells * 3 * 9);
   values_.clear();
 
@@ -46,6 +47,10 @@ void CandidateGrid::Compute(const std::vector<SupportPoint>& points, View view, 
       for (uint64_t word = bits[w]; word != 0; word &= word - 1) {
         values_.push_back(disp_min_ + w * 64 + __builtin_ctzll(word));
       }
+    }
+    counts_[cell] = static_cast<uint32_t>(values_.size() - offsets_[cell]);
+    while (counts_[cell] > 0 && (values_.size() - offsets_[cell]) % 8 != 0) {
+      values_.push_back(values_.back());
     }
   }
   offsets_[cells] = static_cast<uint32_t>(values_.size());

@@ -32,7 +32,9 @@ class CandidateGrid {
   int CellOf(int u, int v) const { return (v / cell_size_) * columns_ + u / cell_size_; }
   // The candidate disparities of a cell, ascending.
   const int32_t* begin(int cell) const { return values_.data() + offsets_[cell]; }
-  const int32_t* end(int cell) const { return values_.data() + offsets_[cell + 1]; }
+  const int32_t* end(int cell) const { return begin(cell) + counts_[cell]; }
+  // Each list is followed by repeats of its last value up to a multiple of 8 (for the AVX2
+  // matching kernel, which reads whole chunks of 8).
   bool Contains(int cell, int d) const;
 
  private:
@@ -44,6 +46,7 @@ class CandidateGrid {
   std::vector<uint64_t> votes_;
   std::vector<uint64_t> dilated_;
   std::vector<uint32_t> offsets_;
+  std::vector<uint32_t> counts_;
   std::vector<int32_t> values_;
 };
 
