@@ -36,8 +36,8 @@ inline uint8_t ScaledResponse(int response) {
 
 // 3x3 Sobel of the interior; the 1-pixel border is 128 (no response) so no read leaves the image.
 template <ResponseScale kScale>
-void ComputeSobel(const uint8_t* grey, int width, int height, int stride, uint8_t* du,
-                  uint8_t* dv) {
+void ComputeSobel(const uint8_t* grey, int width, int height, int stride, uint8_t* du, uint8_t* dv,
+                  const uint8_t* sobel_rows) {
   // Only the border is set here; every interior value is written below.
   std::memset(du, 128, width);
   std::memset(dv, 128, width);
@@ -49,6 +49,7 @@ void ComputeSobel(const uint8_t* grey, int width, int height, int stride, uint8_
         dv[static_cast<size_t>(v) * width + width - 1] = 128;
   }
   for (int v = 1; v + 1 < height; ++v) {
+    if (sobel_rows != nullptr && !sobel_rows[v]) continue;
     const uint8_t* above = grey + static_cast<size_t>(v - 1) * stride;
     const uint8_t* row = grey + static_cast<size_t>(v) * stride;
     const uint8_t* below = grey + static_cast<size_t>(v + 1) * stride;
@@ -112,7 +113,7 @@ inline void SixteenDescriptors(const uint8_t* du, const uint8_t* dv, int width, 
 }  // namespace
 
 void DescriptorImage::Compute(const uint8_t* grey, int width, int height, int stride,
-                              ResponseScale scale) {
+                              ResponseScale scale, const std::vector<uint8_t>* rows) {
   const size_t pixels = static_cast<size_t>(width) * height;
   if (width != width_ || height != height_) {
     width_ = width;
@@ -122,12 +123,22 @@ void DescriptorImage::Compute(const uint8_t* grey, int width, int height, int st
     descriptors_.assign(pixels * kDescriptorBytes, 128);
     texture_.assign(pixels, 0);  // the border stays 0: neutral descriptors
   }
+  // With a row selection, Sobel rows within 2 of a selected row (the taps' reach).
+  const uint8_t* sobel_rows = nullptr;
+  if (rows != nullptr) {
+    sobel_rows_.assign(height, 0);
+    for (int v = 0; v < height; ++v) {
+      if (!(*rows)[v]) continue;
+      for (int k = std::max(0, v - 2); k <= std::min(height - 1, v + 2); ++k) sobel_rows_[k] = 1;
+    }
+    sobel_rows = sobel_rows_.data();
+  }
   if (scale == ResponseScale::kLinear) {
     ComputeSobel<ResponseScale::kLinear>(grey, width, height, stride, sobel_du_.data(),
-                                         sobel_dv_.data());
+                                         sobel_dv_.data(), sobel_rows);
   } else {
     ComputeSobel<ResponseScale::kCompanded>(grey, width, height, stride, sobel_du_.data(),
-                                            sobel_dv_.data());
+                                            sobel_dv_.data(), sobel_rows);
   }
   // The neutral border; every interior descriptor is written below.
   const int border = kDescriptorBorder;
@@ -145,6 +156,7 @@ void DescriptorImage::Compute(const uint8_t* grey, int width, int height, int st
   const uint8_t* du = sobel_du_.data();
   const uint8_t* dv = sobel_dv_.data();
   for (int v = border; v < height - border; ++v) {
+    if (rows != nullptr && !(*rows)[v]) continue;
     uint8_t* row = descriptors_.data() + static_cast<size_t>(v) * width * kDescriptorBytes;
     int u = border;
     // Taps reach 2 columns right of the last pixel of a block of 16.

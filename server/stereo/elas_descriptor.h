@@ -42,7 +42,10 @@ class DescriptorImage {
  public:
   // Resizes the buffers only when the size changes. grey: CV_8UC1 pixels with a row stride in
   // bytes.
-  void Compute(const uint8_t* grey, int width, int height, int stride, ResponseScale scale);
+  // rows: when given (height entries), only rows with a non-zero entry are computed; the others
+  // keep their previous content (the subsampled matcher never reads them).
+  void Compute(const uint8_t* grey, int width, int height, int stride, ResponseScale scale,
+               const std::vector<uint8_t>* rows = nullptr);
   int width() const { return width_; }
   int height() const { return height_; }
   const uint8_t* At(int u, int v) const {
@@ -65,6 +68,7 @@ class DescriptorImage {
   std::vector<uint8_t> sobel_dv_;
   std::vector<uint8_t> descriptors_;
   std::vector<uint16_t> texture_;
+  std::vector<uint8_t> sobel_rows_;
 };
 
 inline __m128i LoadDescriptor(const uint8_t* d) {

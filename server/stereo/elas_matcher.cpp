@@ -150,14 +150,31 @@ bool ElasMatcher::Run(const cv::Mat& left, const cv::Mat& right, bool want_right
   const cv::Mat* images[2] = {&Grey(left, grey_[0]), &Grey(right, grey_[1])};
 
   auto t0 = Clock::now();
+  // Subsampling reads the linear descriptors on even rows only, the companded ones also on the
+  // support lattice's rows and their diagonal neighbours (+-2).
+  const std::vector<uint8_t>* linear_rows = nullptr;
+  const std::vector<uint8_t>* companded_rows = nullptr;
+  if (params_.subsampling) {
+    linear_rows_.assign(height, 0);
+    companded_rows_.assign(height, 0);
+    for (int v = 0; v < height; v += 2) linear_rows_[v] = companded_rows_[v] = 1;
+    for (int v = elas::kSupportMargin; v < height; v += params_.candidate_stepsize) {
+      for (int k = std::max(0, v - 2); k <= std::min(height - 1, v + 2); ++k) {
+        companded_rows_[k] = 1;
+      }
+    }
+    linear_rows = &linear_rows_;
+    companded_rows = &companded_rows_;
+  }
   pool_.Run(4, [&](int task, int) {
     const int k = task % 2;
     const int stride = static_cast<int>(images[k]->step[0]);
     if (task < 2) {
-      descriptors_[k].Compute(images[k]->data, width, height, stride, elas::ResponseScale::kLinear);
+      descriptors_[k].Compute(images[k]->data, width, height, stride, elas::ResponseScale::kLinear,
+                              linear_rows);
     } else {
       support_descriptors_[k].Compute(images[k]->data, width, height, stride,
-                                      elas::ResponseScale::kCompanded);
+                                      elas::ResponseScale::kCompanded, companded_rows);
     }
   });
   auto t1 = Clock::now();
@@ -194,7 +211,7 @@ bool ElasMatcher::Run(const cv::Mat& left, const cv::Mat& right, bool want_right
       elas::FitTrianglePlane(support_points_, views[k], triangle);
     }
     elas::RasterizeTriangles(support_points_, triangles_[k], views[k], width, height,
-                             triangle_of_pixel_[k]);
+                             triangle_of_pixel_[k], step);
   });
   auto t4 = Clock::now();
   stage_times_[kPlanes].ms = Milliseconds(t3, t4);

@@ -97,6 +97,7 @@ class ElasMatcher final : public Matcher {
   elas::Triangulator triangulators_[2];
   std::vector<elas::Triangle> triangles_[2];
   std::vector<int32_t> triangle_of_pixel_[2];
+  std::vector<uint8_t> linear_rows_, companded_rows_;  // rows needed when subsampling
   elas::CandidateGrid grids_[2];
   cv::Mat maps_[2];
   cv::Mat scratch_[2];

@@ -108,7 +108,7 @@ int64_t FloorDiv(int64_t a, int64_t b) {  // b > 0
 
 void RasterizeTriangles(const std::vector<SupportPoint>& points,
                         const std::vector<Triangle>& triangles, View view, int width, int height,
-                        std::vector<int32_t>& triangle_of_pixel) {
+                        std::vector<int32_t>& triangle_of_pixel, int row_step) {
   triangle_of_pixel.assign(static_cast<size_t>(width) * height, -1);
   for (size_t t = 0; t < triangles.size(); ++t) {
     int64_t x[3], y[3];
@@ -125,7 +125,8 @@ void RasterizeTriangles(const std::vector<SupportPoint>& points,
     }
     const int64_t y_min = std::max<int64_t>(0, std::min({y[0], y[1], y[2]}));
     const int64_t y_max = std::min<int64_t>(height - 1, std::max({y[0], y[1], y[2]}));
-    for (int64_t row = y_min; row <= y_max; ++row) {
+    const int64_t first_row = (y_min + row_step - 1) / row_step * row_step;
+    for (int64_t row = first_row; row <= y_max; row += row_step) {
       int64_t x_lo = 0;
       int64_t x_hi = width - 1;
       for (int k = 0; k < 3 && x_lo <= x_hi; ++k) {

@@ -70,8 +70,9 @@ class Triangulator {
 // Triangle index per pixel (-1 outside all triangles), row-major width x height. Each pixel
 // centre inside several triangles' closures belongs to exactly one of them (top-left rule on
 // exact integer edge functions), so a pixel is matched once.
+// row_step 2 (subsampling): only even rows are filled, the others stay -1.
 void RasterizeTriangles(const std::vector<SupportPoint>& points,
                         const std::vector<Triangle>& triangles, View view, int width, int height,
-                        std::vector<int32_t>& triangle_of_pixel);
+                        std::vector<int32_t>& triangle_of_pixel, int row_step = 1);
 
 }  // namespace rovdepth::stereo::elas

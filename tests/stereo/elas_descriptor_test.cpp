@@ -1,6 +1,7 @@
 // ELAS descriptors: Sobel scaling, tap layout, neutral border, SIMD transpose vs a plain reference.
 
 #include <cstdint>
+#include <cstring>
 #include <random>
 #include <vector>
 
@@ -110,6 +111,30 @@ TEST(ElasDescriptor, SimdMatchesTapLayout) {
           ASSERT_EQ(d[12 + t], sobel(u + tap.du, v + tap.dv, false))
               << "width " << width << " u " << u << " v " << v << " tap " << 12 + t;
         }
+      }
+    }
+  }
+}
+
+// A row selection (as used when subsampling) computes the selected rows exactly as a full pass.
+TEST(ElasDescriptor, SelectedRowsMatchFullComputation) {
+  const int width = 70, height = 31;
+  std::mt19937 random(17);
+  std::vector<uint8_t> image(width * height);
+  for (auto& p : image) p = static_cast<uint8_t>(random());
+  std::vector<uint8_t> rows(height, 0);
+  for (int v = 0; v < height; v += 2) rows[v] = 1;
+  rows[7] = 1;
+  for (const ResponseScale scale : {ResponseScale::kLinear, ResponseScale::kCompanded}) {
+    DescriptorImage full, selected;
+    full.Compute(image.data(), width, height, width, scale);
+    selected.Compute(image.data(), width, height, width, scale, &rows);
+    for (int v = 0; v < height; ++v) {
+      if (!rows[v]) continue;
+      for (int u = 0; u < width; ++u) {
+        ASSERT_EQ(0, std::memcmp(full.At(u, v), selected.At(u, v), kDescriptorBytes))
+            << "u " << u << " v " << v;
+        ASSERT_EQ(full.TextureRow(v)[u], selected.TextureRow(v)[u]);
       }
     }
   }
