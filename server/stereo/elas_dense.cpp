@@ -89,14 +89,15 @@ __attribute__((target("avx2"))) Minimum ArgminAvx2(const SadSource& a, const Sad
 ArgminFunction BestArgmin() { return __builtin_cpu_supports("avx2") ? ArgminAvx2 : ArgminSse2; }
 
 Minimum RangeArgminSse2(const SadSource& a, const SadSource* b, int direction, int first,
-                        const int32_t* bonus, int count) {
+                        const int32_t* bonus, int count, int32_t* energies) {
   const ptrdiff_t stride = static_cast<ptrdiff_t>(direction) * kDescriptorBytes;
   uint32_t best = UINT32_MAX;
   for (int i = 0; i < count; ++i) {
     const ptrdiff_t offset = stride * (first + i);
     int energy = DescriptorSad(a.descriptor, a.base + offset);
     if (b != nullptr) energy += DescriptorSad(b->descriptor, b->base + offset);
-    best = std::min(best, Key(energy + bonus[i], i));
+    energies[i] = energy + bonus[i];
+    best = std::min(best, Key(energies[i], i));
   }
   return count > 0 ? FromKey(best) : Minimum{};
 }
@@ -105,7 +106,8 @@ Minimum RangeArgminSse2(const SadSource& a, const SadSource* b, int direction, i
 // leftwards the higher disparity comes first in memory).
 __attribute__((target("avx2"))) Minimum RangeArgminAvx2(const SadSource& a, const SadSource* b,
                                                         int direction, int first,
-                                                        const int32_t* bonus, int count) {
+                                                        const int32_t* bonus, int count,
+                                                        int32_t* energies) {
   const __m256i a_twice = _mm256_broadcastsi128_si256(a.descriptor);
   const __m256i b_twice = _mm256_broadcastsi128_si256(b != nullptr ? b->descriptor : a.descriptor);
   const ptrdiff_t stride = static_cast<ptrdiff_t>(direction) * kDescriptorBytes;
@@ -126,14 +128,17 @@ __attribute__((target("avx2"))) Minimum RangeArgminAvx2(const SadSource& a, cons
     const int higher_address = _mm256_extract_epi32(sums, 4);
     const int energy_i = direction < 0 ? higher_address : lower_address;
     const int energy_next = direction < 0 ? lower_address : higher_address;
-    best = std::min(best, Key(energy_i + bonus[i], i));
-    best = std::min(best, Key(energy_next + bonus[i + 1], i + 1));
+    energies[i] = energy_i + bonus[i];
+    energies[i + 1] = energy_next + bonus[i + 1];
+    best = std::min(best, Key(energies[i], i));
+    best = std::min(best, Key(energies[i + 1], i + 1));
   }
   for (; i < count; ++i) {
     const ptrdiff_t offset = stride * (first + i);
     int energy = DescriptorSad(a.descriptor, a.base + offset);
     if (b != nullptr) energy += DescriptorSad(b->descriptor, b->base + offset);
-    best = std::min(best, Key(energy + bonus[i], i));
+    energies[i] = energy + bonus[i];
+    best = std::min(best, Key(energies[i], i));
   }
   return count > 0 ? FromKey(best) : Minimum{};
 }
@@ -161,6 +166,7 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
   candidates.resize(2 * capacity);
   int32_t* disparities = candidates.data();
   int32_t* zero_bonus = disparities + capacity;
+  int32_t plane_energies[2 * kMaxPriorRadius + 1];
   std::memset(zero_bonus, 0, sizeof(int32_t) * capacity);
   // prior_around_mu[delta] = P(|delta|) for delta = -radius .. radius.
   int32_t prior_table[2 * kMaxPriorRadius + 1];
@@ -234,8 +240,8 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
         hi = std::min(d_max, mu + radius);
         if (lo <= hi) {
           const int32_t* plane_bonus = prior_around_mu + (lo - mu);
-          const Minimum plane =
-              range_argmin(linear_source, faint_source, in.direction, lo, plane_bonus, hi - lo + 1);
+          const Minimum plane = range_argmin(linear_source, faint_source, in.direction, lo,
+                                             plane_bonus, hi - lo + 1, plane_energies);
           if (best.index < 0 || plane.energy < best.energy) {
             best = plane;
             best_d = lo + plane.index;
@@ -247,6 +253,8 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
       float result = static_cast<float>(best_d);
       if (params.subpixel && best_d - 1 >= d_min && best_d + 1 <= d_max) {
         auto energy = [&](int d) {
+          // Plane candidates' energies were computed with the same terms by the range kernel.
+          if (d >= lo && d <= hi) return static_cast<int>(plane_energies[d - lo]);
           int cost = DescriptorSad(descriptor, linear_base + stride * d);
           if (faint) cost += DescriptorSad(companded, companded_base + stride * d);
           return cost + (d >= lo && d <= hi ? prior[std::abs(d - mu)] : 0);

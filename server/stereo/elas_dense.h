@@ -43,13 +43,15 @@ Minimum ArgminSse2(const SadSource& a, const SadSource* b, ptrdiff_t stride,
 Minimum ArgminAvx2(const SadSource& a, const SadSource* b, ptrdiff_t stride,
                    const int32_t* disparities, const int32_t* bonus, int count);  // needs AVX2
 // The same minimum over the contiguous disparities first .. first + count - 1 (the plane
-// candidates), bonus[i] for disparity first + i; direction -1 / +1 as the matched view.
+// candidates), bonus[i] for disparity first + i; direction -1 / +1 as the matched view. Every
+// energy is also written to energies[i] (reused by the sub-pixel refinement).
 using RangeArgminFunction = Minimum (*)(const SadSource& a, const SadSource* b, int direction,
-                                        int first, const int32_t* bonus, int count);
+                                        int first, const int32_t* bonus, int count,
+                                        int32_t* energies);
 Minimum RangeArgminSse2(const SadSource& a, const SadSource* b, int direction, int first,
-                        const int32_t* bonus, int count);
+                        const int32_t* bonus, int count, int32_t* energies);
 Minimum RangeArgminAvx2(const SadSource& a, const SadSource* b, int direction, int first,
-                        const int32_t* bonus, int count);  // needs AVX2
+                        const int32_t* bonus, int count, int32_t* energies);  // needs AVX2
 // The AVX2 kernels where the CPU has them (checked at run time), else SSE2.
 ArgminFunction BestArgmin();
 RangeArgminFunction BestRangeArgmin();

@@ -77,8 +77,13 @@ TEST(ElasDense, Avx2RangeArgminMatchesSse2) {
       const SadSource a{LoadDescriptor(descriptor_a), row_a.data() + 150 * kDescriptorBytes};
       const SadSource b{LoadDescriptor(descriptor_b), row_b.data() + 150 * kDescriptorBytes};
       for (const SadSource* second : {static_cast<const SadSource*>(nullptr), &b}) {
-        const Minimum sse2 = RangeArgminSse2(a, second, direction, first, bonus.data(), count);
-        const Minimum avx2 = RangeArgminAvx2(a, second, direction, first, bonus.data(), count);
+        std::vector<int32_t> energies_sse2(count), energies_avx2(count);
+        const Minimum sse2 =
+            RangeArgminSse2(a, second, direction, first, bonus.data(), count, energies_sse2.data());
+        const Minimum avx2 =
+            RangeArgminAvx2(a, second, direction, first, bonus.data(), count, energies_avx2.data());
+        ASSERT_EQ(energies_sse2, energies_avx2);
+        ASSERT_EQ(energies_sse2[sse2.index], sse2.energy);
         ASSERT_EQ(sse2.index, avx2.index) << "trial " << trial << " direction " << direction;
         ASSERT_EQ(sse2.energy, avx2.energy) << "trial " << trial;
       }
