@@ -481,7 +481,8 @@ std::string FormatEvaluationTable(const EvaluationReport& report) {
   row(report.all_bins, "all", false);
   out << "estimates where the scene has no surface: " << report.estimates_without_ground_truth
       << "; outside the bins: " << report.estimates_outside_bins << "\n";
-  out << "nearest surface (percentile readout) per pose:\n";
+  out << "nearest-surface readout per pose (the config's definition, also applied to the true "
+         "distances):\n";
   for (const PoseResult& pose : report.poses) {
     const auto mean = pose.MeanNearestMm();
     out << Format("  %-10s t = %5.1f s  tip in {C} (%6.0f, %6.0f, %6.0f) mm  true %s  measured %s",

@@ -119,8 +119,8 @@ struct PoseResult {
   geometry::JointVector q_rad{};
   Eigen::Vector3d tool_tip_in_camera_mm = Eigen::Vector3d::Zero();
   // Nearest-surface readout (depth::NearestSurfaceEstimator with the config's options): the same
-  // percentile of the ground-truth distances of all ground-truth pixels, and the reading of each
-  // frame (nullopt: too few valid points).
+  // definition applied to the ground-truth distances of all ground-truth pixels, and the reading
+  // of each frame (nullopt: too few valid points).
   std::optional<double> ground_truth_nearest_mm;
   std::vector<std::optional<double>> nearest_mm;
   // Mean over the frames with a reading; nullopt when none had one.

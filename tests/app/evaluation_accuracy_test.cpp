@@ -166,9 +166,9 @@ class EvaluationAccuracy : public ::testing::Test {
       }
     }
     EXPECT_GE(tested, kMinTestedBins);
-    // The nearest-surface readout is a percentile of the distances: it moves no more than the
-    // errors of the points around that rank. Those lie within the true nearest distance of the
-    // tool tip, so no deeper than tip z + that distance; dd as above.
+    // The nearest-surface readout is an order statistic of the distances (the k-th smallest): it
+    // moves no more than the errors of the points around that rank. Those lie about the true
+    // nearest distance from the tool tip, so no deeper than tip z + that distance; dd as above.
     for (const PoseResult& pose : report.poses) {
       SCOPED_TRACE(pose.name);
       ASSERT_TRUE(pose.ground_truth_nearest_mm.has_value());
