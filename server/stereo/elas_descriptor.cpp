@@ -110,6 +110,48 @@ inline void SixteenDescriptors(const uint8_t* du, const uint8_t* dv, int width, 
   }
 }
 
+// The same for 32 pixels: AVX2 unpacks work within each 128-bit lane, so one pass performs the
+// 16x16 transposes of pixels u0..u0+15 (low lanes) and u0+16..u0+31 (high lanes) at once.
+__attribute__((target("avx2"))) void ThirtyTwoDescriptors(const uint8_t* du, const uint8_t* dv,
+                                                          int width, int u0, int v, uint8_t* out,
+                                                          uint16_t* texture) {
+  __m256i a[16];
+  __m256i b[16];
+  for (int t = 0; t < 16; ++t) {
+    a[t] =
+        _mm256_loadu_si256(reinterpret_cast<const __m256i*>(TapPointer(du, dv, width, u0, v, t)));
+  }
+  for (int i = 0; i < 8; ++i) {
+    b[i] = _mm256_unpacklo_epi8(a[2 * i], a[2 * i + 1]);
+    b[i + 8] = _mm256_unpackhi_epi8(a[2 * i], a[2 * i + 1]);
+  }
+  for (int i = 0; i < 8; ++i) {
+    a[i] = _mm256_unpacklo_epi16(b[2 * i], b[2 * i + 1]);
+    a[i + 8] = _mm256_unpackhi_epi16(b[2 * i], b[2 * i + 1]);
+  }
+  for (int i = 0; i < 8; ++i) {
+    b[i] = _mm256_unpacklo_epi32(a[2 * i], a[2 * i + 1]);
+    b[i + 8] = _mm256_unpackhi_epi32(a[2 * i], a[2 * i + 1]);
+  }
+  for (int i = 0; i < 8; ++i) {
+    a[i] = _mm256_unpacklo_epi64(b[2 * i], b[2 * i + 1]);
+    a[i + 8] = _mm256_unpackhi_epi64(b[2 * i], b[2 * i + 1]);
+  }
+  const __m256i neutral = _mm256_set1_epi8(static_cast<char>(128));
+  for (int r = 0; r < 16; ++r) {
+    const int pixel = BitReverse4(r);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + pixel * kDescriptorBytes),
+                     _mm256_castsi256_si128(a[r]));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + (pixel + 16) * kDescriptorBytes),
+                     _mm256_extracti128_si256(a[r], 1));
+    const __m256i sums = _mm256_sad_epu8(a[r], neutral);
+    texture[pixel] =
+        static_cast<uint16_t>(_mm256_extract_epi16(sums, 0) + _mm256_extract_epi16(sums, 4));
+    texture[pixel + 16] =
+        static_cast<uint16_t>(_mm256_extract_epi16(sums, 8) + _mm256_extract_epi16(sums, 12));
+  }
+}
+
 }  // namespace
 
 void DescriptorImage::Compute(const uint8_t* grey, int width, int height, int stride,
@@ -155,11 +197,18 @@ void DescriptorImage::Compute(const uint8_t* grey, int width, int height, int st
   }
   const uint8_t* du = sobel_du_.data();
   const uint8_t* dv = sobel_dv_.data();
+  const bool use_avx2 = __builtin_cpu_supports("avx2");
   for (int v = border; v < height - border; ++v) {
     if (rows != nullptr && !(*rows)[v]) continue;
     uint8_t* row = descriptors_.data() + static_cast<size_t>(v) * width * kDescriptorBytes;
     int u = border;
-    // Taps reach 2 columns right of the last pixel of a block of 16.
+    // Taps reach 2 columns right of the last pixel of a block.
+    if (use_avx2) {
+      for (; u + 31 + 2 < width; u += 32) {
+        ThirtyTwoDescriptors(du, dv, width, u, v, row + static_cast<size_t>(u) * kDescriptorBytes,
+                             texture_.data() + static_cast<size_t>(v) * width + u);
+      }
+    }
     for (; u + 15 + 2 < width; u += 16) {
       SixteenDescriptors(du, dv, width, u, v, row + static_cast<size_t>(u) * kDescriptorBytes,
                          texture_.data() + static_cast<size_t>(v) * width + u);
