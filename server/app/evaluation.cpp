@@ -671,8 +671,9 @@ cv::Mat RenderRmsePlot(const EvaluationReport& report, cv::Size size) {
     include(report.TheoreticalDepthErrorMm(x_max, dd));
   }
   if (!(y_high > 0)) y_low = 1, y_high = 10;
-  const double log_min = std::floor(std::log10(y_low) * 2) / 2;  // half-decade margins
-  const double log_max = std::ceil(std::log10(y_high) * 2) / 2 + 1e-9;
+  // Half-decade steps, at least a tenth of a decade beyond the values.
+  const double log_min = std::floor((std::log10(y_low) - 0.1) * 2) / 2;
+  const double log_max = std::ceil((std::log10(y_high) + 0.1) * 2) / 2 + 1e-9;
   const auto to_pixel = [&](double depth_mm, double value_mm) {
     const double x = plot.x + (depth_mm - x_min) / (x_max - x_min) * plot.width;
     const double y =
