@@ -12,6 +12,16 @@
 // stay full-resolution disparities (the descriptors and support points are full resolution).
 // speckle_size then counts output pixels / 4 and ipol_gap_width output pixels / 2, so the
 // parameters keep their full-resolution meaning.
+//
+// Choices of ours (measured on the public scenes of shared/data/stereo):
+// - Two descriptor sets per image (elas_descriptor.h): linear Sobel bytes (r / 4) for dense
+//   matching, companded ones (4 sqrt|r|) for the support points, the texture tests and "faint"
+//   pixels (all gradients truncated away linearly), which add the companded SAD to their cost.
+// - Texture: support_texture is compared on the unquantised linear scale, match_texture on the
+//   companded bytes (so only truly flat pixels are skipped).
+// - Small segments are grown on the integer winners, so sub-pixel values do not split them.
+// - Per pixel the candidates are the grid list and then the plane range; ties go to the earlier
+//   candidate, identically in the SSE2 and AVX2 kernels.
 
 #include <array>
 #include <memory>
