@@ -15,30 +15,22 @@
 #include <opencv2/core.hpp>
 
 #include "stereo/disparity.h"
+#include "stereo/elas_matcher.h"
 #include "stereo/elas_params.h"
 #include "stereo/matcher.h"
 #include "stereo/sgbm_matcher.h"
 #include "stereo/stereo_io.h"
-
-// ELAS is being written alongside this tool; it is used as soon as its header exists.
-#if __has_include("stereo/elas_matcher.h")
-#include "stereo/elas_matcher.h"
-#define ROVDEPTH_MATCH_HAS_ELAS 1
-#else
-#define ROVDEPTH_MATCH_HAS_ELAS 0
-#endif
 
 namespace {
 
 using rovdepth::stereo::Matcher;
 
 constexpr int kExitBadInput = 2;
-constexpr bool kHaveElas = ROVDEPTH_MATCH_HAS_ELAS != 0;
 
 struct MatchOptions {
   std::string left_path, right_path, pfm_path, png16_path;
   std::string preset = "robotics";
-  std::string matcher = kHaveElas ? "elas" : "sgbm";
+  std::string matcher = "elas";
   int disp_max = 255;  // [px]; the search starts at 0
   bool subsample = false;
   bool subpixel = true;
@@ -54,9 +46,7 @@ void PrintHelp() {
          "top, +inf = no disparity). Prints the time of each stage.\n"
          "\n"
          "options:\n"
-         "  --matcher elas|sgbm   matcher (default: "
-      << (kHaveElas ? "elas" : "sgbm; elas is not built into this binary")
-      << ")\n"
+         "  --matcher elas|sgbm   matcher (default: elas)\n"
          "  --preset robotics|middlebury   ELAS parameter preset (default robotics)\n"
          "  --disp-max N          largest disparity searched [px], 1 .. 1023 (default 255)\n"
          "  --subsample           ELAS only: every second row and column (half-size output)\n"
@@ -140,9 +130,6 @@ std::optional<std::string> ParseArguments(int argc, char** argv, MatchOptions& o
   options.left_path = positional[0];
   options.right_path = positional[1];
   options.pfm_path = positional[2];
-  if (options.matcher == "elas" && !kHaveElas) {
-    return "--matcher elas: ELAS is not built into this binary (use --matcher sgbm)";
-  }
   if (options.subsample && options.matcher != "elas") {
     return "--subsample is an ELAS option (use --matcher elas)";
   }
@@ -169,12 +156,8 @@ std::optional<std::string> MakeMatcher(const MatchOptions& options,
   params.subsampling = options.subsample;
   params.subpixel = options.subpixel;
   if (auto why = params.Check()) return why;
-#if ROVDEPTH_MATCH_HAS_ELAS
   matcher = std::make_unique<rovdepth::stereo::ElasMatcher>(params);
   return std::nullopt;
-#else
-  return "ELAS is not built into this binary";
-#endif
 }
 
 double Milliseconds(std::chrono::steady_clock::duration d) {
@@ -222,13 +205,11 @@ int Run(const MatchOptions& options) {
     matcher->Match(left, right, disparity);
     match_ms.push_back(Milliseconds(Clock::now() - before));
   }
-#if ROVDEPTH_MATCH_HAS_ELAS
   // ELAS reports a frame it could not match (e.g. too few support points) instead of failing.
   if (const auto* elas = dynamic_cast<const rovdepth::stereo::ElasMatcher*>(matcher.get());
       elas != nullptr && !elas->last_ok()) {
     std::cerr << "rovdepth-match: ELAS found no disparities: " << elas->last_status() << "\n";
   }
-#endif
   for (const auto& stage : matcher->stage_times()) {
     std::cout << "stage " << stage.stage << "_ms=" << stage.ms << "\n";
   }

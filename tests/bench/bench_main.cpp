@@ -38,7 +38,6 @@
 namespace {
 
 namespace fs = std::filesystem;
-using rovdepth::test_support::kHaveElas;
 using Clock = std::chrono::steady_clock;
 
 constexpr double kFullResTargetRatio = 0.5;      // ELAS full-res time / SGBM time
@@ -187,7 +186,6 @@ std::vector<Timing> TimeInput(const Input& input, const BenchOptions& options) {
                                [&] { sgbm->compute(input.left, input.right, fixed_point); }));
     cv::setNumThreads(previous_threads);
   }
-  if (!kHaveElas) return timings;
   struct ElasCase {
     const char* name;
     int threads;
@@ -378,8 +376,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::cout << "rovdepth-bench: " << options.size.width << "x" << options.size.height << ", "
-            << options.runs << " runs after one warm-up, median/min/max ms"
-            << (kHaveElas ? "" : " (ElasMatcher not built: SGBM only)") << "\n";
+            << options.runs << " runs after one warm-up, median/min/max ms\n";
   const std::vector<Input> inputs = LoadInputs(options);
 
   std::vector<Timing> timings;
@@ -435,9 +432,7 @@ int main(int argc, char** argv) {
     const std::string out = (fs::path(options.out_dir) / "pair_disparity.pfm").string();
     cv::imwrite(left, inputs.front().left);
     cv::imwrite(right, inputs.front().right);
-    std::vector<std::string> matchers = {"sgbm"};
-    if (kHaveElas) matchers.insert(matchers.begin(), "elas");
-    for (const auto& matcher : matchers) {
+    for (const char* matcher : {"elas", "sgbm"}) {
       const ChildRss child =
           MeasureMatchTool(spawner, options.match_tool, left, right, out, matcher);
       const bool pass = child.exit_code == 0 && child.peak_rss_mb <= kMatchToolRssTargetMb;

@@ -4,21 +4,13 @@
 
 #include <opencv2/imgproc.hpp>
 
-// The synthetic dive is being written alongside the bench: used as soon as it is built (CMake
-// defines ROVDEPTH_BENCH_HAVE_SOURCES when the sources module and its implementation exist).
-#if defined(ROVDEPTH_BENCH_HAVE_SOURCES) && __has_include("sources/synthetic_dive.h")
 #include "camera/stereo_rig.h"
 #include "geometry/rigid_transform.h"
 #include "sources/synthetic_dive.h"
-#define ROVDEPTH_BENCH_HAS_DIVE 1
-#else
-#define ROVDEPTH_BENCH_HAS_DIVE 0
-#endif
 
 namespace rovdepth::bench {
 
 std::optional<std::string> RenderDiveFrame(cv::Size size, cv::Mat& left, cv::Mat& right) {
-#if ROVDEPTH_BENCH_HAS_DIVE
   // An ideal rig (no distortion, parallel cameras, 100 mm baseline, the 85 deg field of view of
   // the synthetic-dive config): the rendered pair is rectified as it comes, so the bench times
   // matching alone.
@@ -50,12 +42,6 @@ std::optional<std::string> RenderDiveFrame(cv::Size size, cv::Mat& left, cv::Mat
   to_grey(frame.left, left);
   to_grey(frame.right, right);
   return std::nullopt;
-#else
-  (void)size;
-  (void)left;
-  (void)right;
-  return std::string("the synthetic dive (server/sources/synthetic_dive.*) is not built");
-#endif
 }
 
 }  // namespace rovdepth::bench

@@ -153,7 +153,7 @@ std::unique_ptr<Matcher> MakeMatcher(const std::string& name, int disp_max) {
   ElasParams params = name == "elas_middlebury" ? ElasParams::Middlebury() : ElasParams::Robotics();
   params.disp_max = disp_max;
   params.threads = 2;
-  return test_support::MakeElasMatcher(params);  // nullptr until ELAS is built
+  return test_support::MakeElasMatcher(params);
 }
 
 long long ExecutableStamp() {
@@ -242,7 +242,6 @@ std::vector<Row> EvaluateScene(const std::string& scene_name, std::string& error
   for (const char* matcher_name : kMatcherNames) {
     if (!MatcherRuns(matcher_name)) continue;
     auto matcher = MakeMatcher(matcher_name, scene.disp_max);
-    if (!matcher) continue;
     cv::Mat disparity;
     const auto start = std::chrono::steady_clock::now();
     matcher->Match(scene.left, scene.right, disparity);
@@ -361,9 +360,6 @@ TEST_P(SceneAccuracy, ElasRoboticsWithinLibelasReference) {
   std::cout << TableHeader() << "\n";
   for (const auto& row : rows) std::cout << FormatRow(row) << "\n";
   const Reference* ref = FindReference(scene);
-  if (!test_support::kHaveElas) {
-    GTEST_SKIP() << "ElasMatcher is not built yet: SGBM figures reported, nothing asserted";
-  }
   if (ref == nullptr) GTEST_SKIP() << scene << " has no libelas reference: reported only";
   for (const auto& row : rows) {
     if (row.matcher != "elas_robotics") continue;
@@ -448,9 +444,6 @@ TEST_P(AccuracySummary, TableChartAndMediansOverScenes) {
       << "could not write " << chart_path;
   std::cout << "wrote " << csv_path.string() << " and " << chart_path.string() << "\n";
 
-  if (!test_support::kHaveElas) {
-    GTEST_SKIP() << "ElasMatcher is not built yet: table written, medians not asserted";
-  }
   ASSERT_FALSE(bad2["elas_robotics"].empty());
   EXPECT_LE(Median(bad2["elas_robotics"]), kMedianBad2LimitPercent)
       << "median ELAS robotics bad > 2 px over " << scenes.size() << " scenes";

@@ -18,7 +18,6 @@
 
 #include "stereo/disparity.h"
 #include "stereo/stereo_io.h"
-#include "stereo/stereo_test_support.h"
 
 namespace rovdepth::stereo {
 namespace {
@@ -162,21 +161,14 @@ TEST_P(MatchToolMatcherTest, RepeatPrintsMatchTimes) {
   EXPECT_NE(run.out.find("runs=3"), std::string::npos) << run.out;
 }
 
-std::vector<std::string> ToolMatchers() {
-  if (test_support::kHaveElas) return {"sgbm", "elas"};
-  return {"sgbm"};
-}
-
-INSTANTIATE_TEST_SUITE_P(Matchers, MatchToolMatcherTest, ::testing::ValuesIn(ToolMatchers()),
+INSTANTIATE_TEST_SUITE_P(Matchers, MatchToolMatcherTest, ::testing::Values("sgbm", "elas"),
                          [](const auto& info) { return info.param; });
 
 TEST_F(MatchToolTest, DefaultMatcherWorks) {
   const ToolRun run =
       Run(Path("left.png") + " " + Path("right.png") + " " + Path("out.pfm") + " --disp-max 63");
   ASSERT_EQ(run.exit_code, 0) << run.out << run.err;
-  EXPECT_NE(run.out.find(test_support::kHaveElas ? "matcher elas" : "matcher sgbm"),
-            std::string::npos)
-      << run.out;
+  EXPECT_NE(run.out.find("matcher elas"), std::string::npos) << run.out;
   ExpectPlausible(Path("out.pfm"));
 }
 
@@ -207,9 +199,7 @@ TEST_F(MatchToolTest, HelpSucceedsAndNamesTheDefaultMatcher) {
   const ToolRun run = Run("--help");
   EXPECT_EQ(run.exit_code, 0);
   EXPECT_NE(run.out.find("usage: rovdepth-match"), std::string::npos) << run.out;
-  EXPECT_NE(run.out.find(test_support::kHaveElas ? "(default: elas)" : "(default: sgbm"),
-            std::string::npos)
-      << run.out;
+  EXPECT_NE(run.out.find("(default: elas)"), std::string::npos) << run.out;
 }
 
 TEST_F(MatchToolTest, UnwritableOutputExitsWithOne) {

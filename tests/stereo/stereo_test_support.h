@@ -1,26 +1,18 @@
 #pragma once
 // What the stereo tests and the bench share: where the public test data lives, where artifacts
-// go, and the matchers under test (ELAS as soon as its header exists, SGBM always).
+// go, and the matchers under test (ELAS and SGBM).
 
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <string>
 
+#include "stereo/elas_matcher.h"
 #include "stereo/elas_params.h"
 #include "stereo/matcher.h"
 #include "stereo/sgbm_matcher.h"
 
-#if __has_include("stereo/elas_matcher.h")
-#include "stereo/elas_matcher.h"
-#define ROVDEPTH_TESTS_HAVE_ELAS 1
-#else
-#define ROVDEPTH_TESTS_HAVE_ELAS 0
-#endif
-
 namespace rovdepth::test_support {
-
-inline constexpr bool kHaveElas = ROVDEPTH_TESTS_HAVE_ELAS != 0;
 
 // The repository root: the ROVDEPTH_SOURCE_DIR environment variable (set by CTest), else the
 // compile-time definition.
@@ -40,14 +32,8 @@ inline std::filesystem::path StereoDataDir() {
   return SourceDir() / ".." / "shared" / "data" / "stereo";
 }
 
-// nullptr while ElasMatcher is not built.
 inline std::unique_ptr<stereo::Matcher> MakeElasMatcher(const stereo::ElasParams& params) {
-#if ROVDEPTH_TESTS_HAVE_ELAS
   return std::make_unique<stereo::ElasMatcher>(params);
-#else
-  (void)params;
-  return nullptr;
-#endif
 }
 
 // OpenCV StereoSGBM, MODE_SGBM_3WAY, block size 5, disparities 0 .. disp_max.
