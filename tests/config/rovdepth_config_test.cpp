@@ -111,7 +111,8 @@ TEST(ShippedConfig, SyntheticDiveLoadsWithTheArmOfThePaper) {
 
   EXPECT_EQ(config.source_type, SourceType::kSynthetic);
   EXPECT_EQ(config.joints_type, JointsType::kSimulated);
-  EXPECT_EQ(config.matcher_type, MatcherType::kSgbm);
+  EXPECT_EQ(config.elas.disp_max, 127) << "the dive searches 0..127 (surfaces from 0.48 m)";
+  EXPECT_EQ(config.matcher_type, MatcherType::kElas);
   EXPECT_EQ(config.elas_preset, ElasPreset::kRobotics);
   EXPECT_EQ(config.server.bind, "0.0.0.0");
   EXPECT_EQ(config.server.port, 8080);
