@@ -432,6 +432,11 @@ int main(int argc, char** argv) {
     const std::string out = (fs::path(options.out_dir) / "pair_disparity.pfm").string();
     cv::imwrite(left, inputs.front().left);
     cv::imwrite(right, inputs.front().right);
+    // Every input as a pair, so that rovdepth-match can be run on the same frames by hand.
+    for (const auto& input : inputs) {
+      cv::imwrite((fs::path(options.out_dir) / (input.name + "_left.png")).string(), input.left);
+      cv::imwrite((fs::path(options.out_dir) / (input.name + "_right.png")).string(), input.right);
+    }
     for (const char* matcher : {"elas", "sgbm"}) {
       const ChildRss child =
           MeasureMatchTool(spawner, options.match_tool, left, right, out, matcher);
