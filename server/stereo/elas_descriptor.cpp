@@ -36,8 +36,8 @@ inline uint8_t ScaledResponse(int response) {
 
 // 3x3 Sobel of the interior; the 1-pixel border is 128 (no response) so no read leaves the image.
 template <ResponseScale kScale>
-void ComputeSobel(const uint8_t* grey, int width, int height, int stride, uint8_t* du, uint8_t* dv,
-                  const uint8_t* sobel_rows) {
+void ComputeSobel(const uint8_t* grey, int width, int height, int stride, uint8_t* du,
+                  uint8_t* dv) {
   // Only the border is set here; every interior value is written below.
   std::memset(du, 128, width);
   std::memset(dv, 128, width);
@@ -49,7 +49,6 @@ void ComputeSobel(const uint8_t* grey, int width, int height, int stride, uint8_
         dv[static_cast<size_t>(v) * width + width - 1] = 128;
   }
   for (int v = 1; v + 1 < height; ++v) {
-    if (sobel_rows != nullptr && !sobel_rows[v]) continue;
     const uint8_t* above = grey + static_cast<size_t>(v - 1) * stride;
     const uint8_t* row = grey + static_cast<size_t>(v) * stride;
     const uint8_t* below = grey + static_cast<size_t>(v + 1) * stride;
@@ -154,69 +153,81 @@ __attribute__((target("avx2"))) void ThirtyTwoDescriptors(const uint8_t* du, con
 
 }  // namespace
 
-void DescriptorImage::Compute(const uint8_t* grey, int width, int height, int stride,
-                              ResponseScale scale, const std::vector<uint8_t>* rows) {
-  const size_t pixels = static_cast<size_t>(width) * height;
+void SobelPlanes::Compute(const uint8_t* grey, int width, int height, int stride,
+                          ResponseScale scale) {
   if (width != width_ || height != height_) {
     width_ = width;
     height_ = height;
-    sobel_du_.assign(pixels, 128);
-    sobel_dv_.assign(pixels, 128);
-    descriptors_.assign(pixels * kDescriptorBytes, 128);
-    texture_.assign(pixels, 0);  // the border stays 0: neutral descriptors
-  }
-  // With a row selection, Sobel rows within 2 of a selected row (the taps' reach).
-  const uint8_t* sobel_rows = nullptr;
-  if (rows != nullptr) {
-    sobel_rows_.assign(height, 0);
-    for (int v = 0; v < height; ++v) {
-      if (!(*rows)[v]) continue;
-      for (int k = std::max(0, v - 2); k <= std::min(height - 1, v + 2); ++k) sobel_rows_[k] = 1;
-    }
-    sobel_rows = sobel_rows_.data();
+    du_.assign(static_cast<size_t>(width) * height, 128);
+    dv_.assign(static_cast<size_t>(width) * height, 128);
   }
   if (scale == ResponseScale::kLinear) {
-    ComputeSobel<ResponseScale::kLinear>(grey, width, height, stride, sobel_du_.data(),
-                                         sobel_dv_.data(), sobel_rows);
+    ComputeSobel<ResponseScale::kLinear>(grey, width, height, stride, du_.data(), dv_.data());
   } else {
-    ComputeSobel<ResponseScale::kCompanded>(grey, width, height, stride, sobel_du_.data(),
-                                            sobel_dv_.data(), sobel_rows);
+    ComputeSobel<ResponseScale::kCompanded>(grey, width, height, stride, du_.data(), dv_.data());
   }
-  // The neutral border; every interior descriptor is written below.
+}
+
+void DescriptorImage::Compute(const uint8_t* grey, int width, int height, int stride,
+                              ResponseScale scale) {
+  own_planes_.Compute(grey, width, height, stride, scale);
+  ComputeRows(own_planes_, 0, 1, height);
+}
+
+void DescriptorImage::Reserve(int width, int row_count) {
+  const size_t pixels = static_cast<size_t>(width) * row_count;
+  if (descriptors_.size() < pixels * kDescriptorBytes) {
+    descriptors_.resize(pixels * kDescriptorBytes);
+    texture_.resize(pixels);
+  }
+}
+
+void DescriptorImage::ComputeRows(const SobelPlanes& planes, int first_row, int row_step,
+                                  int row_count) {
+  const int width = planes.width();
+  const int height = planes.height();
+  width_ = width;
+  height_ = height;
+  first_row_ = first_row;
+  row_step_ = row_step;
+  Reserve(width, row_count);
   const int border = kDescriptorBorder;
   const size_t row_bytes = static_cast<size_t>(width) * kDescriptorBytes;
-  for (int v = 0; v < height; ++v) {
-    uint8_t* row = descriptors_.data() + static_cast<size_t>(v) * row_bytes;
+  const uint8_t* du = planes.horizontal();
+  const uint8_t* dv = planes.vertical();
+  const bool use_avx2 = __builtin_cpu_supports("avx2");
+  for (int k = 0; k < row_count; ++k) {
+    const int v = first_row + k * row_step;
+    uint8_t* row = descriptors_.data() + static_cast<size_t>(k) * row_bytes;
+    uint16_t* texture = texture_.data() + static_cast<size_t>(k) * width;
+    // Rows and columns within the border get the neutral descriptor (texture 0).
     if (v < border || v >= height - border) {
       std::memset(row, 128, row_bytes);
-    } else {
-      const size_t side = static_cast<size_t>(std::min(border, width)) * kDescriptorBytes;
-      std::memset(row, 128, side);
-      std::memset(row + row_bytes - side, 128, side);
+      std::fill(texture, texture + width, uint16_t{0});
+      continue;
     }
-  }
-  const uint8_t* du = sobel_du_.data();
-  const uint8_t* dv = sobel_dv_.data();
-  const bool use_avx2 = __builtin_cpu_supports("avx2");
-  for (int v = border; v < height - border; ++v) {
-    if (rows != nullptr && !(*rows)[v]) continue;
-    uint8_t* row = descriptors_.data() + static_cast<size_t>(v) * width * kDescriptorBytes;
+    const int side = std::min(border, width);
+    std::memset(row, 128, static_cast<size_t>(side) * kDescriptorBytes);
+    std::memset(row + row_bytes - static_cast<size_t>(side) * kDescriptorBytes, 128,
+                static_cast<size_t>(side) * kDescriptorBytes);
+    std::fill(texture, texture + side, uint16_t{0});
+    std::fill(texture + width - side, texture + width, uint16_t{0});
     int u = border;
     // Taps reach 2 columns right of the last pixel of a block.
     if (use_avx2) {
       for (; u + 31 + 2 < width; u += 32) {
         ThirtyTwoDescriptors(du, dv, width, u, v, row + static_cast<size_t>(u) * kDescriptorBytes,
-                             texture_.data() + static_cast<size_t>(v) * width + u);
+                             texture + u);
       }
     }
     for (; u + 15 + 2 < width; u += 16) {
       SixteenDescriptors(du, dv, width, u, v, row + static_cast<size_t>(u) * kDescriptorBytes,
-                         texture_.data() + static_cast<size_t>(v) * width + u);
+                         texture + u);
     }
     for (; u < width - border; ++u) {
       uint8_t* out = row + static_cast<size_t>(u) * kDescriptorBytes;
       for (int t = 0; t < 16; ++t) out[t] = *TapPointer(du, dv, width, u, v, t);
-      texture_[static_cast<size_t>(v) * width + u] = static_cast<uint16_t>(DescriptorTexture(out));
+      texture[u] = static_cast<uint16_t>(DescriptorTexture(out));
     }
   }
 }

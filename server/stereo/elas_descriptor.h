@@ -37,38 +37,65 @@ inline constexpr Tap kHorizontalTaps[12] = {{0, -2}, {-1, -1}, {1, -1}, {-2, 0},
                                             {0, 0},  {1, 0},   {2, 0},  {-1, 1}, {1, 1},  {0, 2}};
 inline constexpr Tap kVerticalTaps[4] = {{0, -1}, {-1, 0}, {1, 0}, {0, 1}};
 
-// Descriptors of one image, row-major, kDescriptorBytes per pixel.
-class DescriptorImage {
+// The 3x3 Sobel responses of one image at one scale, as bytes around 128 (the 1-pixel border is
+// 128). Two planes of width x height bytes: what the descriptors are sampled from.
+class SobelPlanes {
  public:
-  // Resizes the buffers only when the size changes. grey: CV_8UC1 pixels with a row stride in
+  // Resizes the planes only when the size changes. grey: CV_8UC1 pixels with a row stride in
   // bytes.
-  // rows: when given (height entries), only rows with a non-zero entry are computed; the others
-  // keep their previous content (the subsampled matcher never reads them).
-  void Compute(const uint8_t* grey, int width, int height, int stride, ResponseScale scale,
-               const std::vector<uint8_t>* rows = nullptr);
+  void Compute(const uint8_t* grey, int width, int height, int stride, ResponseScale scale);
   int width() const { return width_; }
   int height() const { return height_; }
-  const uint8_t* At(int u, int v) const {
-    return descriptors_.data() + (static_cast<size_t>(v) * width_ + u) * kDescriptorBytes;
-  }
-  const uint8_t* Row(int v) const { return At(0, v); }
-  // Sobel planes (for tests and diagnostics): CompandedResponse of the 3x3 Sobel response.
-  const uint8_t* horizontal_sobel() const { return sobel_du_.data(); }
-  const uint8_t* vertical_sobel() const { return sobel_dv_.data(); }
-  const uint8_t* data() const { return descriptors_.data(); }
-  // DescriptorTexture of every pixel, row-major, computed with the descriptors.
-  const uint16_t* TextureRow(int v) const {
-    return texture_.data() + static_cast<size_t>(v) * width_;
-  }
+  const uint8_t* horizontal() const { return du_.data(); }
+  const uint8_t* vertical() const { return dv_.data(); }
 
  private:
   int width_ = 0;
   int height_ = 0;
-  std::vector<uint8_t> sobel_du_;
-  std::vector<uint8_t> sobel_dv_;
+  std::vector<uint8_t> du_;
+  std::vector<uint8_t> dv_;
+};
+
+// Descriptors of one image, kDescriptorBytes per pixel, for all rows or for a window of rows
+// (first_row + k * row_step, k < row_count): the matcher builds them band by band right where
+// they are matched, so they stay in cache and a frame never holds them all (4 x 16 bytes per
+// pixel would be ~79 MB at 1280x960). At(u, v) is valid for rows of the window only.
+class DescriptorImage {
+ public:
+  // All rows of `grey` (tests and diagnostics; keeps its own Sobel planes).
+  void Compute(const uint8_t* grey, int width, int height, int stride, ResponseScale scale);
+  // The window's rows from `planes`. Buffers grow only when the window needs more rows.
+  void ComputeRows(const SobelPlanes& planes, int first_row, int row_step, int row_count);
+  // Grows the buffers to hold row_count rows of `width` pixels (so that a later ComputeRows of that
+  // size allocates nothing).
+  void Reserve(int width, int row_count);
+  int width() const { return width_; }
+  int height() const { return height_; }
+  const uint8_t* Row(int v) const {
+    return descriptors_.data() + static_cast<size_t>(Slot(v)) * width_ * kDescriptorBytes;
+  }
+  const uint8_t* At(int u, int v) const {
+    return Row(v) + static_cast<size_t>(u) * kDescriptorBytes;
+  }
+  // Sobel planes of a full Compute (for tests and diagnostics).
+  const uint8_t* horizontal_sobel() const { return own_planes_.horizontal(); }
+  const uint8_t* vertical_sobel() const { return own_planes_.vertical(); }
+  const uint8_t* data() const { return descriptors_.data(); }
+  // DescriptorTexture of every pixel of row v, computed with the descriptors.
+  const uint16_t* TextureRow(int v) const {
+    return texture_.data() + static_cast<size_t>(Slot(v)) * width_;
+  }
+
+ private:
+  int Slot(int v) const { return row_step_ == 1 ? v - first_row_ : (v - first_row_) / row_step_; }
+
+  int width_ = 0;
+  int height_ = 0;
+  int first_row_ = 0;
+  int row_step_ = 1;
   std::vector<uint8_t> descriptors_;
   std::vector<uint16_t> texture_;
-  std::vector<uint8_t> sobel_rows_;
+  SobelPlanes own_planes_;
 };
 
 inline __m128i LoadDescriptor(const uint8_t* d) {

@@ -33,7 +33,7 @@ ElasMatcher::ElasMatcher(const ElasParams& params)
   if (params_problem_.empty()) prior_.Compute(params_);
   argmin_ = elas::BestArgmin();
   range_argmin_ = elas::BestRangeArgmin();
-  candidate_scratch_.resize(pool_.threads());
+  band_scratch_.resize(pool_.threads());
   const char* names[kStageCount] = {"descriptors", "support_points", "triangulation",
                                     "planes",      "grid",           "matching",
                                     "lr_check",    "postprocess"};
@@ -56,11 +56,21 @@ bool ElasMatcher::MatchBoth(const cv::Mat& left, const cv::Mat& right, cv::Mat& 
 std::vector<const void*> ElasMatcher::BufferAddresses() const {
   std::vector<const void*> addresses;
   for (int k = 0; k < 2; ++k) {
-    addresses.insert(addresses.end(),
-                     {grey_[k].data, descriptors_[k].data(), triangle_of_pixel_[k].data(),
-                      maps_[k].data, scratch_[k].data, check_scratch_[k].data, visited_[k].data(),
-                      queue_[k].data(), triangles_[k].data()});
+    addresses.insert(
+        addresses.end(),
+        {grey_[k].data, linear_planes_[k].horizontal(), linear_planes_[k].vertical(),
+         companded_planes_[k].horizontal(), companded_planes_[k].vertical(),
+         triangle_of_pixel_[k].data(), maps_[k].data, scratch_[k].data, check_scratch_[k].data,
+         visited_[k].data(), queue_[k].data(), triangles_[k].data()});
   }
+  for (const BandScratch& band : band_scratch_) {
+    for (int k = 0; k < 2; ++k) {
+      addresses.insert(addresses.end(), {band.linear[k].data(), band.companded[k].data()});
+    }
+    addresses.push_back(band.candidates.data());
+  }
+  const std::vector<const void*> support = support_search_.BufferAddresses();
+  addresses.insert(addresses.end(), support.begin(), support.end());
   addresses.push_back(support_points_.data());
   // Sorted: the left-right check swaps the map and scratch buffers every frame.
   std::sort(addresses.begin(), addresses.end());
@@ -150,38 +160,24 @@ bool ElasMatcher::Run(const cv::Mat& left, const cv::Mat& right, bool want_right
   const cv::Mat* images[2] = {&Grey(left, grey_[0]), &Grey(right, grey_[1])};
 
   auto t0 = Clock::now();
-  // Subsampling reads the linear descriptors on even rows only, the companded ones also on the
-  // support lattice's rows and their diagonal neighbours (+-2).
-  const std::vector<uint8_t>* linear_rows = nullptr;
-  const std::vector<uint8_t>* companded_rows = nullptr;
-  if (params_.subsampling) {
-    linear_rows_.assign(height, 0);
-    companded_rows_.assign(height, 0);
-    for (int v = 0; v < height; v += 2) linear_rows_[v] = companded_rows_[v] = 1;
-    for (int v = elas::kSupportMargin; v < height; v += params_.candidate_stepsize) {
-      for (int k = std::max(0, v - 2); k <= std::min(height - 1, v + 2); ++k) {
-        companded_rows_[k] = 1;
-      }
-    }
-    linear_rows = &linear_rows_;
-    companded_rows = &companded_rows_;
-  }
+  // The Sobel planes; the descriptors are built from them band by band by the support search and
+  // the dense matching (elas_descriptor.h), so the stage time of the descriptors is the planes'.
   pool_.Run(4, [&](int task, int) {
     const int k = task % 2;
     const int stride = static_cast<int>(images[k]->step[0]);
     if (task < 2) {
-      descriptors_[k].Compute(images[k]->data, width, height, stride, elas::ResponseScale::kLinear,
-                              linear_rows);
+      linear_planes_[k].Compute(images[k]->data, width, height, stride,
+                                elas::ResponseScale::kLinear);
     } else {
-      support_descriptors_[k].Compute(images[k]->data, width, height, stride,
-                                      elas::ResponseScale::kCompanded, companded_rows);
+      companded_planes_[k].Compute(images[k]->data, width, height, stride,
+                                   elas::ResponseScale::kCompanded);
     }
   });
   auto t1 = Clock::now();
   stage_times_[kDescriptors].ms = Milliseconds(t0, t1);
 
-  support_search_.Compute(support_descriptors_[0], support_descriptors_[1], descriptors_[0],
-                          params_, pool_, support_points_);
+  support_search_.Compute(companded_planes_[0], companded_planes_[1], params_, pool_,
+                          support_points_);
   auto t2 = Clock::now();
   stage_times_[kSupportPoints].ms = Milliseconds(t1, t2);
   if (support_points_.size() < 3) {
@@ -225,10 +221,6 @@ bool ElasMatcher::Run(const cv::Mat& left, const cv::Mat& right, bool want_right
   elas::DenseMatchInputs inputs[2];
   for (int k = 0; k < 2; ++k) {
     maps_[k].create(out_size, CV_32FC1);
-    inputs[k].self = &descriptors_[k];
-    inputs[k].other = &descriptors_[1 - k];
-    inputs[k].texture = &support_descriptors_[k];
-    inputs[k].other_companded = &support_descriptors_[1 - k];
     inputs[k].direction = k == 0 ? -1 : +1;
     inputs[k].triangle_of_pixel = &triangle_of_pixel_[k];
     inputs[k].triangles = &triangles_[k];
@@ -239,15 +231,32 @@ bool ElasMatcher::Run(const cv::Mat& left, const cv::Mat& right, bool want_right
     inputs[k].argmin = argmin_;
     inputs[k].range_argmin = range_argmin_;
   }
-  const int tasks_per_view = (out_size.height + kRowsPerTask - 1) / kRowsPerTask;
-  pool_.Run(2 * tasks_per_view, [&](int task, int worker) {
-    // Interleave the views so that two threads start on the left and right maps together.
-    const int k = task % 2;
-    const int first = (task / 2) * kRowsPerTask;
-    elas::DenseMatchInputs task_inputs = inputs[k];
-    task_inputs.scratch = &candidate_scratch_[worker];
-    elas::MatchDenseRows(task_inputs, first, std::min(out_size.height, first + kRowsPerTask),
-                         maps_[k]);
+  for (BandScratch& band : band_scratch_) {
+    for (int k = 0; k < 2; ++k) {
+      band.linear[k].Reserve(width, kRowsPerTask);
+      band.companded[k].Reserve(width, kRowsPerTask);
+    }
+  }
+  const int tasks = (out_size.height + kRowsPerTask - 1) / kRowsPerTask;
+  pool_.Run(tasks, [&](int task, int worker) {
+    // One band of output rows, both views: the band's descriptors of both images are built once,
+    // here, and read while they are still in cache.
+    const int first = task * kRowsPerTask;
+    const int last = std::min(out_size.height, first + kRowsPerTask);
+    BandScratch& band = band_scratch_[worker];
+    for (int k = 0; k < 2; ++k) {
+      band.linear[k].ComputeRows(linear_planes_[k], first * step, step, last - first);
+      band.companded[k].ComputeRows(companded_planes_[k], first * step, step, last - first);
+    }
+    for (int k = 0; k < 2; ++k) {
+      elas::DenseMatchInputs task_inputs = inputs[k];
+      task_inputs.self = &band.linear[k];
+      task_inputs.other = &band.linear[1 - k];
+      task_inputs.texture = &band.companded[k];
+      task_inputs.other_companded = &band.companded[1 - k];
+      task_inputs.scratch = &band.candidates;
+      elas::MatchDenseRows(task_inputs, first, last, maps_[k]);
+    }
   });
   auto t6 = Clock::now();
   stage_times_[kMatching].ms = Milliseconds(t5, t6);

@@ -13,6 +13,11 @@
 // speckle_size then counts output pixels / 4 and ipol_gap_width output pixels / 2, so the
 // parameters keep their full-resolution meaning.
 //
+// Memory: the frame keeps the Sobel planes of both images; the 16-byte descriptors (4 sets of 16
+// bytes per pixel, ~79 MB at 1280x960) are built band by band by the worker that matches the band
+// and never exist for the whole image. The "descriptors" stage time is that of the planes; the
+// band builds count in the support-point and matching stages.
+//
 // Choices of ours (measured on the public scenes of shared/data/stereo):
 // - Two descriptor sets per image (elas_descriptor.h): linear Sobel bytes (r / 4) for dense
 //   matching, companded ones (4 sqrt|r|) for the support points, the texture tests and "faint"
@@ -99,15 +104,21 @@ class ElasMatcher final : public Matcher {
   bool last_ok_ = false;
   std::string last_status_ = "no frame matched yet";
 
+  // Per worker: the descriptors of one band of rows of both images and the candidate list.
+  struct BandScratch {
+    elas::DescriptorImage linear[2];     // linear responses: dense matching
+    elas::DescriptorImage companded[2];  // companded: texture tests and faint pixels
+    std::vector<int32_t> candidates;
+  };
+
   cv::Mat grey_[2];
-  elas::DescriptorImage descriptors_[2];          // linear responses: dense matching
-  elas::DescriptorImage support_descriptors_[2];  // companded responses: support points
+  elas::SobelPlanes linear_planes_[2];
+  elas::SobelPlanes companded_planes_[2];  // also the support points'
   elas::SupportSearch support_search_;
   std::vector<elas::SupportPoint> support_points_;
   elas::Triangulator triangulators_[2];
   std::vector<elas::Triangle> triangles_[2];
   std::vector<int32_t> triangle_of_pixel_[2];
-  std::vector<uint8_t> linear_rows_, companded_rows_;  // rows needed when subsampling
   elas::CandidateGrid grids_[2];
   cv::Mat maps_[2];
   cv::Mat scratch_[2];
@@ -116,7 +127,7 @@ class ElasMatcher final : public Matcher {
   std::vector<int32_t> queue_[2];
   elas::ArgminFunction argmin_ = elas::ArgminSse2;
   elas::RangeArgminFunction range_argmin_ = elas::RangeArgminSse2;
-  std::vector<std::vector<int32_t>> candidate_scratch_;  // per worker
+  std::vector<BandScratch> band_scratch_;  // per worker
 };
 
 }  // namespace rovdepth::stereo

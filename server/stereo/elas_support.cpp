@@ -192,12 +192,12 @@ void AddCornerSupport(int width, int height, std::vector<SupportPoint>& points) 
   }
 }
 
-void SupportSearch::Compute(const DescriptorImage& left, const DescriptorImage& right,
-                            const DescriptorImage& /*left_texture*/, const ElasParams& params,
-                            ThreadPool& pool, std::vector<SupportPoint>& points) {
+void SupportSearch::Compute(const SobelPlanes& left_planes, const SobelPlanes& right_planes,
+                            const ElasParams& params, ThreadPool& pool,
+                            std::vector<SupportPoint>& points) {
   points.clear();
-  const int width = left.width();
-  const int height = left.height();
+  const int width = left_planes.width();
+  const int height = left_planes.height();
   const int step = params.candidate_stepsize;
   const int span_u = width - 1 - 2 * kSupportMargin;
   const int span_v = height - 1 - 2 * kSupportMargin;
@@ -207,11 +207,20 @@ void SupportSearch::Compute(const DescriptorImage& left, const DescriptorImage& 
   if (columns_ == 0 || rows_ == 0) return;
   costs_per_worker_.resize(pool.threads());
   for (auto& costs : costs_per_worker_) costs.resize(params.disp_max + 1);
+  left_rows_per_worker_.resize(pool.threads());
+  right_rows_per_worker_.resize(pool.threads());
+  for (auto& rows : left_rows_per_worker_) rows.Reserve(width, 3);
+  for (auto& rows : right_rows_per_worker_) rows.Reserve(width, 2);
 
   const bool use_avx2 = __builtin_cpu_supports("avx2");
   pool.Run(rows_, [&](int j, int worker) {
     int* costs = costs_per_worker_[worker].data();
     const int v = kSupportMargin + j * step;
+    // The rows the search reads: the texture test at v, the diagonal taps at v +- 2.
+    DescriptorImage& left = left_rows_per_worker_[worker];
+    DescriptorImage& right = right_rows_per_worker_[worker];
+    left.ComputeRows(left_planes, v - 2, 2, 3);
+    right.ComputeRows(right_planes, v - 2, 4, 2);
     for (int i = 0; i < columns_; ++i) {
       const int u = kSupportMargin + i * step;
       if (CompandedTextureOnLinearScale(left.At(u, v)) < params.support_texture) continue;
@@ -232,6 +241,14 @@ void SupportSearch::Compute(const DescriptorImage& left, const DescriptorImage& 
     }
   }
   if (params.add_corners) AddCornerSupport(width, height, points);
+}
+
+std::vector<const void*> SupportSearch::BufferAddresses() const {
+  std::vector<const void*> addresses = {lattice_.data(), scratch_.data()};
+  for (const auto& costs : costs_per_worker_) addresses.push_back(costs.data());
+  for (const auto& rows : left_rows_per_worker_) addresses.push_back(rows.data());
+  for (const auto& rows : right_rows_per_worker_) addresses.push_back(rows.data());
+  return addresses;
 }
 
 }  // namespace rovdepth::stereo::elas

@@ -38,12 +38,13 @@ int SearchSupportDisparity(const DescriptorImage& self, const DescriptorImage& o
 
 class SupportSearch {
  public:
-  // Fills `points` (cleared first, capacity kept) in raster order. Uses the pool for the lattice
-  // rows.
-  // left_texture: descriptors of the left image whose texture is compared with support_texture.
-  void Compute(const DescriptorImage& left, const DescriptorImage& right,
-               const DescriptorImage& left_texture, const ElasParams& params, ThreadPool& pool,
-               std::vector<SupportPoint>& points);
+  // Fills `points` (cleared first, capacity kept) in raster order from the companded Sobel planes
+  // of both images. Uses the pool for the lattice rows; each worker builds the descriptors of the
+  // rows it searches (v - 2, v, v + 2 of the left image, v - 2 and v + 2 of the right one).
+  void Compute(const SobelPlanes& left, const SobelPlanes& right, const ElasParams& params,
+               ThreadPool& pool, std::vector<SupportPoint>& points);
+  // Data pointers of the per-worker buffers (to check that frames of one size allocate nothing).
+  std::vector<const void*> BufferAddresses() const;
 
   // The lattice after the last Compute (disparity or -1), for tests and diagnostics.
   int lattice_columns() const { return columns_; }
@@ -56,6 +57,8 @@ class SupportSearch {
   std::vector<int16_t> lattice_;
   std::vector<int16_t> scratch_;
   std::vector<std::vector<int>> costs_per_worker_;
+  std::vector<DescriptorImage> left_rows_per_worker_;
+  std::vector<DescriptorImage> right_rows_per_worker_;
 };
 
 // Lattice filters, exposed for tests. `lattice` holds a disparity or -1 per cell, row-major.

@@ -116,25 +116,32 @@ TEST(ElasDescriptor, SimdMatchesTapLayout) {
   }
 }
 
-// A row selection (as used when subsampling) computes the selected rows exactly as a full pass.
-TEST(ElasDescriptor, SelectedRowsMatchFullComputation) {
+// A window of rows (as the matcher builds band by band, with a row step when subsampling, and
+// reaching into the border rows) holds exactly the rows of a full pass.
+TEST(ElasDescriptor, WindowRowsMatchFullComputation) {
   const int width = 70, height = 31;
   std::mt19937 random(17);
   std::vector<uint8_t> image(width * height);
   for (auto& p : image) p = static_cast<uint8_t>(random());
-  std::vector<uint8_t> rows(height, 0);
-  for (int v = 0; v < height; v += 2) rows[v] = 1;
-  rows[7] = 1;
+  struct Window {
+    int first, step, count;
+  };
   for (const ResponseScale scale : {ResponseScale::kLinear, ResponseScale::kCompanded}) {
-    DescriptorImage full, selected;
+    DescriptorImage full;
     full.Compute(image.data(), width, height, width, scale);
-    selected.Compute(image.data(), width, height, width, scale, &rows);
-    for (int v = 0; v < height; ++v) {
-      if (!rows[v]) continue;
-      for (int u = 0; u < width; ++u) {
-        ASSERT_EQ(0, std::memcmp(full.At(u, v), selected.At(u, v), kDescriptorBytes))
-            << "u " << u << " v " << v;
-        ASSERT_EQ(full.TextureRow(v)[u], selected.TextureRow(v)[u]);
+    SobelPlanes planes;
+    planes.Compute(image.data(), width, height, width, scale);
+    DescriptorImage window;  // reused: windows of any shape refill it
+    for (const Window w :
+         {Window{0, 1, 8}, Window{5, 2, 7}, Window{25, 1, 6}, Window{3, 4, 2}, Window{0, 2, 16}}) {
+      window.ComputeRows(planes, w.first, w.step, w.count);
+      for (int k = 0; k < w.count; ++k) {
+        const int v = w.first + k * w.step;
+        for (int u = 0; u < width; ++u) {
+          ASSERT_EQ(0, std::memcmp(full.At(u, v), window.At(u, v), kDescriptorBytes))
+              << "u " << u << " v " << v << " window first " << w.first << " step " << w.step;
+          ASSERT_EQ(full.TextureRow(v)[u], window.TextureRow(v)[u]);
+        }
       }
     }
   }

@@ -31,7 +31,7 @@ void ShiftedPair(int width, int height, int shift, cv::Mat& left, cv::Mat& right
 
 struct Described {
   DescriptorImage left, right;
-  DescriptorImage left_linear;
+  SobelPlanes left_planes, right_planes;  // companded, as the matcher gives the search
 };
 
 void Describe(const cv::Mat& left, const cv::Mat& right, Described& out) {
@@ -39,8 +39,10 @@ void Describe(const cv::Mat& left, const cv::Mat& right, Described& out) {
                    ResponseScale::kCompanded);
   out.right.Compute(right.data, right.cols, right.rows, static_cast<int>(right.step[0]),
                     ResponseScale::kCompanded);
-  out.left_linear.Compute(left.data, left.cols, left.rows, static_cast<int>(left.step[0]),
-                          ResponseScale::kLinear);
+  out.left_planes.Compute(left.data, left.cols, left.rows, static_cast<int>(left.step[0]),
+                          ResponseScale::kCompanded);
+  out.right_planes.Compute(right.data, right.cols, right.rows, static_cast<int>(right.step[0]),
+                           ResponseScale::kCompanded);
 }
 
 TEST(ElasSupport, KnownShiftIsFound) {
@@ -53,7 +55,7 @@ TEST(ElasSupport, KnownShiftIsFound) {
   ThreadPool pool(2);
   SupportSearch search;
   std::vector<SupportPoint> points;
-  search.Compute(described.left, described.right, described.left_linear, params, pool, points);
+  search.Compute(described.left_planes, described.right_planes, params, pool, points);
   ASSERT_GT(points.size(), 20u);
   for (const SupportPoint& p : points) {
     EXPECT_EQ(p.d, 13) << "at " << p.u << "," << p.v;
@@ -106,7 +108,7 @@ TEST(ElasSupport, FlatImagesGiveNoSupport) {
   ThreadPool pool(1);
   SupportSearch search;
   std::vector<SupportPoint> points;
-  search.Compute(described.left, described.right, described.left_linear, params, pool, points);
+  search.Compute(described.left_planes, described.right_planes, params, pool, points);
   EXPECT_TRUE(points.empty());
 }
 
