@@ -143,6 +143,51 @@ __attribute__((target("avx2"))) Minimum RangeArgminAvx2(const SadSource& a, cons
   return count > 0 ? FromKey(best) : Minimum{};
 }
 
+// Eight consecutive disparities as four 32-byte loads of descriptor pairs; two horizontal adds and
+// one permute put the 8 SADs in disparity order (the pair order in memory depends on the
+// direction).
+__attribute__((target("avx2"))) static inline __m256i EightConsecutiveSads(__m256i twice,
+                                                                           const uint8_t* base,
+                                                                           int direction,
+                                                                           int first) {
+  __m256i pairs[4];
+  for (int k = 0; k < 4; ++k) {
+    const int d = first + 2 * k;
+    // Lower address of the pair (d, d + 1): leftwards d + 1 comes first in memory.
+    const ptrdiff_t low = direction < 0 ? -static_cast<ptrdiff_t>(d + 1) * kDescriptorBytes
+                                        : static_cast<ptrdiff_t>(d) * kDescriptorBytes;
+    pairs[k] =
+        _mm256_sad_epu8(twice, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(base + low)));
+  }
+  const __m256i reduced = _mm256_hadd_epi32(_mm256_hadd_epi32(pairs[0], pairs[1]),
+                                            _mm256_hadd_epi32(pairs[2], pairs[3]));
+  const __m256i order = direction < 0 ? _mm256_setr_epi32(4, 0, 5, 1, 6, 2, 7, 3)
+                                      : _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);
+  return _mm256_permutevar8x32_epi32(reduced, order);
+}
+
+__attribute__((target("avx2"))) Minimum RangeArgminEightAvx2(const SadSource& a, const SadSource* b,
+                                                             int direction, int first,
+                                                             const int32_t* bonus8,
+                                                             int32_t* energies8) {
+  __m256i energy =
+      EightConsecutiveSads(_mm256_broadcastsi128_si256(a.descriptor), a.base, direction, first);
+  if (b != nullptr) {
+    energy =
+        _mm256_add_epi32(energy, EightConsecutiveSads(_mm256_broadcastsi128_si256(b->descriptor),
+                                                      b->base, direction, first));
+  }
+  energy = _mm256_add_epi32(energy, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(bonus8)));
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(energies8), energy);
+  const __m256i key = _mm256_or_si256(
+      _mm256_slli_epi32(_mm256_add_epi32(energy, _mm256_set1_epi32(kEnergyBias)), kIndexBits),
+      _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+  __m128i folded = _mm_min_epu32(_mm256_castsi256_si128(key), _mm256_extracti128_si256(key, 1));
+  folded = _mm_min_epu32(folded, _mm_shuffle_epi32(folded, _MM_SHUFFLE(1, 0, 3, 2)));
+  folded = _mm_min_epu32(folded, _mm_shuffle_epi32(folded, _MM_SHUFFLE(2, 3, 0, 1)));
+  return FromKey(static_cast<uint32_t>(_mm_cvtsi128_si32(folded)));
+}
+
 RangeArgminFunction BestRangeArgmin() {
   return __builtin_cpu_supports("avx2") ? RangeArgminAvx2 : RangeArgminSse2;
 }
@@ -166,13 +211,18 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
   candidates.resize(2 * capacity);
   int32_t* disparities = candidates.data();
   int32_t* zero_bonus = disparities + capacity;
-  int32_t plane_energies[2 * kMaxPriorRadius + 1];
+  int32_t plane_energies[2 * kMaxPriorRadius + 1 + kRangeLanes];
+  const bool eight_lane_range = in.range_argmin == RangeArgminAvx2 && 2 * radius + 1 <= kRangeLanes;
   std::memset(zero_bonus, 0, sizeof(int32_t) * capacity);
-  // prior_around_mu[delta] = P(|delta|) for delta = -radius .. radius.
-  int32_t prior_table[2 * kMaxPriorRadius + 1];
+  // prior_around_mu[delta] = P(|delta|) for delta = -radius .. radius, then pad lanes that never
+  // win (read by the 8-lane range kernel past the plane range).
+  int32_t prior_table[2 * kMaxPriorRadius + 1 + kRangeLanes];
   const int32_t* prior_around_mu = prior_table + radius;
   for (int delta = -radius; delta <= radius; ++delta) {
     prior_table[delta + radius] = prior[std::abs(delta)];
+  }
+  for (int k = 2 * radius + 1; k < 2 * radius + 1 + kRangeLanes; ++k) {
+    prior_table[k] = kRangePadBonus;
   }
 
   for (int r = row_begin; r < row_end; ++r) {
@@ -240,8 +290,15 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
         hi = std::min(d_max, mu + radius);
         if (lo <= hi) {
           const int32_t* plane_bonus = prior_around_mu + (lo - mu);
-          const Minimum plane = range_argmin(linear_source, faint_source, in.direction, lo,
-                                             plane_bonus, hi - lo + 1, plane_energies);
+          // The 8-lane kernel when the range is not cut at d_max (the lanes past it are pad) and
+          // all 8 descriptors lie inside the other row.
+          const int reach = u + in.direction * (lo + kRangeLanes - 1);
+          const Minimum plane =
+              eight_lane_range && hi == mu + radius && reach >= 0 && reach < width
+                  ? RangeArgminEightAvx2(linear_source, faint_source, in.direction, lo, plane_bonus,
+                                         plane_energies)
+                  : range_argmin(linear_source, faint_source, in.direction, lo, plane_bonus,
+                                 hi - lo + 1, plane_energies);
           if (best.index < 0 || plane.energy < best.energy) {
             best = plane;
             best_d = lo + plane.index;

@@ -52,6 +52,14 @@ Minimum RangeArgminSse2(const SadSource& a, const SadSource* b, int direction, i
                         const int32_t* bonus, int count, int32_t* energies);
 Minimum RangeArgminAvx2(const SadSource& a, const SadSource* b, int direction, int first,
                         const int32_t* bonus, int count, int32_t* energies);  // needs AVX2
+// The plane range in one step: exactly 8 disparities first .. first + 7, all of whose
+// descriptors exist in the other row. Lanes the caller does not want carry kRangePadBonus in
+// bonus8 and can never win; energies8 gets all 8. Same minimum as RangeArgminSse2 over the wanted
+// lanes (ties to the lower index).
+inline constexpr int kRangeLanes = 8;
+inline constexpr int kRangePadBonus = 1 << 14;  // above any SAD energy (<= 2 * 16 * 255)
+Minimum RangeArgminEightAvx2(const SadSource& a, const SadSource* b, int direction, int first,
+                             const int32_t* bonus8, int32_t* energies8);  // needs AVX2
 // The AVX2 kernels where the CPU has them (checked at run time), else SSE2.
 ArgminFunction BestArgmin();
 RangeArgminFunction BestRangeArgmin();

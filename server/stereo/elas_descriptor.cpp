@@ -1,6 +1,7 @@
 #include "stereo/elas_descriptor.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 
@@ -34,6 +35,71 @@ inline uint8_t ScaledResponse(int response) {
   }
 }
 
+inline __m128i Widen(const uint8_t* p, bool high) {
+  const __m128i bytes = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+  return high ? _mm_unpackhi_epi8(bytes, _mm_setzero_si128())
+              : _mm_unpacklo_epi8(bytes, _mm_setzero_si128());
+}
+
+// ScaledResponse of 8 responses (16-bit lanes, |r| <= 1020) as 8 16-bit values 0..255. The same
+// arithmetic as the scalar code: truncating division, single-precision sqrt (correctly rounded
+// in both), truncation to int.
+template <ResponseScale kScale>
+inline __m128i ScaledResponses8(__m128i response) {
+  const __m128i offset = _mm_set1_epi16(128);
+  const __m128i negative = _mm_srai_epi16(response, 15);
+  if constexpr (kScale == ResponseScale::kLinear) {
+    static_assert(kLinearDivisor == 4);
+    // Division by 4 toward zero: add 3 to negative values before the arithmetic shift.
+    const __m128i quotient =
+        _mm_srai_epi16(_mm_add_epi16(response, _mm_and_si128(negative, _mm_set1_epi16(3))), 2);
+    return _mm_add_epi16(quotient, offset);
+  } else {
+    const __m128i magnitude = _mm_sub_epi16(_mm_xor_si128(response, negative), negative);
+    const __m128 gain = _mm_set1_ps(static_cast<float>(kCompandingGain));
+    const __m128i zero = _mm_setzero_si128();
+    const __m128 low =
+        _mm_mul_ps(gain, _mm_sqrt_ps(_mm_cvtepi32_ps(_mm_unpacklo_epi16(magnitude, zero))));
+    const __m128 high =
+        _mm_mul_ps(gain, _mm_sqrt_ps(_mm_cvtepi32_ps(_mm_unpackhi_epi16(magnitude, zero))));
+    __m128i value = _mm_packs_epi32(_mm_cvttps_epi32(low), _mm_cvttps_epi32(high));
+    value = _mm_min_epi16(value, _mm_set1_epi16(127));
+    // 128 - value where the response is negative, 128 + value elsewhere.
+    return _mm_add_epi16(offset, _mm_sub_epi16(_mm_xor_si128(value, negative), negative));
+  }
+}
+
+// Sobel responses of the 16 pixels at above/row/below[0..15] (reading one pixel either side).
+template <ResponseScale kScale>
+inline void SixteenSobelResponses(const uint8_t* above, const uint8_t* row, const uint8_t* below,
+                                  uint8_t* out_du, uint8_t* out_dv) {
+  __m128i horizontal_bytes[2];
+  __m128i vertical_bytes[2];
+  for (int half = 0; half < 2; ++half) {
+    const bool high = half == 1;
+    const __m128i above_left = Widen(above - 1, high), above_centre = Widen(above, high),
+                  above_right = Widen(above + 1, high);
+    const __m128i row_left = Widen(row - 1, high), row_right = Widen(row + 1, high);
+    const __m128i below_left = Widen(below - 1, high), below_centre = Widen(below, high),
+                  below_right = Widen(below + 1, high);
+    const __m128i horizontal =
+        _mm_add_epi16(_mm_add_epi16(_mm_sub_epi16(above_right, above_left),
+                                    _mm_slli_epi16(_mm_sub_epi16(row_right, row_left), 1)),
+                      _mm_sub_epi16(below_right, below_left));
+    const __m128i vertical =
+        _mm_add_epi16(_mm_add_epi16(_mm_sub_epi16(below_left, above_left),
+                                    _mm_slli_epi16(_mm_sub_epi16(below_centre, above_centre), 1)),
+                      _mm_sub_epi16(below_right, above_right));
+    horizontal_bytes[half] = ScaledResponses8<kScale>(horizontal);
+    vertical_bytes[half] = ScaledResponses8<kScale>(vertical);
+  }
+  // Unsigned saturation to 0..255 is the scalar clamp.
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(out_du),
+                   _mm_packus_epi16(horizontal_bytes[0], horizontal_bytes[1]));
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(out_dv),
+                   _mm_packus_epi16(vertical_bytes[0], vertical_bytes[1]));
+}
+
 // 3x3 Sobel of the interior; the 1-pixel border is 128 (no response) so no read leaves the image.
 template <ResponseScale kScale>
 void ComputeSobel(const uint8_t* grey, int width, int height, int stride, uint8_t* du,
@@ -54,8 +120,12 @@ void ComputeSobel(const uint8_t* grey, int width, int height, int stride, uint8_
     const uint8_t* below = grey + static_cast<size_t>(v + 1) * stride;
     uint8_t* out_du = du + static_cast<size_t>(v) * width;
     uint8_t* out_dv = dv + static_cast<size_t>(v) * width;
-    // Plain integer loops: the compiler vectorises them (SSE2/AVX2).
-    for (int u = 1; u + 1 < width; ++u) {
+    int u = 1;
+    // 16 pixels at a time (reads reach u + 16); the rest, and the reference, below.
+    for (; u + 16 < width; u += 16) {
+      SixteenSobelResponses<kScale>(above + u, row + u, below + u, out_du + u, out_dv + u);
+    }
+    for (; u + 1 < width; ++u) {
       const int horizontal = (above[u + 1] - above[u - 1]) + 2 * (row[u + 1] - row[u - 1]) +
                              (below[u + 1] - below[u - 1]);
       const int vertical =
@@ -77,6 +147,12 @@ inline const uint8_t* TapPointer(const uint8_t* du, const uint8_t* dv, int width
 constexpr int BitReverse4(int x) {
   return ((x & 1) << 3) | ((x & 2) << 1) | ((x & 4) >> 1) | ((x & 8) >> 3);
 }
+// As a table: the store loops are not unrolled, so the expression would be evaluated per store.
+constexpr std::array<int, 16> kBitReverse4 = [] {
+  std::array<int, 16> table{};
+  for (int x = 0; x < 16; ++x) table[x] = BitReverse4(x);
+  return table;
+}();
 
 // Descriptors of 16 consecutive pixels: 16 tap loads (tap t of pixels u0..u0+15) and a 16x16 byte
 // transpose in 4 unpack stages. After the 4 stages register r holds pixel BitReverse4(r).
@@ -104,8 +180,8 @@ inline void SixteenDescriptors(const uint8_t* du, const uint8_t* dv, int width, 
     a[i + 8] = _mm_unpackhi_epi64(b[2 * i], b[2 * i + 1]);
   }
   for (int r = 0; r < 16; ++r) {
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + BitReverse4(r) * kDescriptorBytes), a[r]);
-    texture[BitReverse4(r)] = static_cast<uint16_t>(DescriptorTexture(a[r]));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + kBitReverse4[r] * kDescriptorBytes), a[r]);
+    texture[kBitReverse4[r]] = static_cast<uint16_t>(DescriptorTexture(a[r]));
   }
 }
 
@@ -138,7 +214,7 @@ __attribute__((target("avx2"))) void ThirtyTwoDescriptors(const uint8_t* du, con
   }
   const __m256i neutral = _mm256_set1_epi8(static_cast<char>(128));
   for (int r = 0; r < 16; ++r) {
-    const int pixel = BitReverse4(r);
+    const int pixel = kBitReverse4[r];
     _mm_storeu_si128(reinterpret_cast<__m128i*>(out + pixel * kDescriptorBytes),
                      _mm256_castsi256_si128(a[r]));
     _mm_storeu_si128(reinterpret_cast<__m128i*>(out + (pixel + 16) * kDescriptorBytes),

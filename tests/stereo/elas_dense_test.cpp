@@ -91,5 +91,41 @@ TEST(ElasDense, Avx2RangeArgminMatchesSse2) {
   }
 }
 
+// The 8-lane plane-range kernel: the same minimum and energies as the SSE2 loop over the wanted
+// lanes, whatever the pad lanes' descriptors hold.
+TEST(ElasDense, EightLaneRangeArgminMatchesSse2) {
+  if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "no AVX2 on this CPU";
+  std::mt19937 random(9);
+  const int columns = 300;
+  std::vector<uint8_t> row_a(columns * kDescriptorBytes), row_b(columns * kDescriptorBytes);
+  for (auto& x : row_a) x = static_cast<uint8_t>(random() % 40 + 100);
+  for (auto& x : row_b) x = static_cast<uint8_t>(random());
+  uint8_t descriptor_a[16], descriptor_b[16];
+  for (int trial = 0; trial < 400; ++trial) {
+    for (auto& x : descriptor_a) x = static_cast<uint8_t>(random() % 40 + 100);
+    for (auto& x : descriptor_b) x = static_cast<uint8_t>(random());
+    const int count = 1 + static_cast<int>(random() % kRangeLanes);
+    const int first = static_cast<int>(random() % 100);
+    std::vector<int32_t> bonus(kRangeLanes, kRangePadBonus);
+    // Equal bonuses make ties likely: the lower index must win in both kernels.
+    for (int i = 0; i < count; ++i) bonus[i] = -static_cast<int>(random() % 3) * 7;
+    for (const int direction : {-1, +1}) {
+      const SadSource a{LoadDescriptor(descriptor_a), row_a.data() + 150 * kDescriptorBytes};
+      const SadSource b{LoadDescriptor(descriptor_b), row_b.data() + 150 * kDescriptorBytes};
+      for (const SadSource* second : {static_cast<const SadSource*>(nullptr), &b}) {
+        std::vector<int32_t> energies_sse2(count), energies_eight(kRangeLanes);
+        const Minimum sse2 =
+            RangeArgminSse2(a, second, direction, first, bonus.data(), count, energies_sse2.data());
+        const Minimum eight =
+            RangeArgminEightAvx2(a, second, direction, first, bonus.data(), energies_eight.data());
+        energies_eight.resize(count);
+        ASSERT_EQ(energies_sse2, energies_eight) << "trial " << trial;
+        ASSERT_EQ(sse2.index, eight.index) << "trial " << trial << " direction " << direction;
+        ASSERT_EQ(sse2.energy, eight.energy) << "trial " << trial;
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace rovdepth::stereo::elas
