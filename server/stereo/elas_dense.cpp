@@ -22,6 +22,11 @@ static_assert((2 * 16 * 255 + kEnergyBias) < (1 << (32 - kIndexBits)));
 inline uint32_t Key(int energy, int index) {
   return (static_cast<uint32_t>(energy + kEnergyBias) << kIndexBits) | static_cast<uint32_t>(index);
 }
+// std::floor for |x| < 2^31 without the library call (SSE2 has no rounding instruction).
+inline int FloorToInt(double x) {
+  const int truncated = static_cast<int>(x);
+  return truncated - (static_cast<double>(truncated) > x ? 1 : 0);
+}
 inline Minimum FromKey(uint32_t key) {
   return {static_cast<int>(key >> kIndexBits) - kEnergyBias,
           static_cast<int>(key & ((1u << kIndexBits) - 1))};
@@ -285,7 +290,7 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
       int mu = 0, lo = 1, hi = 0;
       if (triangle.use_prior) {
         const double predicted = std::clamp(triangle.plane.At(u, v), -1e6, 1e6);
-        mu = static_cast<int>(std::floor(predicted + 0.5));
+        mu = FloorToInt(predicted + 0.5);
         lo = std::max(d_min, mu - radius);
         hi = std::min(d_max, mu + radius);
         if (lo <= hi) {

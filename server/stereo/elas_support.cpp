@@ -49,10 +49,70 @@ __attribute__((target("avx2"))) int SupportCostsAvx2(const DescriptorImage& self
   }
   return d;
 }
+
+// GCC 12's AVX-512 headers start some intrinsics from _mm512_undefined_epi32(), which its own
+// -Wuninitialized flags inside them; the kernel reads nothing uninitialised.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+// Costs of disparities d_first .. (the returned d) - 1 in chunks of 16: one 64-byte load holds
+// the descriptors of 4 adjacent disparities of one tap, so a chunk is 16 loads and 16 psadbw.
+__attribute__((target("avx512f,avx512bw"))) int SupportCostsAvx512(const DescriptorImage& self,
+                                                                   const DescriptorImage& other,
+                                                                   int u, int v, int direction,
+                                                                   int d_first, int d_last,
+                                                                   int* costs) {
+  const int offset = 2;
+  const __m512i taps[4] = {_mm512_broadcast_i32x4(LoadDescriptor(self.At(u - offset, v - offset))),
+                           _mm512_broadcast_i32x4(LoadDescriptor(self.At(u + offset, v - offset))),
+                           _mm512_broadcast_i32x4(LoadDescriptor(self.At(u - offset, v + offset))),
+                           _mm512_broadcast_i32x4(LoadDescriptor(self.At(u + offset, v + offset)))};
+  const uint8_t* rows[4] = {other.Row(v - offset), other.Row(v - offset), other.Row(v + offset),
+                            other.Row(v + offset)};
+  const int tap_offsets[4] = {-offset, offset, -offset, offset};
+  // After adding the qword halves, the cost of 128-bit lane j sits in dword 4j. Rightwards lane j
+  // holds disparity d + j; leftwards the columns descend, so lane j holds d + 3 - j.
+  const __m512i pick_low =
+      direction < 0 ? _mm512_setr_epi32(12, 8, 4, 0, 28, 24, 20, 16, 0, 0, 0, 0, 0, 0, 0, 0)
+                    : _mm512_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28, 0, 0, 0, 0, 0, 0, 0, 0);
+  const __m512i pick_high =
+      direction < 0 ? _mm512_setr_epi32(0, 0, 0, 0, 0, 0, 0, 0, 12, 8, 4, 0, 28, 24, 20, 16)
+                    : _mm512_setr_epi32(0, 0, 0, 0, 0, 0, 0, 0, 0, 4, 8, 12, 16, 20, 24, 28);
+  int d = d_first;
+  for (; d + 15 <= d_last; d += 16) {
+    __m512i groups[4];
+    for (int g = 0; g < 4; ++g) {
+      const int first = d + 4 * g;
+      // Lowest column of the 4 disparities first .. first + 3.
+      const ptrdiff_t column = direction < 0 ? u - first - 3 : u + first;
+      __m512i sum = _mm512_setzero_si512();
+      for (int t = 0; t < 4; ++t) {
+        const __m512i four =
+            _mm512_loadu_si512(rows[t] + (column + tap_offsets[t]) * kDescriptorBytes);
+        sum = _mm512_add_epi64(sum, _mm512_sad_epu8(taps[t], four));
+      }
+      groups[g] = _mm512_add_epi64(sum, _mm512_shuffle_epi32(sum, _MM_PERM_BADC));
+    }
+    const __m512i low = _mm512_permutex2var_epi32(groups[0], pick_low, groups[1]);
+    const __m512i high = _mm512_permutex2var_epi32(groups[2], pick_high, groups[3]);
+    _mm512_storeu_si512(costs + d, _mm512_mask_blend_epi32(0xFF00, low, high));
+  }
+  return d;
+}
+#pragma GCC diagnostic pop
+
 }  // namespace
 
+SupportKernel BestSupportKernel() {
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw")) {
+    return SupportKernel::kAvx512;
+  }
+  return __builtin_cpu_supports("avx2") ? SupportKernel::kAvx2 : SupportKernel::kSse2;
+}
+
 int SearchSupportDisparity(const DescriptorImage& self, const DescriptorImage& other, int u, int v,
-                           int direction, const ElasParams& params, int* costs, bool use_avx2) {
+                           int direction, const ElasParams& params, int* costs,
+                           SupportKernel kernel) {
   const int width = self.width();
   const int offset = 2;  // the diagonal neighbours (u +- 2, v +- 2)
   // The other image's diagonal descriptors must lie in its non-neutral interior.
@@ -72,8 +132,11 @@ int SearchSupportDisparity(const DescriptorImage& self, const DescriptorImage& o
   int best = INT_MAX;
   int best_d = -1;
   int d = d_first;
-  if (use_avx2) {
-    d = SupportCostsAvx2(self, other, u, v, direction, d_first, d_last, costs);
+  if (kernel == SupportKernel::kAvx512) {
+    d = SupportCostsAvx512(self, other, u, v, direction, d, d_last, costs);
+  }
+  if (kernel != SupportKernel::kSse2) {
+    d = SupportCostsAvx2(self, other, u, v, direction, d, d_last, costs);
   }
   const __m128i top_left = LoadDescriptor(self.At(u - offset, v - offset));
   const __m128i top_right = LoadDescriptor(self.At(u + offset, v - offset));
@@ -212,7 +275,7 @@ void SupportSearch::Compute(const SobelPlanes& left_planes, const SobelPlanes& r
   for (auto& rows : left_rows_per_worker_) rows.Reserve(width, 3);
   for (auto& rows : right_rows_per_worker_) rows.Reserve(width, 2);
 
-  const bool use_avx2 = __builtin_cpu_supports("avx2");
+  const SupportKernel kernel = BestSupportKernel();
   pool.Run(rows_, [&](int j, int worker) {
     int* costs = costs_per_worker_[worker].data();
     const int v = kSupportMargin + j * step;
@@ -224,9 +287,9 @@ void SupportSearch::Compute(const SobelPlanes& left_planes, const SobelPlanes& r
     for (int i = 0; i < columns_; ++i) {
       const int u = kSupportMargin + i * step;
       if (CompandedTextureOnLinearScale(left.At(u, v)) < params.support_texture) continue;
-      const int d = SearchSupportDisparity(left, right, u, v, -1, params, costs, use_avx2);
+      const int d = SearchSupportDisparity(left, right, u, v, -1, params, costs, kernel);
       if (d < 0) continue;
-      const int d_back = SearchSupportDisparity(right, left, u - d, v, +1, params, costs, use_avx2);
+      const int d_back = SearchSupportDisparity(right, left, u - d, v, +1, params, costs, kernel);
       if (d_back < 0 || std::abs(d_back - d) > params.lr_threshold) continue;
       lattice_[static_cast<size_t>(j) * columns_ + i] = static_cast<int16_t>(d);
     }

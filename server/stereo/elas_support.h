@@ -31,10 +31,12 @@ inline constexpr int kRedundantTolerance = 1;
 // there is no unique one. The cost of d is the SAD of the four diagonal descriptors (u +- 2,
 // v +- 2). Unique: best < support_threshold * second best, where the second best is the lowest
 // cost among disparities at least 2 away from the best. costs: scratch of disp_max + 1 ints.
-// use_avx2 (only where the CPU has it) gives the same result faster.
+// The kernels give the same costs and result; the wider ones only where the CPU has them.
+enum class SupportKernel { kSse2, kAvx2, kAvx512 };
+SupportKernel BestSupportKernel();  // checked at run time
 int SearchSupportDisparity(const DescriptorImage& self, const DescriptorImage& other, int u, int v,
                            int direction, const ElasParams& params, int* costs,
-                           bool use_avx2 = false);
+                           SupportKernel kernel = SupportKernel::kSse2);
 
 class SupportSearch {
  public:

@@ -72,28 +72,40 @@ TEST(ElasSupport, KnownShiftIsFound) {
 }
 
 // The AVX2 cost loop must reproduce the SSE2 one exactly (costs and the chosen disparity).
-TEST(ElasSupport, Avx2MatchesSse2) {
-  if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "no AVX2 on this CPU";
+// The wider kernels give the SSE2 costs and result for every disparity range remainder (the
+// range lengths cover chunks of 16 and 8 with and without a rest).
+TEST(ElasSupport, WideKernelsMatchSse2) {
   cv::Mat left, right;
   ShiftedPair(200, 60, 21, left, right);
   Described described;
   Describe(left, right, described);
-  ElasParams params = ElasParams::Robotics();
-  params.disp_min = 3;
-  params.disp_max = 77;
-  std::vector<int> sse2(params.disp_max + 1), avx2(params.disp_max + 1);
-  for (int u = kSupportMargin; u < 200 - kSupportMargin; u += 3) {
-    for (int direction : {-1, +1}) {
-      const DescriptorImage& self = direction < 0 ? described.left : described.right;
-      const DescriptorImage& other = direction < 0 ? described.right : described.left;
-      const int a = SearchSupportDisparity(self, other, u, 30, direction, params, sse2.data());
-      const int b =
-          SearchSupportDisparity(self, other, u, 30, direction, params, avx2.data(), true);
-      ASSERT_EQ(a, b) << "u " << u << " direction " << direction;
-      const int last = std::min(params.disp_max,
-                                direction < 0 ? u - kSupportMargin : 200 - 1 - kSupportMargin - u);
-      for (int d = params.disp_min; d <= last; ++d) {
-        ASSERT_EQ(sse2[d], avx2[d]) << "u " << u << " d " << d << " direction " << direction;
+  std::vector<SupportKernel> kernels;
+  if (__builtin_cpu_supports("avx2")) kernels.push_back(SupportKernel::kAvx2);
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw")) {
+    kernels.push_back(SupportKernel::kAvx512);
+  }
+  if (kernels.empty()) GTEST_SKIP() << "neither AVX2 nor AVX-512 on this CPU";
+  for (const int disp_max : {77, 63, 40, 30}) {
+    ElasParams params = ElasParams::Robotics();
+    params.disp_min = 3;
+    params.disp_max = disp_max;
+    std::vector<int> sse2(params.disp_max + 1), wide(params.disp_max + 1);
+    for (const SupportKernel kernel : kernels) {
+      for (int u = kSupportMargin; u < 200 - kSupportMargin; u += 3) {
+        for (int direction : {-1, +1}) {
+          const DescriptorImage& self = direction < 0 ? described.left : described.right;
+          const DescriptorImage& other = direction < 0 ? described.right : described.left;
+          const int a = SearchSupportDisparity(self, other, u, 30, direction, params, sse2.data());
+          const int b =
+              SearchSupportDisparity(self, other, u, 30, direction, params, wide.data(), kernel);
+          ASSERT_EQ(a, b) << "u " << u << " direction " << direction;
+          const int last = std::min(
+              params.disp_max, direction < 0 ? u - kSupportMargin : 200 - 1 - kSupportMargin - u);
+          for (int d = params.disp_min; d <= last; ++d) {
+            ASSERT_EQ(sse2[d], wide[d]) << "u " << u << " d " << d << " direction " << direction
+                                        << " kernel " << static_cast<int>(kernel);
+          }
+        }
       }
     }
   }
