@@ -18,6 +18,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <iterator>
 #include <map>
 #include <optional>
 #include <sstream>
@@ -78,7 +79,10 @@ double Bad2Limit(const Reference& ref) {
 }
 double DensityFloor(const Reference& ref) { return ref.density_percent - 2.0; }
 
-const char* const kMatcherNames[] = {"elas_robotics", "elas_middlebury", "sgbm"};
+// elas_subsampled: robotics preset with subsampling, judged on the ground truth of the pixels it
+// outputs (every second row and column).
+const char* const kMatcherNames[] = {"elas_robotics", "elas_middlebury", "sgbm", "elas_subsampled"};
+constexpr int kMatcherCount = static_cast<int>(std::size(kMatcherNames));
 
 // Sanitizer builds (unoptimised, ~10x slower ELAS) skip the preset nothing asserts on, to keep
 // the CI's sanitizer pass short; they still check ELAS robotics on every scene.
@@ -95,7 +99,7 @@ constexpr bool kSanitizedBuild = false;
 #endif
 
 bool MatcherRuns(const std::string& name) {
-  return !(kSanitizedBuild && name == "elas_middlebury");
+  return !(kSanitizedBuild && (name == "elas_middlebury" || name == "elas_subsampled"));
 }
 
 struct Row {
@@ -153,6 +157,7 @@ std::unique_ptr<Matcher> MakeMatcher(const std::string& name, int disp_max) {
   ElasParams params = name == "elas_middlebury" ? ElasParams::Middlebury() : ElasParams::Robotics();
   params.disp_max = disp_max;
   params.threads = 2;
+  params.subsampling = name == "elas_subsampled";
   return test_support::MakeElasMatcher(params);
 }
 
@@ -230,6 +235,21 @@ void WriteCache(const std::string& scene, const std::vector<Row>& rows) {
   fs::rename(temporary, CachePath(scene), ec);
 }
 
+// Pixels (2c, 2r) of `full` for c, r inside `size`.
+cv::Mat EveryOther(const cv::Mat& full, cv::Size size) {
+  cv::Mat out(size, full.type());
+  for (int r = 0; r < size.height; ++r) {
+    for (int c = 0; c < size.width; ++c) {
+      if (full.type() == CV_32FC1) {
+        out.at<float>(r, c) = full.at<float>(2 * r, 2 * c);
+      } else {
+        out.at<uint8_t>(r, c) = full.at<uint8_t>(2 * r, 2 * c);
+      }
+    }
+  }
+  return out;
+}
+
 // Runs every available matcher on one scene (or takes the figures from the cache).
 std::vector<Row> EvaluateScene(const std::string& scene_name, std::string& error) {
   if (auto cached = ReadCache(scene_name)) return *cached;
@@ -250,7 +270,12 @@ std::vector<Row> EvaluateScene(const std::string& scene_name, std::string& error
     row.scene = scene_name;
     row.matcher = matcher_name;
     row.match_ms = std::chrono::duration<double, std::milli>(stop - start).count();
-    if (auto why = EvaluateDisparity(disparity, scene.gt, scene.mask, row.metrics)) {
+    cv::Mat gt = scene.gt, mask = scene.mask;
+    if (disparity.size() != scene.gt.size()) {  // subsampled: output (c, r) is pixel (2c, 2r)
+      gt = EveryOther(scene.gt, disparity.size());
+      if (!scene.mask.empty()) mask = EveryOther(scene.mask, disparity.size());
+    }
+    if (auto why = EvaluateDisparity(disparity, gt, mask, row.metrics)) {
       error = std::string(matcher_name) + " on " + scene_name + ": " + *why;
       return {};
     }
@@ -295,7 +320,8 @@ double Median(std::vector<double> values) {
 // Bar chart of bad > 2 px per scene, one bar per matcher, with the libelas reference as a black
 // tick over each group.
 cv::Mat DrawChart(const std::vector<std::string>& scenes, const std::vector<Row>& rows) {
-  const int group_width = 84, left_margin = 70, top = 40, plot_height = 420, label_height = 250;
+  const int group_width = 22 * kMatcherCount + 18, left_margin = 70, top = 40, plot_height = 420,
+            label_height = 250;
   const int width = left_margin + group_width * static_cast<int>(scenes.size()) + 180;
   const int height = top + plot_height + label_height;
   cv::Mat chart(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
@@ -315,10 +341,11 @@ cv::Mat DrawChart(const std::vector<std::string>& scenes, const std::vector<Row>
   }
   cv::putText(chart, "bad > 2 px [%] per scene (black tick: libelas reference)", {left_margin, 25},
               font, 0.6, black, 1, cv::LINE_AA);
-  const cv::Scalar colours[] = {{200, 110, 30}, {60, 170, 60}, {40, 80, 220}};  // BGR
+  const cv::Scalar colours[kMatcherCount] = {
+      {200, 110, 30}, {60, 170, 60}, {40, 80, 220}, {180, 120, 200}};  // BGR
   for (size_t s = 0; s < scenes.size(); ++s) {
     const int x0 = left_margin + static_cast<int>(s) * group_width + 8;
-    for (int m = 0; m < 3; ++m) {
+    for (int m = 0; m < kMatcherCount; ++m) {
       for (const auto& row : rows) {
         if (row.scene != scenes[s] || row.matcher != kMatcherNames[m]) continue;
         const int x = x0 + m * 22;
@@ -328,7 +355,7 @@ cv::Mat DrawChart(const std::vector<std::string>& scenes, const std::vector<Row>
     }
     if (const Reference* ref = FindReference(scenes[s])) {
       const int y = y_of(ref->bad2_percent);
-      cv::line(chart, {x0 - 4, y}, {x0 + 3 * 22, y}, black, 2);
+      cv::line(chart, {x0 - 4, y}, {x0 + kMatcherCount * 22, y}, black, 2);
     }
     // Scene names run upwards under their group.
     cv::Mat label(24, label_height - 10, CV_8UC3, cv::Scalar(255, 255, 255));
@@ -340,7 +367,7 @@ cv::Mat DrawChart(const std::vector<std::string>& scenes, const std::vector<Row>
       rotated.copyTo(chart(cv::Rect(lx, top + plot_height + 5, rotated.cols, rotated.rows)));
     }
   }
-  for (int m = 0; m < 3; ++m) {
+  for (int m = 0; m < kMatcherCount; ++m) {
     const int y = top + 20 + 25 * m;
     cv::rectangle(chart, cv::Point(width - 160, y - 12), cv::Point(width - 145, y + 2), colours[m],
                   cv::FILLED);
@@ -403,7 +430,8 @@ TEST_P(AccuracySummary, TableChartAndMediansOverScenes) {
     rows.insert(rows.end(), scene_rows.begin(), scene_rows.end());
   }
   for (const auto& why : missing) std::cout << "skipped " << why << "\n";
-  if (kSanitizedBuild) std::cout << "sanitizer build: elas_middlebury is not run\n";
+  if (kSanitizedBuild)
+    std::cout << "sanitizer build: elas_middlebury and elas_subsampled are not run\n";
   if (scenes.empty()) GTEST_SKIP() << "no stereo scene with ground truth is available";
 
   std::cout << "\n" << TableHeader() << "\n";
