@@ -58,12 +58,12 @@ std::vector<const void*> ElasMatcher::BufferAddresses() const {
   for (int k = 0; k < 2; ++k) {
     addresses.insert(addresses.end(),
                      {grey_[k].data, descriptors_[k].data(), triangle_of_pixel_[k].data(),
-                      maps_[k].data, scratch_[k].data, check_scratch_[k].data, visited_[k].data(),
-                      queue_[k].data(), triangles_[k].data()});
+                      maps_[k].data, triangles_[k].data()});
   }
   addresses.push_back(support_points_.data());
-  // Sorted: the left-right check swaps the map and scratch buffers every frame.
-  std::sort(addresses.begin(), addresses.end());
+  addresses.insert(addresses.end(),
+                   {lr_row_scratch_.data(), segment_scratch_.parent.data(),
+                    segment_scratch_.rounded.data(), last_valid_row_.data(), filter_scratch_.data});
   return addresses;
 }
 
@@ -117,28 +117,17 @@ const cv::Mat& ElasMatcher::Grey(const cv::Mat& image, cv::Mat& converted) {
   return converted;
 }
 
-void ElasMatcher::Postprocess(cv::Mat& map, int view) {
+void ElasMatcher::Postprocess(cv::Mat& map) {
   const int step = params_.subsampling ? 2 : 1;
   const int speckle_size = params_.speckle_size / (step * step);
   const int gap = params_.ipol_gap_width / step;
   elas::RemoveSmallSegments(map, static_cast<float>(params_.speckle_sim_threshold), speckle_size,
-                            visited_[view], queue_[view]);
-  elas::InterpolateGaps(map, gap, queue_[view]);
-  if (params_.filter_median) elas::MedianFilter(map, scratch_[view]);
-}
-
-void ElasMatcher::AdaptiveMean(cv::Mat& map, int view) {
-  scratch_[view].create(map.size(), CV_32FC1);
-  const int tasks = (map.rows + kRowsPerTask * 4 - 1) / (kRowsPerTask * 4);
-  auto pass = [&](const cv::Mat& in, cv::Mat& out, bool along_rows) {
-    pool_.Run(tasks, [&](int task, int) {
-      const int first = task * kRowsPerTask * 4;
-      elas::AdaptiveMeanPass(in, out, along_rows, first,
-                             std::min(map.rows, first + kRowsPerTask * 4));
-    });
-  };
-  pass(map, scratch_[view], true);
-  pass(scratch_[view], map, false);
+                            segment_scratch_, &pool_);
+  elas::InterpolateGaps(map, gap, last_valid_row_, &pool_);
+  // The original order: segments, gaps, then the adaptive mean (the median, when also chosen, runs
+  // before it here; the presets pick one of the two).
+  if (params_.filter_median) elas::MedianFilter(map, filter_scratch_, &pool_);
+  if (params_.filter_adaptive_mean) elas::AdaptiveMeanFilter(map, filter_scratch_, &pool_);
 }
 
 bool ElasMatcher::Run(const cv::Mat& left, const cv::Mat& right, bool want_right) {
@@ -252,22 +241,14 @@ bool ElasMatcher::Run(const cv::Mat& left, const cv::Mat& right, bool want_right
   auto t6 = Clock::now();
   stage_times_[kMatching].ms = Milliseconds(t5, t6);
 
-  pool_.Run(2, [&](int k, int) {
-    elas::LeftRightCheckOneWay(maps_[k], maps_[1 - k], k == 0 ? -1 : +1,
-                               static_cast<float>(params_.lr_threshold), step, check_scratch_[k]);
-  });
-  std::swap(maps_[0], check_scratch_[0]);  // the checked maps become the maps, no copy
-  std::swap(maps_[1], check_scratch_[1]);
+  // The right map is checked only when it is returned.
+  elas::LeftRightCheck(maps_[0], maps_[1], static_cast<float>(params_.lr_threshold), step,
+                       lr_row_scratch_, &pool_, want_right);
   auto t7 = Clock::now();
   stage_times_[kLrCheck].ms = Milliseconds(t6, t7);
 
   const bool both = want_right && !params_.postprocess_only_left;
-  pool_.Run(both ? 2 : 1, [&](int k, int) { Postprocess(maps_[k], k); });
-  // The original order: segments, gaps, then the adaptive mean (the median, when also chosen, runs
-  // before it here; the presets pick one of the two).
-  if (params_.filter_adaptive_mean) {
-    for (int k = 0; k < (both ? 2 : 1); ++k) AdaptiveMean(maps_[k], k);
-  }
+  for (int k = 0; k < (both ? 2 : 1); ++k) Postprocess(maps_[k]);
   auto t8 = Clock::now();
   stage_times_[kPostprocess].ms = Milliseconds(t7, t8);
 

@@ -34,6 +34,7 @@
 #include "stereo/elas_descriptor.h"
 #include "stereo/elas_grid.h"
 #include "stereo/elas_params.h"
+#include "stereo/elas_postprocess.h"
 #include "stereo/elas_support.h"
 #include "stereo/elas_thread_pool.h"
 #include "stereo/elas_triangulation.h"
@@ -87,8 +88,7 @@ class ElasMatcher final : public Matcher {
   bool Run(const cv::Mat& left, const cv::Mat& right, bool want_right);
   bool CheckInput(const cv::Mat& left, const cv::Mat& right);
   const cv::Mat& Grey(const cv::Mat& image, cv::Mat& converted);
-  void Postprocess(cv::Mat& map, int view);   // segments, gaps, median
-  void AdaptiveMean(cv::Mat& map, int view);  // rows split over the pool
+  void Postprocess(cv::Mat& map);  // segments, gaps, median, adaptive mean: each over the pool
   void Fail(const std::string& why, cv::Size image_size);
 
   ElasParams params_;
@@ -110,10 +110,12 @@ class ElasMatcher final : public Matcher {
   std::vector<uint8_t> linear_rows_, companded_rows_;  // rows needed when subsampling
   elas::CandidateGrid grids_[2];
   cv::Mat maps_[2];
-  cv::Mat scratch_[2];
-  cv::Mat check_scratch_[2];
-  std::vector<uint8_t> visited_[2];
-  std::vector<int32_t> queue_[2];
+  // Post-processing scratch, shared by the two views: they are post-processed one after the
+  // other, each over the whole pool.
+  std::vector<uint8_t> lr_row_scratch_;
+  elas::SegmentScratch segment_scratch_;
+  std::vector<int32_t> last_valid_row_;
+  cv::Mat filter_scratch_;
   elas::ArgminFunction argmin_ = elas::ArgminSse2;
   elas::RangeArgminFunction range_argmin_ = elas::RangeArgminSse2;
   std::vector<std::vector<int32_t>> candidate_scratch_;  // per worker

@@ -4,92 +4,202 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "stereo/disparity.h"
 
 namespace rovdepth::stereo::elas {
 namespace {
 
-// Checks `self` against `other`: the partner of output column c (image column c * step) with
-// disparity d is image column c * step + direction * d.
-void CheckOneWay(const cv::Mat& self, const cv::Mat& other, int direction, float threshold,
-                 int step, cv::Mat& out) {
-  for (int r = 0; r < self.rows; ++r) {
-    const float* in = self.ptr<float>(r);
-    const float* partner_row = other.ptr<float>(r);
-    float* result = out.ptr<float>(r);
-    for (int c = 0; c < self.cols; ++c) {
-      const float d = in[c];
-      result[c] = kInvalidDisparity;
-      if (!IsValidDisparity(d)) continue;
-      const float partner_column = (static_cast<float>(c * step) + direction * d) / step;
-      if (!(partner_column > -0.5f)) continue;
-      const int p = static_cast<int>(partner_column + 0.5f);  // rounded, non-negative
-      if (p >= other.cols) continue;
-      const float d_partner = partner_row[p];
-      if (!IsValidDisparity(d_partner) || std::abs(d_partner - d) > threshold) continue;
-      result[c] = d;
+// Row blocks per task for the stages that split rows: big enough that taking a task costs
+// nothing, small enough that two threads end together.
+constexpr int kRowsPerTask = 16;
+int RowTasks(int rows) { return (rows + kRowsPerTask - 1) / kRowsPerTask; }
+
+// Whether pixel c of a map (disparity d) agrees with its partner in `partner_row`: the partner of
+// output column c (image column c * step) is image column c * step + direction * d.
+inline bool Consistent(float d, int c, const float* partner_row, int partner_cols, int direction,
+                       float threshold, int step) {
+  if (!IsValidDisparity(d)) return false;
+  const float partner_column = (static_cast<float>(c * step) + direction * d) / step;
+  if (!(partner_column > -0.5f)) return false;
+  const int p = static_cast<int>(partner_column + 0.5f);  // rounded, non-negative
+  if (p >= partner_cols) return false;
+  const float d_partner = partner_row[p];
+  return IsValidDisparity(d_partner) && !(std::abs(d_partner - d) > threshold);
+}
+
+}  // namespace
+
+void LeftRightCheck(cv::Mat& left, cv::Mat& right, float threshold, int step,
+                    std::vector<uint8_t>& row_scratch, ThreadPool* pool, bool check_right) {
+  const int width = left.cols;
+  if (check_right) row_scratch.resize(static_cast<size_t>(WorkerCount(pool)) * width);
+  // Row r of either check reads only row r of both maps, so rows are independent. Within a row:
+  // the left verdicts are taken first, then the right map is checked in place (it reads the
+  // still unchanged left row, and each right pixel only itself), then the left verdicts applied.
+  ForEachTask(pool, RowTasks(left.rows), [&](int task, int worker) {
+    const int row_end = std::min(left.rows, (task + 1) * kRowsPerTask);
+    for (int r = task * kRowsPerTask; r < row_end; ++r) {
+      float* left_row = left.ptr<float>(r);
+      float* right_row = right.ptr<float>(r);
+      if (!check_right) {
+        for (int c = 0; c < width; ++c) {
+          const float d = left_row[c];
+          left_row[c] =
+              Consistent(d, c, right_row, right.cols, -1, threshold, step) ? d : kInvalidDisparity;
+        }
+        continue;
+      }
+      uint8_t* keep_left = row_scratch.data() + static_cast<size_t>(worker) * width;
+      for (int c = 0; c < width; ++c) {
+        keep_left[c] = Consistent(left_row[c], c, right_row, right.cols, -1, threshold, step);
+      }
+      for (int c = 0; c < right.cols; ++c) {
+        const float d = right_row[c];
+        right_row[c] =
+            Consistent(d, c, left_row, width, +1, threshold, step) ? d : kInvalidDisparity;
+      }
+      for (int c = 0; c < width; ++c) {
+        if (!keep_left[c]) left_row[c] = kInvalidDisparity;
+      }
     }
+  });
+}
+
+namespace {
+
+// Rounded disparities of a row as the segments compare them: std::nearbyint of a valid value,
+// -inf for an invalid one. Adding and subtracting 2^23 rounds a value below 2^23 to an integer
+// in the current rounding mode exactly as nearbyint does (it may give +0 for -0, which no
+// difference below can tell apart), without nearbyint's library call.
+inline float SegmentValue(float d) {
+  constexpr float kTwoPow23 = 8388608.0f;
+  if (!IsValidDisparity(d)) return -std::numeric_limits<float>::infinity();
+  return d < kTwoPow23 ? (d + kTwoPow23) - kTwoPow23 : d;
+}
+void SegmentValues(const float* row, int width, float* values) {
+  for (int u = 0; u < width; ++u) values[u] = SegmentValue(row[u]);
+}
+// Whether two 4-neighbours belong to one segment, `b` valid: false when `a` is invalid (-inf),
+// and for two valid values !(|a - b| > similarity), the rule of the definition (so that two
+// +inf link, as they did in a breadth-first search).
+inline bool Linked(float a, float b, float similarity) { return !(std::abs(a - b) > similarity); }
+
+// Union-find over pixel indices: parent >= 0 points up, a root holds -(its size).
+inline int32_t FindRoot(int32_t* parent, int32_t x) {
+  for (;;) {  // path halving
+    const int32_t up = parent[x];
+    if (up < 0) return x;
+    const int32_t up_up = parent[up];
+    if (up_up < 0) return up;
+    parent[x] = up_up;
+    x = up_up;
+  }
+}
+inline void Unite(int32_t* parent, int32_t a, int32_t b) {
+  a = FindRoot(parent, a);
+  b = FindRoot(parent, b);
+  if (a == b) return;
+  if (parent[a] > parent[b]) std::swap(a, b);  // the smaller tree goes under the larger
+  parent[a] += parent[b];
+  parent[b] = a;
+}
+
+// Joins the segments of row `base / width` (values `here`) with those of the row above (values
+// `above`). Where a column links and so did the one before it, with both rows linked across the
+// two columns, the two pixels are already in one set: no union.
+void LinkToRowAbove(int32_t* parent, const float* above, const float* here, int32_t base, int width,
+                    float similarity) {
+  bool previous_linked = false;
+  for (int u = 0; u < width; ++u) {
+    const float value = here[u];
+    if (value < 0.0f || !Linked(above[u], value, similarity)) {
+      previous_linked = false;
+      continue;
+    }
+    if (!(previous_linked && Linked(here[u - 1], value, similarity) &&
+          Linked(above[u - 1], above[u], similarity))) {
+      Unite(parent, base - width + u, base + u);
+    }
+    previous_linked = true;
   }
 }
 
 }  // namespace
 
-void LeftRightCheckOneWay(const cv::Mat& self, const cv::Mat& other, int direction, float threshold,
-                          int step, cv::Mat& checked) {
-  checked.create(self.size(), CV_32FC1);
-  CheckOneWay(self, other, direction, threshold, step, checked);
-}
-
-void LeftRightCheck(cv::Mat& left, cv::Mat& right, float threshold, int step, cv::Mat& scratch_left,
-                    cv::Mat& scratch_right) {
-  LeftRightCheckOneWay(left, right, -1, threshold, step, scratch_left);
-  LeftRightCheckOneWay(right, left, +1, threshold, step, scratch_right);
-  scratch_left.copyTo(left);
-  scratch_right.copyTo(right);
-}
-
-void RemoveSmallSegments(cv::Mat& map, float similarity, int min_size,
-                         std::vector<uint8_t>& visited, std::vector<int32_t>& queue) {
+void RemoveSmallSegments(cv::Mat& map, float similarity, int min_size, SegmentScratch& scratch,
+                         ThreadPool* pool) {
   const int width = map.cols;
   const int height = map.rows;
-  const size_t pixels = static_cast<size_t>(width) * height;
-  visited.assign(pixels, 0);
-  if (queue.size() < pixels) queue.resize(pixels);
-  float* data = map.ptr<float>(0);  // created continuous by the matcher
-  for (size_t seed = 0; seed < pixels; ++seed) {
-    if (visited[seed] || !IsValidDisparity(data[seed])) continue;
-    size_t head = 0;
-    size_t tail = 0;
-    // Queue entries pack (v << 16) | u: no division per pixel.
-    queue[tail++] = static_cast<int32_t>(((seed / width) << 16) | (seed % width));
-    visited[seed] = 1;
-    while (head < tail) {
-      const int packed = queue[head++];
-      const int u = packed & 0xFFFF;
-      const int v = packed >> 16;
-      const size_t index = static_cast<size_t>(v) * width + u;
-      const float d = std::nearbyint(data[index]);
-      auto visit = [&](int nu, int nv) {
-        const size_t neighbour = static_cast<size_t>(nv) * width + nu;
-        if (visited[neighbour] || !IsValidDisparity(data[neighbour])) return;
-        // Compared as integer winners (sub-pixel refinement moves each by at most 0.5 px), so
-        // that refinement does not split segments that the integer map would keep together.
-        if (std::abs(std::nearbyint(data[neighbour]) - d) > similarity) return;
-        visited[neighbour] = 1;
-        queue[tail++] = (nv << 16) | nu;
-      };
-      if (u > 0) visit(u - 1, v);
-      if (u + 1 < width) visit(u + 1, v);
-      if (v > 0) visit(u, v - 1);
-      if (v + 1 < height) visit(u, v + 1);
+  if (min_size <= 1 || width == 0 || height == 0) return;  // no segment is smaller than 1 px
+  const int workers = WorkerCount(pool);
+  scratch.parent.resize(static_cast<size_t>(width) * height);
+  scratch.rounded.resize(static_cast<size_t>(workers) * 2 * width);
+  int32_t* parent = scratch.parent.data();
+  // More strips than threads, so that a thread held up elsewhere on the machine delays less.
+  const int strips = workers == 1 ? 1 : std::min(height, 4 * workers);
+  auto strip_begin = [&](int strip) {
+    return static_cast<int>(static_cast<int64_t>(height) * strip / strips);
+  };
+
+  // 1. Each strip alone: horizontal runs become trees of one level, then rows are joined to the
+  // row above. Only the strip's own entries of `parent` are touched.
+  ForEachTask(pool, strips, [&](int strip, int worker) {
+    float* above = scratch.rounded.data() + static_cast<size_t>(worker) * 2 * width;
+    float* here = above + width;
+    for (int v = strip_begin(strip); v < strip_begin(strip + 1); ++v) {
+      const int32_t base = v * width;
+      SegmentValues(map.ptr<float>(v), width, here);
+      int run_start = -1;  // -1: no run open
+      for (int u = 0; u < width; ++u) {
+        const float value = here[u];
+        if (run_start >= 0 && value >= 0.0f && Linked(here[u - 1], value, similarity)) {
+          parent[base + u] = base + run_start;
+          continue;
+        }
+        if (run_start >= 0) parent[base + run_start] = run_start - u;  // -(run length)
+        run_start = value >= 0.0f ? u : -1;
+      }
+      if (run_start >= 0) parent[base + run_start] = run_start - width;
+      if (v > strip_begin(strip)) LinkToRowAbove(parent, above, here, base, width, similarity);
+      std::swap(above, here);
     }
-    if (tail < static_cast<size_t>(min_size)) {
-      for (size_t k = 0; k < tail; ++k) {
-        data[static_cast<size_t>(queue[k] >> 16) * width + (queue[k] & 0xFFFF)] = kInvalidDisparity;
+  });
+
+  // 2. The strips joined along their borders, on one thread.
+  float* above = scratch.rounded.data();
+  float* here = above + width;
+  for (int strip = 1; strip < strips; ++strip) {
+    const int v = strip_begin(strip);
+    SegmentValues(map.ptr<float>(v - 1), width, above);
+    SegmentValues(map.ptr<float>(v), width, here);
+    LinkToRowAbove(parent, above, here, v * width, width, similarity);
+  }
+
+  // 3. Pixels of small segments invalidated. `parent` is only read now, so strips run in
+  // parallel; the pixels of a run mostly share one parent, whose root is looked up once.
+  ForEachTask(pool, strips, [&](int strip, int) {
+    for (int v = strip_begin(strip); v < strip_begin(strip + 1); ++v) {
+      float* row = map.ptr<float>(v);
+      const int32_t base = v * width;
+      int32_t cached_parent = -1;
+      int32_t cached_root = -1;
+      for (int u = 0; u < width; ++u) {
+        if (!IsValidDisparity(row[u])) continue;
+        const int32_t up = parent[base + u];
+        int32_t root = base + u;
+        if (up >= 0) {
+          if (up != cached_parent) {
+            cached_parent = up;
+            for (cached_root = up; parent[cached_root] >= 0;) cached_root = parent[cached_root];
+          }
+          root = cached_root;
+        }
+        if (-parent[root] < min_size) row[u] = kInvalidDisparity;
       }
     }
-  }
+  });
 }
 
 namespace {
@@ -100,45 +210,59 @@ inline float GapFill(float d_start, float d_end) {
 }
 }  // namespace
 
-void InterpolateGaps(cv::Mat& map, int max_gap, std::vector<int32_t>& last_valid_row) {
+void InterpolateGaps(cv::Mat& map, int max_gap, std::vector<int32_t>& last_valid_row,
+                     ThreadPool* pool) {
   if (max_gap <= 0) return;
-  for (int v = 0; v < map.rows; ++v) {
-    float* row = map.ptr<float>(v);
-    int last_valid = -1;
-    for (int u = 0; u < map.cols; ++u) {
-      if (!IsValidDisparity(row[u])) continue;
-      const int gap = u - last_valid - 1;
-      if (last_valid >= 0 && gap > 0 && gap <= max_gap) {
-        const float fill = GapFill(row[last_valid], row[u]);
-        for (int k = last_valid + 1; k < u; ++k) row[k] = fill;
+  ForEachTask(pool, RowTasks(map.rows), [&](int task, int) {
+    const int row_end = std::min(map.rows, (task + 1) * kRowsPerTask);
+    for (int v = task * kRowsPerTask; v < row_end; ++v) {
+      float* row = map.ptr<float>(v);
+      int last_valid = -1;
+      for (int u = 0; u < map.cols; ++u) {
+        if (!IsValidDisparity(row[u])) continue;
+        const int gap = u - last_valid - 1;
+        if (last_valid >= 0 && gap > 0 && gap <= max_gap) {
+          const float fill = GapFill(row[last_valid], row[u]);
+          for (int k = last_valid + 1; k < u; ++k) row[k] = fill;
+        }
+        last_valid = u;
       }
-      last_valid = u;
     }
-  }
-  // Columns, visited row by row so that memory is read in order.
+  });
+  // Columns, each task owning a block of them (cache-line aligned, so no line is written by two
+  // threads), visited row by row so that memory is read in order.
   last_valid_row.assign(map.cols, -1);
-  for (int v = 0; v < map.rows; ++v) {
-    const float* row = map.ptr<float>(v);
-    for (int u = 0; u < map.cols; ++u) {
-      if (!IsValidDisparity(row[u])) continue;
-      const int last_valid = last_valid_row[u];
-      const int gap = v - last_valid - 1;
-      if (last_valid >= 0 && gap > 0 && gap <= max_gap) {
-        const float fill = GapFill(map.ptr<float>(last_valid)[u], row[u]);
-        for (int k = last_valid + 1; k < v; ++k) map.ptr<float>(k)[u] = fill;
+  const int blocks = std::min((map.cols + 15) / 16, 2 * WorkerCount(pool));
+  auto block_begin = [&](int block) {
+    return block == blocks ? map.cols : (map.cols * block / blocks) & ~15;
+  };
+  ForEachTask(pool, blocks, [&](int block, int) {
+    const int u_begin = block_begin(block);
+    const int u_end = block_begin(block + 1);
+    for (int v = 0; v < map.rows; ++v) {
+      const float* row = map.ptr<float>(v);
+      for (int u = u_begin; u < u_end; ++u) {
+        if (!IsValidDisparity(row[u])) continue;
+        const int last_valid = last_valid_row[u];
+        const int gap = v - last_valid - 1;
+        if (last_valid >= 0 && gap > 0 && gap <= max_gap) {
+          const float fill = GapFill(map.ptr<float>(last_valid)[u], row[u]);
+          for (int k = last_valid + 1; k < v; ++k) map.ptr<float>(k)[u] = fill;
+        }
+        last_valid_row[u] = v;
       }
-      last_valid_row[u] = v;
     }
-  }
+  });
 }
 
 namespace {
 // One separable filter pass: along rows, or along columns (then visited row by row so that memory
 // is read in order).
 template <typename Filter>
-void SeparablePass(const cv::Mat& in, cv::Mat& out, bool along_rows, int reach, Filter filter) {
+void SeparablePass(const cv::Mat& in, cv::Mat& out, bool along_rows, int reach, Filter filter,
+                   int row_begin, int row_end) {
   float taps[16];
-  for (int v = 0; v < in.rows; ++v) {
+  for (int v = row_begin; v < row_end; ++v) {
     const float* src = in.ptr<float>(v);
     float* dst = out.ptr<float>(v);
     const int v_lo = std::max(0, v - reach);
@@ -250,21 +374,33 @@ void AdaptiveMeanPass(const cv::Mat& in, cv::Mat& out, bool along_rows, int row_
   }
 }
 
-void AdaptiveMeanFilter(cv::Mat& map, cv::Mat& scratch) {
+void AdaptiveMeanFilter(cv::Mat& map, cv::Mat& scratch, ThreadPool* pool) {
   scratch.create(map.size(), CV_32FC1);
-  AdaptiveMeanPass(map, scratch, true, 0, map.rows);
-  AdaptiveMeanPass(scratch, map, false, 0, map.rows);
+  auto pass = [&](const cv::Mat& in, cv::Mat& out, bool along_rows) {
+    ForEachTask(pool, RowTasks(map.rows), [&](int task, int) {
+      AdaptiveMeanPass(in, out, along_rows, task * kRowsPerTask,
+                       std::min(map.rows, (task + 1) * kRowsPerTask));
+    });
+  };
+  pass(map, scratch, true);
+  pass(scratch, map, false);
 }
 
-void MedianFilter(cv::Mat& map, cv::Mat& scratch) {
+void MedianFilter(cv::Mat& map, cv::Mat& scratch, ThreadPool* pool) {
   scratch.create(map.size(), CV_32FC1);
   auto median = [](float centre, float* taps, int n) {
     taps[n++] = centre;
     std::sort(taps, taps + n);
     return taps[(n - 1) / 2];
   };
-  SeparablePass(map, scratch, true, 3, median);
-  SeparablePass(scratch, map, false, 3, median);
+  auto pass = [&](const cv::Mat& in, cv::Mat& out, bool along_rows) {
+    ForEachTask(pool, RowTasks(map.rows), [&](int task, int) {
+      SeparablePass(in, out, along_rows, 3, median, task * kRowsPerTask,
+                    std::min(map.rows, (task + 1) * kRowsPerTask));
+    });
+  };
+  pass(map, scratch, true);
+  pass(scratch, map, false);
 }
 
 }  // namespace rovdepth::stereo::elas

@@ -255,5 +255,32 @@ TEST(ElasMatcher, NoReallocationAcrossFrames) {
   EXPECT_EQ(allocations, 0) << "heap allocations during one frame";
 }
 
+// Both maps post-processed (median, long gaps): the left map is the one Match gives, both maps
+// are independent of the thread count, and a frame allocates nothing.
+TEST(ElasMatcher, BothMapsPostprocessedDeterministicWithoutAllocation) {
+  const SlantedPlane plane = MakeSlantedPlane(256, 192);
+  ElasParams params = ElasParams::Middlebury();
+  params.disp_max = 63;
+  params.threads = 2;
+  ElasMatcher two(params);
+  params.threads = 1;
+  ElasMatcher one(params);
+  cv::Mat left_two, right_two, left_one, right_one, left_only;
+  ASSERT_TRUE(two.MatchBoth(plane.left, plane.right, left_two, right_two));
+  ASSERT_TRUE(one.MatchBoth(plane.left, plane.right, left_one, right_one));
+  two.Match(plane.left, plane.right, left_only);
+  const size_t bytes = left_two.total() * left_two.elemSize();
+  EXPECT_EQ(0, std::memcmp(left_two.data, left_one.data, bytes));
+  EXPECT_EQ(0, std::memcmp(right_two.data, right_one.data, bytes));
+  EXPECT_EQ(0, std::memcmp(left_two.data, left_only.data, bytes));
+
+  two.MatchBoth(plane.left, plane.right, left_two, right_two);
+  const auto addresses = two.BufferAddresses();
+  const long before = g_allocations.load();
+  two.MatchBoth(plane.left, plane.right, left_two, right_two);
+  EXPECT_EQ(g_allocations.load() - before, 0) << "heap allocations during one frame";
+  EXPECT_EQ(two.BufferAddresses(), addresses);
+}
+
 }  // namespace
 }  // namespace rovdepth::stereo
