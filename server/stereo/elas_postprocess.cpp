@@ -79,12 +79,28 @@ inline float SegmentValue(float d) {
   return d < kTwoPow23 ? (d + kTwoPow23) - kTwoPow23 : d;
 }
 void SegmentValues(const float* row, int width, float* values) {
-  for (int u = 0; u < width; ++u) values[u] = SegmentValue(row[u]);
+  // Four at a time: the same operations as SegmentValue, so the same bits.
+  const __m128 two_pow_23 = _mm_set1_ps(8388608.0f);
+  const __m128 invalid = _mm_set1_ps(-std::numeric_limits<float>::infinity());
+  int u = 0;
+  for (; u + 4 <= width; u += 4) {
+    const __m128 d = _mm_loadu_ps(row + u);
+    const __m128 valid = _mm_cmpge_ps(d, _mm_setzero_ps());
+    const __m128 small = _mm_cmplt_ps(d, two_pow_23);
+    const __m128 rounded = _mm_sub_ps(_mm_add_ps(d, two_pow_23), two_pow_23);
+    const __m128 value = _mm_or_ps(_mm_and_ps(small, rounded), _mm_andnot_ps(small, d));
+    _mm_storeu_ps(values + u, _mm_or_ps(_mm_and_ps(valid, value), _mm_andnot_ps(valid, invalid)));
+  }
+  for (; u < width; ++u) values[u] = SegmentValue(row[u]);
 }
 // Whether two 4-neighbours belong to one segment, `b` valid: false when `a` is invalid (-inf),
 // and for two valid values !(|a - b| > similarity), the rule of the definition (so that two
 // +inf link, as they did in a breadth-first search).
 inline bool Linked(float a, float b, float similarity) { return !(std::abs(a - b) > similarity); }
+// Linked for four lanes (limit: similarity in every lane).
+inline __m128 Linked4(__m128 a, __m128 b, __m128 limit) {
+  return _mm_cmpngt_ps(_mm_andnot_ps(_mm_set1_ps(-0.0f), _mm_sub_ps(a, b)), limit);
+}
 
 // Union-find over pixel indices: parent >= 0 points up, a root holds -(its size).
 inline int32_t FindRoot(int32_t* parent, int32_t x) {
@@ -108,11 +124,32 @@ inline void Unite(int32_t* parent, int32_t a, int32_t b) {
 
 // Joins the segments of row `base / width` (values `here`) with those of the row above (values
 // `above`). Where a column links and so did the one before it, with both rows linked across the
-// two columns, the two pixels are already in one set: no union.
+// two columns, the two pixels are already in one set: no union. The links are found four columns
+// at a time, so that only the columns that need a union are visited one by one.
 void LinkToRowAbove(int32_t* parent, const float* above, const float* here, int32_t base, int width,
                     float similarity) {
-  bool previous_linked = false;
-  for (int u = 0; u < width; ++u) {
+  const __m128 limit = _mm_set1_ps(similarity);
+  auto unite_column = [&](int u) { Unite(parent, base - width + u, base + u); };
+  // Column 0 has no column before it.
+  bool previous_linked = here[0] >= 0.0f && Linked(above[0], here[0], similarity);
+  if (previous_linked) unite_column(0);
+  int u = 1;
+  for (; u + 4 <= width; u += 4) {
+    const __m128 value = _mm_loadu_ps(here + u);
+    const __m128 value_above = _mm_loadu_ps(above + u);
+    const int vertical = _mm_movemask_ps(
+        _mm_and_ps(_mm_cmpge_ps(value, _mm_setzero_ps()), Linked4(value_above, value, limit)));
+    const int joined_before =
+        _mm_movemask_ps(_mm_and_ps(Linked4(_mm_loadu_ps(here + u - 1), value, limit),
+                                   Linked4(_mm_loadu_ps(above + u - 1), value_above, limit)));
+    const int vertical_before = ((vertical << 1) | (previous_linked ? 1 : 0)) & 0xF;
+    for (int needed = vertical & ~(vertical_before & joined_before); needed != 0;
+         needed &= needed - 1) {
+      unite_column(u + __builtin_ctz(needed));
+    }
+    previous_linked = (vertical & 0x8) != 0;
+  }
+  for (; u < width; ++u) {
     const float value = here[u];
     if (value < 0.0f || !Linked(above[u], value, similarity)) {
       previous_linked = false;
@@ -120,7 +157,7 @@ void LinkToRowAbove(int32_t* parent, const float* above, const float* here, int3
     }
     if (!(previous_linked && Linked(here[u - 1], value, similarity) &&
           Linked(above[u - 1], above[u], similarity))) {
-      Unite(parent, base - width + u, base + u);
+      unite_column(u);
     }
     previous_linked = true;
   }
@@ -137,6 +174,7 @@ void RemoveSmallSegments(cv::Mat& map, float similarity, int min_size, SegmentSc
   scratch.parent.resize(static_cast<size_t>(width) * height);
   scratch.rounded.resize(static_cast<size_t>(workers) * 2 * width);
   int32_t* parent = scratch.parent.data();
+  const __m128 limit = _mm_set1_ps(similarity);
   // More strips than threads, so that a thread held up elsewhere on the machine delays less.
   const int strips = workers == 1 ? 1 : std::min(height, 4 * workers);
   auto strip_begin = [&](int strip) {
@@ -151,16 +189,32 @@ void RemoveSmallSegments(cv::Mat& map, float similarity, int min_size, SegmentSc
     for (int v = strip_begin(strip); v < strip_begin(strip + 1); ++v) {
       const int32_t base = v * width;
       SegmentValues(map.ptr<float>(v), width, here);
-      int run_start = -1;  // -1: no run open
-      for (int u = 0; u < width; ++u) {
+      int run_start = here[0] >= 0.0f ? 0 : -1;  // -1: no run open
+      auto add_pixel = [&](int u) {
         const float value = here[u];
         if (run_start >= 0 && value >= 0.0f && Linked(here[u - 1], value, similarity)) {
           parent[base + u] = base + run_start;
-          continue;
+          return;
         }
         if (run_start >= 0) parent[base + run_start] = run_start - u;  // -(run length)
         run_start = value >= 0.0f ? u : -1;
+      };
+      int u = 1;
+      for (; u + 4 <= width; u += 4) {
+        // Inside a run, four pixels that all continue it are written at once.
+        if (run_start >= 0) {
+          const __m128 value = _mm_loadu_ps(here + u);
+          const __m128 continues = _mm_and_ps(_mm_cmpge_ps(value, _mm_setzero_ps()),
+                                              Linked4(_mm_loadu_ps(here + u - 1), value, limit));
+          if (_mm_movemask_ps(continues) == 0xF) {
+            _mm_storeu_si128(reinterpret_cast<__m128i*>(parent + base + u),
+                             _mm_set1_epi32(base + run_start));
+            continue;
+          }
+        }
+        for (int k = 0; k < 4; ++k) add_pixel(u + k);
       }
+      for (; u < width; ++u) add_pixel(u);
       if (run_start >= 0) parent[base + run_start] = run_start - width;
       if (v > strip_begin(strip)) LinkToRowAbove(parent, above, here, base, width, similarity);
       std::swap(above, here);
@@ -180,24 +234,48 @@ void RemoveSmallSegments(cv::Mat& map, float similarity, int min_size, SegmentSc
   // 3. Pixels of small segments invalidated. `parent` is only read now, so strips run in
   // parallel; the pixels of a run mostly share one parent, whose root is looked up once.
   ForEachTask(pool, strips, [&](int strip, int) {
+    int32_t cached_parent = -1;
+    bool cached_small = false;  // the segment of cached_parent is smaller than min_size
+    const __m128 invalid = _mm_set1_ps(kInvalidDisparity);
     for (int v = strip_begin(strip); v < strip_begin(strip + 1); ++v) {
       float* row = map.ptr<float>(v);
       const int32_t base = v * width;
-      int32_t cached_parent = -1;
-      int32_t cached_root = -1;
-      for (int u = 0; u < width; ++u) {
-        if (!IsValidDisparity(row[u])) continue;
+      auto check_pixel = [&](int u) {
+        if (!IsValidDisparity(row[u])) return;
         const int32_t up = parent[base + u];
-        int32_t root = base + u;
+        bool small = -up < min_size;  // when the pixel is a root
         if (up >= 0) {
           if (up != cached_parent) {
+            int32_t root = up;
+            while (parent[root] >= 0) root = parent[root];
             cached_parent = up;
-            for (cached_root = up; parent[cached_root] >= 0;) cached_root = parent[cached_root];
+            cached_small = -parent[root] < min_size;
           }
-          root = cached_root;
+          small = cached_small;
         }
-        if (-parent[root] < min_size) row[u] = kInvalidDisparity;
+        if (small) row[u] = kInvalidDisparity;
+      };
+      int u = 0;
+      for (; u + 4 <= width; u += 4) {
+        // Four pixels whose valid ones all have the cached parent are decided at once (the
+        // entries of invalid pixels are stale, and ignored).
+        const __m128 d = _mm_loadu_ps(row + u);
+        const __m128 valid = _mm_cmpge_ps(d, _mm_setzero_ps());
+        const int valid_lanes = _mm_movemask_ps(valid);
+        if (valid_lanes == 0) continue;
+        const __m128i same =
+            _mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(parent + base + u)),
+                            _mm_set1_epi32(cached_parent));
+        if (cached_parent >= 0 &&
+            (_mm_movemask_ps(_mm_castsi128_ps(same)) & valid_lanes) == valid_lanes) {
+          if (cached_small) {
+            _mm_storeu_ps(row + u, _mm_or_ps(_mm_and_ps(valid, invalid), _mm_andnot_ps(valid, d)));
+          }
+          continue;
+        }
+        for (int k = 0; k < 4; ++k) check_pixel(u + k);
       }
+      for (; u < width; ++u) check_pixel(u);
     }
   });
 }
@@ -218,15 +296,28 @@ void InterpolateGaps(cv::Mat& map, int max_gap, std::vector<int32_t>& last_valid
     for (int v = task * kRowsPerTask; v < row_end; ++v) {
       float* row = map.ptr<float>(v);
       int last_valid = -1;
-      for (int u = 0; u < map.cols; ++u) {
-        if (!IsValidDisparity(row[u])) continue;
+      auto add_pixel = [&](int u) {
+        if (!IsValidDisparity(row[u])) return;
         const int gap = u - last_valid - 1;
         if (last_valid >= 0 && gap > 0 && gap <= max_gap) {
           const float fill = GapFill(row[last_valid], row[u]);
           for (int k = last_valid + 1; k < u; ++k) row[k] = fill;
         }
         last_valid = u;
+      };
+      int u = 0;
+      for (; u + 4 <= map.cols; u += 4) {
+        // Four invalid pixels change nothing; four valid ones straight after a valid one only
+        // move last_valid.
+        const int valid = _mm_movemask_ps(_mm_cmpge_ps(_mm_loadu_ps(row + u), _mm_setzero_ps()));
+        if (valid == 0) continue;
+        if (valid == 0xF && last_valid == u - 1) {
+          last_valid = u + 3;
+          continue;
+        }
+        for (int k = 0; k < 4; ++k) add_pixel(u + k);
       }
+      for (; u < map.cols; ++u) add_pixel(u);
     }
   });
   // Columns, each task owning a block of them (cache-line aligned, so no line is written by two
@@ -241,8 +332,8 @@ void InterpolateGaps(cv::Mat& map, int max_gap, std::vector<int32_t>& last_valid
     const int u_end = block_begin(block + 1);
     for (int v = 0; v < map.rows; ++v) {
       const float* row = map.ptr<float>(v);
-      for (int u = u_begin; u < u_end; ++u) {
-        if (!IsValidDisparity(row[u])) continue;
+      auto add_pixel = [&](int u) {
+        if (!IsValidDisparity(row[u])) return;
         const int last_valid = last_valid_row[u];
         const int gap = v - last_valid - 1;
         if (last_valid >= 0 && gap > 0 && gap <= max_gap) {
@@ -250,7 +341,23 @@ void InterpolateGaps(cv::Mat& map, int max_gap, std::vector<int32_t>& last_valid
           for (int k = last_valid + 1; k < v; ++k) map.ptr<float>(k)[u] = fill;
         }
         last_valid_row[u] = v;
+      };
+      const __m128i previous_row = _mm_set1_epi32(v - 1);
+      int u = u_begin;
+      for (; u + 4 <= u_end; u += 4) {
+        // As along rows: four invalid pixels change nothing, four valid ones below valid ones
+        // only move last_valid_row.
+        const int valid = _mm_movemask_ps(_mm_cmpge_ps(_mm_loadu_ps(row + u), _mm_setzero_ps()));
+        if (valid == 0) continue;
+        __m128i* last = reinterpret_cast<__m128i*>(last_valid_row.data() + u);
+        if (valid == 0xF &&
+            _mm_movemask_epi8(_mm_cmpeq_epi32(_mm_loadu_si128(last), previous_row)) == 0xFFFF) {
+          _mm_storeu_si128(last, _mm_set1_epi32(v));
+          continue;
+        }
+        for (int k = 0; k < 4; ++k) add_pixel(u + k);
       }
+      for (; u < u_end; ++u) add_pixel(u);
     }
   });
 }
