@@ -3,6 +3,7 @@
 #include <emmintrin.h>
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <limits>
 
@@ -17,11 +18,14 @@ constexpr int kRowsPerTask = 16;
 int RowTasks(int rows) { return (rows + kRowsPerTask - 1) / kRowsPerTask; }
 
 // Whether pixel c of a map (disparity d) agrees with its partner in `partner_row`: the partner of
-// output column c (image column c * step) is image column c * step + direction * d.
+// output column c (image column c * kStep) is image column c * kStep + direction * d. kStep is a
+// constant so that the division by it becomes exact multiplication (1 or 2 only).
+template <int kStep>
 inline bool Consistent(float d, int c, const float* partner_row, int partner_cols, int direction,
-                       float threshold, int step) {
+                       float threshold) {
+  static_assert(kStep == 1 || kStep == 2);
   if (!IsValidDisparity(d)) return false;
-  const float partner_column = (static_cast<float>(c * step) + direction * d) / step;
+  const float partner_column = (static_cast<float>(c * kStep) + direction * d) / kStep;
   if (!(partner_column > -0.5f)) return false;
   const int p = static_cast<int>(partner_column + 0.5f);  // rounded, non-negative
   if (p >= partner_cols) return false;
@@ -29,40 +33,54 @@ inline bool Consistent(float d, int c, const float* partner_row, int partner_col
   return IsValidDisparity(d_partner) && !(std::abs(d_partner - d) > threshold);
 }
 
+// Rows row_begin .. row_end-1 of the check; keep_left: one row of scratch, nullptr to check the
+// left map only. Row r of either check reads only row r of both maps. Within a row the left
+// verdicts are taken first, then the right map is checked in place (it reads the still unchanged
+// left row, and each right pixel only itself), then the left verdicts applied.
+template <int kStep>
+void CheckRows(cv::Mat& left, cv::Mat& right, float threshold, uint8_t* keep_left, int row_begin,
+               int row_end) {
+  for (int r = row_begin; r < row_end; ++r) {
+    float* left_row = left.ptr<float>(r);
+    float* right_row = right.ptr<float>(r);
+    if (keep_left == nullptr) {
+      for (int c = 0; c < left.cols; ++c) {
+        const float d = left_row[c];
+        left_row[c] =
+            Consistent<kStep>(d, c, right_row, right.cols, -1, threshold) ? d : kInvalidDisparity;
+      }
+      continue;
+    }
+    for (int c = 0; c < left.cols; ++c) {
+      keep_left[c] = Consistent<kStep>(left_row[c], c, right_row, right.cols, -1, threshold);
+    }
+    for (int c = 0; c < right.cols; ++c) {
+      const float d = right_row[c];
+      right_row[c] =
+          Consistent<kStep>(d, c, left_row, left.cols, +1, threshold) ? d : kInvalidDisparity;
+    }
+    for (int c = 0; c < left.cols; ++c) {
+      if (!keep_left[c]) left_row[c] = kInvalidDisparity;
+    }
+  }
+}
+
 }  // namespace
 
 void LeftRightCheck(cv::Mat& left, cv::Mat& right, float threshold, int step,
                     std::vector<uint8_t>& row_scratch, ThreadPool* pool, bool check_right) {
+  assert(step == 1 || step == 2);
   const int width = left.cols;
   if (check_right) row_scratch.resize(static_cast<size_t>(WorkerCount(pool)) * width);
-  // Row r of either check reads only row r of both maps, so rows are independent. Within a row:
-  // the left verdicts are taken first, then the right map is checked in place (it reads the
-  // still unchanged left row, and each right pixel only itself), then the left verdicts applied.
   ForEachTask(pool, RowTasks(left.rows), [&](int task, int worker) {
-    const int row_end = std::min(left.rows, (task + 1) * kRowsPerTask);
-    for (int r = task * kRowsPerTask; r < row_end; ++r) {
-      float* left_row = left.ptr<float>(r);
-      float* right_row = right.ptr<float>(r);
-      if (!check_right) {
-        for (int c = 0; c < width; ++c) {
-          const float d = left_row[c];
-          left_row[c] =
-              Consistent(d, c, right_row, right.cols, -1, threshold, step) ? d : kInvalidDisparity;
-        }
-        continue;
-      }
-      uint8_t* keep_left = row_scratch.data() + static_cast<size_t>(worker) * width;
-      for (int c = 0; c < width; ++c) {
-        keep_left[c] = Consistent(left_row[c], c, right_row, right.cols, -1, threshold, step);
-      }
-      for (int c = 0; c < right.cols; ++c) {
-        const float d = right_row[c];
-        right_row[c] =
-            Consistent(d, c, left_row, width, +1, threshold, step) ? d : kInvalidDisparity;
-      }
-      for (int c = 0; c < width; ++c) {
-        if (!keep_left[c]) left_row[c] = kInvalidDisparity;
-      }
+    uint8_t* keep_left =
+        check_right ? row_scratch.data() + static_cast<size_t>(worker) * width : nullptr;
+    const int row_begin = task * kRowsPerTask;
+    const int row_end = std::min(left.rows, row_begin + kRowsPerTask);
+    if (step == 1) {
+      CheckRows<1>(left, right, threshold, keep_left, row_begin, row_end);
+    } else {
+      CheckRows<2>(left, right, threshold, keep_left, row_begin, row_end);
     }
   });
 }
