@@ -1,6 +1,6 @@
 #include "stereo/elas_postprocess.h"
 
-#include <emmintrin.h>
+#include <immintrin.h>
 
 #include <algorithm>
 #include <cassert>
@@ -446,6 +446,37 @@ inline void StoreMean4(__m128 centre, __m128 weight_sum, __m128 sum, float* out)
   const __m128 valid = _mm_cmpge_ps(centre, _mm_setzero_ps());
   _mm_storeu_ps(out, _mm_or_ps(_mm_and_ps(valid, mean), _mm_andnot_ps(valid, centre)));
 }
+// Eight pixels at once from u on while all taps are inside (u + 8 <= last), with AVX2: lane by
+// lane the operations of Accumulate4 / StoreMean4, so the same bits. Returns the next pixel.
+__attribute__((target("avx2"))) int MeanEightAtATime(const float* const* rows, const int* shifts,
+                                                     const float* src, float* dst, int u,
+                                                     int last) {
+  const __m256 zero = _mm256_setzero_ps();
+  const __m256 sign = _mm256_set1_ps(-0.0f);
+  const __m256 four = _mm256_set1_ps(4.0f);
+  for (; u + 8 <= last; u += 8) {
+    const __m256 centre = _mm256_loadu_ps(src + u);
+    __m256 weight_sum = _mm256_set1_ps(kCentreWeight);
+    __m256 sum = _mm256_mul_ps(weight_sum, centre);
+    for (int t = 0; t < 2 * kMeanReach; ++t) {
+      const __m256 tap = _mm256_loadu_ps(rows[t] + u + shifts[t]);
+      const __m256 magnitude = _mm256_andnot_ps(sign, _mm256_sub_ps(tap, centre));
+      __m256 weight = _mm256_max_ps(zero, _mm256_sub_ps(four, magnitude));
+      weight = _mm256_and_ps(weight, _mm256_cmp_ps(tap, zero, _CMP_GE_OQ));
+      weight_sum = _mm256_add_ps(weight_sum, weight);
+      sum = _mm256_add_ps(sum, _mm256_mul_ps(weight, tap));
+    }
+    const __m256 mean = _mm256_div_ps(sum, weight_sum);
+    const __m256 valid = _mm256_cmp_ps(centre, zero, _CMP_GE_OQ);
+    _mm256_storeu_ps(dst + u,
+                     _mm256_or_ps(_mm256_and_ps(valid, mean), _mm256_andnot_ps(valid, centre)));
+  }
+  return u;
+}
+bool HaveAvx2() {
+  static const bool have = __builtin_cpu_supports("avx2");
+  return have;
+}
 }  // namespace
 
 void AdaptiveMeanPass(const cv::Mat& in, cv::Mat& out, bool along_rows, int row_begin,
@@ -485,6 +516,7 @@ void AdaptiveMeanPass(const cv::Mat& in, cv::Mat& out, bool along_rows, int row_
     int u = 0;
     for (; u < std::min(first, width); ++u) scalar_pixel(u);
     if (count == 2 * kMeanReach) {
+      if (HaveAvx2()) u = MeanEightAtATime(rows, shifts, src, dst, u, last);
       for (; u + 4 <= last; u += 4) {
         const __m128 centre = _mm_loadu_ps(src + u);
         __m128 weight_sum = _mm_set1_ps(kCentreWeight);
