@@ -543,12 +543,42 @@ void AdaptiveMeanFilter(cv::Mat& map, cv::Mat& scratch, ThreadPool* pool) {
   pass(scratch, map, false);
 }
 
+namespace {
+// The median (lower middle) of n <= 7 valid disparities, as taps[(n - 1) / 2] after std::sort
+// (which for so few values is a stable insertion sort). Without branches: padded with +inf to 7
+// and put through a 16-comparator sorting network. Values that compare equal then have equal
+// bits, except -0 and +0, for which the stable order decides: with a -0 among them, the stable
+// sort itself.
+float MedianOfValid(float* taps, int n) {
+  assert(n >= 1 && n <= 7);
+  bool negative_zero = false;
+  for (int i = 0; i < n; ++i) negative_zero |= std::signbit(taps[i]);  // valid: >= 0
+  if (negative_zero) {
+    for (int i = 1; i < n; ++i) {
+      const float value = taps[i];
+      int j = i;
+      for (; j > 0 && value < taps[j - 1]; --j) taps[j] = taps[j - 1];
+      taps[j] = value;
+    }
+    return taps[(n - 1) / 2];
+  }
+  for (int i = n; i < 7; ++i) taps[i] = std::numeric_limits<float>::infinity();
+  constexpr int kNetwork[16][2] = {{0, 6}, {2, 3}, {4, 5}, {0, 2}, {1, 4}, {3, 6}, {0, 1}, {2, 5},
+                                   {3, 4}, {1, 2}, {4, 6}, {2, 3}, {4, 5}, {1, 2}, {3, 4}, {5, 6}};
+  for (const auto& [i, j] : kNetwork) {
+    const float a = taps[i], b = taps[j];
+    taps[i] = std::min(a, b);
+    taps[j] = std::max(a, b);
+  }
+  return taps[(n - 1) / 2];
+}
+}  // namespace
+
 void MedianFilter(cv::Mat& map, cv::Mat& scratch, ThreadPool* pool) {
   scratch.create(map.size(), CV_32FC1);
   auto median = [](float centre, float* taps, int n) {
     taps[n++] = centre;
-    std::sort(taps, taps + n);
-    return taps[(n - 1) / 2];
+    return MedianOfValid(taps, n);
   };
   auto pass = [&](const cv::Mat& in, cv::Mat& out, bool along_rows) {
     ForEachTask(pool, RowTasks(map.rows), [&](int task, int) {

@@ -376,6 +376,45 @@ TEST(ElasFilters, AdaptiveMeanMatchesPlainDefinition) {
   }
 }
 
+// The median as std::sort and the lower middle value, on the definition's windows.
+cv::Mat ReferenceMedian(const cv::Mat& map) {
+  auto pass = [](const cv::Mat& in, bool along_rows) {
+    cv::Mat out = in.clone();
+    for (int v = 0; v < in.rows; ++v) {
+      for (int u = 0; u < in.cols; ++u) {
+        if (!IsValidDisparity(in.at<float>(v, u))) continue;
+        std::vector<float> taps;
+        for (int k = -3; k <= 3; ++k) {
+          const int uu = along_rows ? u + k : u, vv = along_rows ? v : v + k;
+          if (k == 0 || uu < 0 || vv < 0 || uu >= in.cols || vv >= in.rows) continue;
+          if (IsValidDisparity(in.at<float>(vv, uu))) taps.push_back(in.at<float>(vv, uu));
+        }
+        taps.push_back(in.at<float>(v, u));
+        std::sort(taps.begin(), taps.end());
+        out.at<float>(v, u) = taps[(taps.size() - 1) / 2];
+      }
+    }
+    return out;
+  };
+  return pass(pass(map, true), false);
+}
+
+// Sorting network and padding against std::sort, with +inf, ties and -0 next to +0.
+TEST(ElasFilters, MedianMatchesSortedWindows) {
+  for (const uint64_t seed : {21, 22, 23}) {
+    cv::Mat map = RandomMap(41, 57, seed);
+    cv::RNG random(seed);
+    for (int k = 0; k < 200; ++k) {
+      map.at<float>(random.uniform(0, map.rows), random.uniform(0, map.cols)) =
+          random.uniform(0, 2) == 0 ? 0.0f : -0.0f;
+    }
+    const cv::Mat expected = ReferenceMedian(map);
+    cv::Mat scratch;
+    MedianFilter(map, scratch);
+    EXPECT_TRUE(SameBits(map, expected)) << "seed " << seed;
+  }
+}
+
 TEST(ElasFilters, MedianRemovesASpike) {
   cv::Mat map = Row({5, 5, 5, 40, 5, 5, 5, kX});
   cv::Mat scratch;
