@@ -101,6 +101,20 @@ __attribute__((target("avx512f,avx512bw"))) int SupportCostsAvx512(const Descrip
 }
 #pragma GCC diagnostic pop
 
+// The first k in first .. last with costs[k] == value (which exists), 4 costs per compare.
+int FirstIndexOf(const int* costs, int first, int last, int value) {
+  const __m128i target = _mm_set1_epi32(value);
+  int k = first;
+  for (; k + 3 <= last; k += 4) {
+    const __m128i equal =
+        _mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(costs + k)), target);
+    const int mask = _mm_movemask_ps(_mm_castsi128_ps(equal));
+    if (mask != 0) return k + __builtin_ctz(static_cast<unsigned>(mask));
+  }
+  while (costs[k] != value) ++k;
+  return k;
+}
+
 }  // namespace
 
 SupportKernel BestSupportKernel() {
@@ -154,8 +168,7 @@ int SearchSupportDisparity(const DescriptorImage& self, const DescriptorImage& o
   }
   // Plain min-reductions (vectorised by the compiler), then the first disparity with the minimum.
   for (int k = d_first; k <= d_last; ++k) best = std::min(best, costs[k]);
-  best_d = d_first;
-  while (costs[best_d] != best) ++best_d;
+  best_d = FirstIndexOf(costs, d_first, d_last, best);
   int second = INT_MAX;
   for (int k = d_first; k <= best_d - 2; ++k) second = std::min(second, costs[k]);
   for (int k = best_d + 2; k <= d_last; ++k) second = std::min(second, costs[k]);
@@ -169,23 +182,51 @@ int SearchSupportDisparity(const DescriptorImage& self, const DescriptorImage& o
 void RemoveInconsistentSupport(std::vector<int16_t>& lattice, int columns, int rows,
                                const ElasParams& params, std::vector<int16_t>& scratch,
                                ThreadPool* pool) {
-  scratch.assign(lattice.begin(), lattice.end());
+  // A copy with a border of empty cells (and 8 spare columns for the last 8-lane load), so that
+  // every window is read without clamping.
   const int reach = params.incon_window_size;
+  constexpr int kLanes = 8;
+  const int padded_columns = columns + 2 * reach + kLanes;
+  const size_t padded_size = static_cast<size_t>(padded_columns) * (rows + 2 * reach);
+  if (scratch.size() < padded_size) scratch.resize(padded_size);
+  std::fill(scratch.begin(), scratch.begin() + static_cast<ptrdiff_t>(padded_size), int16_t{-1});
+  for (int j = 0; j < rows; ++j) {
+    std::copy_n(lattice.data() + static_cast<size_t>(j) * columns, columns,
+                scratch.data() + static_cast<size_t>(j + reach) * padded_columns + reach);
+  }
+  // 8 lattice points at a time: count the window cells holding a disparity within
+  // incon_threshold of each point's own (the point itself included, hence the - 1 below).
+  // Counts stay below 129^2 < 2^15.
+  const __m128i threshold_plus_one =
+      _mm_set1_epi16(static_cast<int16_t>(params.incon_threshold + 1));
+  const __m128i minus_one = _mm_set1_epi16(-1);
   // Reads only the copy, writes only row j: rows are independent.
   auto filter_row = [&](int j, int) {
-    for (int i = 0; i < columns; ++i) {
-      const int d = scratch[static_cast<size_t>(j) * columns + i];
-      if (d < 0) continue;
-      int agreeing = 0;
-      for (int jj = std::max(0, j - reach); jj <= std::min(rows - 1, j + reach); ++jj) {
-        const int16_t* row = scratch.data() + static_cast<size_t>(jj) * columns;
-        for (int ii = std::max(0, i - reach); ii <= std::min(columns - 1, i + reach); ++ii) {
-          const int dn = row[ii];
-          agreeing += dn >= 0 && std::abs(dn - d) <= params.incon_threshold;
+    for (int i = 0; i < columns; i += kLanes) {
+      const int16_t* centre =
+          scratch.data() + static_cast<size_t>(j + reach) * padded_columns + reach + i;
+      const __m128i d = _mm_loadu_si128(reinterpret_cast<const __m128i*>(centre));
+      if (_mm_movemask_epi8(_mm_cmpgt_epi16(d, minus_one)) == 0) continue;  // all empty
+      __m128i count = _mm_setzero_si128();
+      for (int jj = -reach; jj <= reach; ++jj) {
+        const int16_t* row = centre + static_cast<ptrdiff_t>(jj) * padded_columns;
+        for (int ii = -reach; ii <= reach; ++ii) {
+          const __m128i neighbour = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + ii));
+          const __m128i difference =
+              _mm_max_epi16(_mm_sub_epi16(neighbour, d), _mm_sub_epi16(d, neighbour));
+          const __m128i agrees = _mm_and_si128(_mm_cmpgt_epi16(neighbour, minus_one),
+                                               _mm_cmpgt_epi16(threshold_plus_one, difference));
+          count = _mm_sub_epi16(count, agrees);  // agrees is -1 where true
         }
       }
-      --agreeing;  // the point itself
-      if (agreeing < params.incon_min_support) lattice[static_cast<size_t>(j) * columns + i] = -1;
+      int16_t own[kLanes], agreeing[kLanes];
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(own), d);
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(agreeing), count);
+      for (int lane = 0; lane < kLanes && i + lane < columns; ++lane) {
+        if (own[lane] >= 0 && agreeing[lane] - 1 < params.incon_min_support) {
+          lattice[static_cast<size_t>(j) * columns + i + lane] = -1;
+        }
+      }
     }
   };
   if (pool != nullptr) {

@@ -141,6 +141,43 @@ TEST(ElasSupport, InconsistentPointsAreRemoved) {
   EXPECT_EQ(lattice, expected);
 }
 
+// The vectorised filter against the rule written out plainly, on random lattices whose widths
+// are not multiples of 8, for several windows and thresholds.
+TEST(ElasSupport, InconsistencyFilterMatchesPlainRule) {
+  std::mt19937 random(21);
+  for (int trial = 0; trial < 40; ++trial) {
+    const int columns = 1 + static_cast<int>(random() % 37);
+    const int rows = 1 + static_cast<int>(random() % 23);
+    ElasParams params;
+    params.incon_window_size = 1 + static_cast<int>(random() % 6);
+    params.incon_threshold = static_cast<int>(random() % 6);
+    params.incon_min_support = static_cast<int>(random() % 8);
+    std::vector<int16_t> lattice(static_cast<size_t>(columns) * rows);
+    for (auto& d : lattice) d = random() % 3 == 0 ? -1 : static_cast<int16_t>(random() % 30);
+    std::vector<int16_t> expected = lattice;
+    const int reach = params.incon_window_size;
+    for (int j = 0; j < rows; ++j) {
+      for (int i = 0; i < columns; ++i) {
+        const int d = lattice[static_cast<size_t>(j) * columns + i];
+        if (d < 0) continue;
+        int agreeing = -1;  // not the point itself
+        for (int jj = std::max(0, j - reach); jj <= std::min(rows - 1, j + reach); ++jj) {
+          for (int ii = std::max(0, i - reach); ii <= std::min(columns - 1, i + reach); ++ii) {
+            const int dn = lattice[static_cast<size_t>(jj) * columns + ii];
+            agreeing += dn >= 0 && std::abs(dn - d) <= params.incon_threshold;
+          }
+        }
+        if (agreeing < params.incon_min_support)
+          expected[static_cast<size_t>(j) * columns + i] = -1;
+      }
+    }
+    std::vector<int16_t> scratch;
+    ThreadPool pool(2);
+    RemoveInconsistentSupport(lattice, columns, rows, params, scratch, trial % 2 ? &pool : nullptr);
+    ASSERT_EQ(lattice, expected) << "trial " << trial << ": " << columns << " x " << rows;
+  }
+}
+
 TEST(ElasSupport, RedundantPointsAreRemoved) {
   // One column of equal disparities: in scan order a point is dropped while it still sees kept
   // points within kRedundantReach cells on both sides, so every (reach+1)-th point survives.
