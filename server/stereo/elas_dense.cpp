@@ -197,7 +197,13 @@ RangeArgminFunction BestRangeArgmin() {
   return __builtin_cpu_supports("avx2") ? RangeArgminAvx2 : RangeArgminSse2;
 }
 
-void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::Mat& disparity) {
+namespace {
+
+// The dense loop; kAvx2 calls the AVX2 kernels directly, so that MatchDenseRowsAvx2 (compiled for
+// AVX2 and flattened) inlines them instead of calling through the pointers per pixel.
+template <bool kAvx2>
+inline void MatchDenseRowsBody(const DenseMatchInputs& in, int row_begin, int row_end,
+                               cv::Mat& disparity) {
   const DescriptorImage& self = *in.self;
   const DescriptorImage& other = *in.other;
   const ElasParams& params = *in.params;
@@ -302,8 +308,10 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
               eight_lane_range && hi == mu + radius && reach >= 0 && reach < width
                   ? RangeArgminEightAvx2(linear_source, faint_source, in.direction, lo, plane_bonus,
                                          plane_energies)
-                  : range_argmin(linear_source, faint_source, in.direction, lo, plane_bonus,
-                                 hi - lo + 1, plane_energies);
+              : kAvx2 ? RangeArgminAvx2(linear_source, faint_source, in.direction, lo, plane_bonus,
+                                        hi - lo + 1, plane_energies)
+                      : range_argmin(linear_source, faint_source, in.direction, lo, plane_bonus,
+                                     hi - lo + 1, plane_energies);
           if (best.index < 0 || plane.energy < best.energy) {
             best = plane;
             best_d = lo + plane.index;
@@ -331,6 +339,22 @@ void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::
       }
       out[c] = result;
     }
+  }
+}
+
+__attribute__((target("avx2"), flatten)) void MatchDenseRowsAvx2(const DenseMatchInputs& in,
+                                                                 int row_begin, int row_end,
+                                                                 cv::Mat& disparity) {
+  MatchDenseRowsBody<true>(in, row_begin, row_end, disparity);
+}
+
+}  // namespace
+
+void MatchDenseRows(const DenseMatchInputs& in, int row_begin, int row_end, cv::Mat& disparity) {
+  if (in.argmin == ArgminAvx2 && in.range_argmin == RangeArgminAvx2) {
+    MatchDenseRowsAvx2(in, row_begin, row_end, disparity);
+  } else {
+    MatchDenseRowsBody<false>(in, row_begin, row_end, disparity);
   }
 }
 
