@@ -22,7 +22,8 @@ double Milliseconds(Clock::time_point from, Clock::time_point to) {
 constexpr int kRowsPerTask = 8;
 // Smallest image [px] with at least one support-lattice point.
 constexpr int kMinImageSide = 2 * elas::kSupportMargin + 1;
-// Largest image side [px]: pixel coordinates are packed into 16 bits in the segment search.
+// Largest image side [px]: keeps pixel indices within 32 bits and the rasterizer's edge arithmetic
+// exact in double precision (elas_triangulation.cpp).
 constexpr int kMaxImageSide = 16384;
 
 }  // namespace

@@ -1,7 +1,6 @@
 #include "stereo/elas_triangulation.h"
 
 #include <algorithm>
-#include <cmath>
 #include <cstdint>
 
 namespace rovdepth::stereo::elas {
@@ -101,8 +100,14 @@ bool Triangulator::Compute(const std::vector<SupportPoint>& points, View view, i
 }
 
 namespace {
-int64_t FloorDiv(int64_t a, int64_t b) {  // b > 0
-  return a >= 0 ? a / b : -((-a + b - 1) / b);
+// floor(a / b) for b > 0. In double: |a| < 2^31 and 0 < b < 2^15 here (coordinates below
+// kMaxImageSide = 2^14), so a quotient that is not an integer lies at least 1 / b away from one,
+// far more than the rounding error of the division, and floor gives the exact result; a double
+// division is several times cheaper than an integer one.
+inline int64_t FloorDiv(int64_t a, int64_t b) {
+  const double quotient = static_cast<double>(a) / static_cast<double>(b);
+  const int64_t truncated = static_cast<int64_t>(quotient);  // floor without a library call
+  return truncated - (static_cast<double>(truncated) > quotient ? 1 : 0);
 }
 }  // namespace
 
