@@ -29,6 +29,8 @@ class DistanceColormap {
   double max_distance_mm() const { return max_mm_; }
   // Colour of a distance, BGR (OpenCV order); clamps outside [min, max].
   cv::Vec3b BgrOf(double distance_mm) const { return lut_[Level(distance_mm)]; }
+  // Precondition: 0 <= level < kLevels.
+  cv::Vec3b BgrOfLevel(int level) const { return lut_[level]; }
   int Level(double distance_mm) const {
     const double t = (distance_mm - min_mm_) * scale_;
     return t <= 0 ? 0 : (t >= kLevels - 1 ? kLevels - 1 : static_cast<int>(t + 0.5));

@@ -10,6 +10,7 @@
 // 1.2 M) and a percentile would report the scene behind it. Distances are to all surfaces in
 // view, whatever their direction from the tool: the brush can touch in any direction.
 
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -27,10 +28,18 @@ struct NearestSurfaceReading {
 
 class NearestSurfaceEstimator {
  public:
+  // The reading depends only on `distance_mm` and `options`; what the estimator keeps between
+  // calls only makes it faster.
   NearestSurfaceReading Compute(const cv::Mat& distance_mm, const NearestSurfaceOptions& options);
 
  private:
-  std::vector<float> valid_;  // reused across frames
+  // Puts the distances below `limit` first in candidates_ and returns how many; counts all
+  // distances into `valid`.
+  size_t CollectBelow(const cv::Mat& distance_mm, float limit, size_t& valid);
+
+  std::vector<float> candidates_;  // one per pixel, reused across frames
+  // Just above the previous reading; +inf when there was none.
+  float limit_mm_ = std::numeric_limits<float>::infinity();
 };
 
 }  // namespace rovdepth::depth
