@@ -312,14 +312,17 @@ void SyntheticDive::RenderRows(const ViewGeometry& view, int first_row, int end_
 void SyntheticDive::AddNoise(const cv::Mat& clean, cv::Mat& out) {
   const uint8_t* in = clean.ptr<uint8_t>();
   uint8_t* result = out.ptr<uint8_t>();
+  // A local count: through the byte pointers the compiler must assume that image_bytes_ may
+  // change, and would not vectorise the loop.
+  const size_t bytes = image_bytes_;
   if (noise_table_.empty()) {
-    std::copy(in, in + image_bytes_, result);
+    std::copy(in, in + bytes, result);
     return;
   }
   const size_t offset =
       std::uniform_int_distribution<size_t>(0, kNoiseTableSlackBytes - 1)(random_);
   const int8_t* noise = noise_table_.data() + offset;
-  for (size_t i = 0; i < image_bytes_; ++i) {
+  for (size_t i = 0; i < bytes; ++i) {
     const int value = in[i] + noise[i];
     result[i] = static_cast<uint8_t>(value < 0 ? 0 : (value > 255 ? 255 : value));
   }
@@ -344,7 +347,7 @@ std::vector<Vector3d> SyntheticDive::MarineSnowPositions(const StereoFrame& fram
   return positions;
 }
 
-void SyntheticDive::DrawMarineSnow(double time_s, cv::Mat& left, cv::Mat& right) const {
+void SyntheticDive::DrawMarineSnow(double time_s, cv::Mat& left, cv::Mat& right) {
   const geometry::RigidTransform& right_from_left = rig_.right_from_left;
   const double backscatter_per_mm = (0.10 + 0.60 * options_.haze) / 1000;
   for (const Speck& speck : specks_) {
@@ -371,16 +374,24 @@ void SyntheticDive::DrawMarineSnow(double time_s, cv::Mat& left, cv::Mat& right)
       const double amplitude_dn = 90 * speck.brightness * std::min(1.5, 0.35 + lamp) *
                                   std::exp(-backscatter_per_mm * in_view.z());
       const int reach = static_cast<int>(std::ceil(2.5 * sigma_px));
+      // The Gaussian is separable: one exp per column and per row of the speck's square instead
+      // of one per pixel (near specks cover thousands of pixels).
+      const double inverse_two_variance = 1 / (2 * Sqr(sigma_px));
+      snow_column_weights_.resize(static_cast<size_t>(2 * reach + 1));
+      for (int du = -reach; du <= reach; ++du) {
+        snow_column_weights_[static_cast<size_t>(du + reach)] =
+            std::exp(-Sqr(cu + du - centre.x) * inverse_two_variance);
+      }
+      const int first_col = std::max(0, cu - reach), end_col = std::min(image.cols, cu + reach + 1);
       for (int dv = -reach; dv <= reach; ++dv) {
         const int row = cv_ + dv;
         if (row < 0 || row >= image.rows) continue;
+        const double row_amplitude =
+            amplitude_dn * std::exp(-Sqr(row - centre.y) * inverse_two_variance);
         auto* line = image.ptr<cv::Vec3b>(row);
-        for (int du = -reach; du <= reach; ++du) {
-          const int col = cu + du;
-          if (col < 0 || col >= image.cols) continue;
-          const double weight =
-              std::exp(-(Sqr(col - centre.x) + Sqr(row - centre.y)) / (2 * Sqr(sigma_px)));
-          const double add = amplitude_dn * weight;
+        for (int col = first_col; col < end_col; ++col) {
+          const double add =
+              row_amplitude * snow_column_weights_[static_cast<size_t>(col - cu + reach)];
           cv::Vec3b& p = line[col];
           p[0] = cv::saturate_cast<uint8_t>(p[0] + add);
           p[1] = cv::saturate_cast<uint8_t>(p[1] + add);

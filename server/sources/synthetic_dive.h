@@ -80,7 +80,7 @@ class SyntheticDive final : public StereoSource {
   void RenderRows(const ViewGeometry& view, int first_row, int end_row, cv::Mat& image,
                   cv::Mat& depth) const;
   void AddNoise(const cv::Mat& clean, cv::Mat& out);
-  void DrawMarineSnow(double time_s, cv::Mat& left, cv::Mat& right) const;
+  void DrawMarineSnow(double time_s, cv::Mat& left, cv::Mat& right);
   static Eigen::Vector3d SpeckPosition(const Speck& speck, double time_s);
   double SnowTime(const StereoFrame& frame) const;
 
@@ -99,6 +99,7 @@ class SyntheticDive final : public StereoSource {
   size_t image_bytes_ = 0;
   std::mt19937_64 random_;
   std::vector<Speck> specks_;
+  std::vector<double> snow_column_weights_;  // DrawMarineSnow's scratch, reused
 
   SteadyTime start_time_;
   SteadyTime next_frame_time_;
