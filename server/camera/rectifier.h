@@ -10,8 +10,8 @@ namespace rovdepth::camera {
 
 struct RectifiedGeometry {
   cv::Size image_size;
-  double focal_px = 0;         // of both rectified cameras
-  double cx_px = 0, cy_px = 0; // principal point of the rectified left camera
+  double focal_px = 0;          // of both rectified cameras
+  double cx_px = 0, cy_px = 0;  // principal point of the rectified left camera
   double baseline_mm = 0;
   // Q of cv::stereoRectify: [u v d 1] -> homogeneous point in the rectified left frame (mm).
   cv::Matx44d disparity_to_depth;
@@ -29,6 +29,14 @@ class Rectifier {
   // Precondition: inputs have the rig's image size (callers check and report).
   void Rectify(const cv::Mat& left, const cv::Mat& right, cv::Mat& left_rectified,
                cv::Mat& right_rectified) const;
+
+  // What matching and the overlay need, with the least work: the left image rectified as given
+  // (BGR or grey) and in grey, the right one only in grey. A BGR right image is converted to grey
+  // before remapping, so only one channel is interpolated. `right_grey_scratch` holds that
+  // conversion (reused while the size holds). Outputs must not share buffers with each other.
+  void RectifyForMatching(const cv::Mat& left, const cv::Mat& right, cv::Mat& left_rectified,
+                          cv::Mat& left_rectified_grey, cv::Mat& right_rectified_grey,
+                          cv::Mat& right_grey_scratch) const;
 
  private:
   StereoRig rig_;

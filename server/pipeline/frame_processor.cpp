@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <sstream>
+#include <utility>
 
 #include <opencv2/imgproc.hpp>
 
@@ -43,26 +44,33 @@ std::optional<std::string> FrameProcessor::WhyUnusable(const sources::StereoFram
   return std::nullopt;
 }
 
-void FrameProcessor::RectifyAndMatch(const sources::StereoFrame& frame, MatchedFrame& out) {
+void FrameProcessor::Rectify(const sources::StereoFrame& frame, RectifiedFrame& out) {
   out.sequence = frame.sequence;
   out.capture_time = frame.capture_time;
   out.capture_unix_us = frame.capture_unix_us;
+  const auto start = Clock::now();
+  rectifier_.RectifyForMatching(frame.left, frame.right, out.left_bgr, out.left_grey,
+                                out.right_grey, right_grey_scratch_);
   out.stage_times.clear();
-  auto start = Clock::now();
-  rectifier_.Rectify(frame.left, frame.right, out.left_rectified_bgr, right_rectified_bgr_);
-  if (out.left_rectified_bgr.channels() == 3) {
-    cv::cvtColor(out.left_rectified_bgr, left_grey_, cv::COLOR_BGR2GRAY);
-    cv::cvtColor(right_rectified_bgr_, right_grey_, cv::COLOR_BGR2GRAY);
-  } else {
-    out.left_rectified_bgr.copyTo(left_grey_);
-    right_rectified_bgr_.copyTo(right_grey_);
-  }
   out.stage_times.push_back({"rectify", MsSince(start)});
-  start = Clock::now();
-  matcher_->Match(left_grey_, right_grey_, out.disparity);
+}
+
+void FrameProcessor::Match(RectifiedFrame& in, MatchedFrame& out) {
+  out.sequence = in.sequence;
+  out.capture_time = in.capture_time;
+  out.capture_unix_us = in.capture_unix_us;
+  std::swap(out.left_rectified_bgr, in.left_bgr);
+  out.stage_times = in.stage_times;
+  const auto start = Clock::now();
+  matcher_->Match(in.left_grey, in.right_grey, out.disparity);
   out.stage_times.push_back({"match", MsSince(start)});
   for (const auto& stage : matcher_->stage_times())
     out.stage_times.push_back({"match." + stage.stage, stage.ms});
+}
+
+void FrameProcessor::RectifyAndMatch(const sources::StereoFrame& frame, MatchedFrame& out) {
+  Rectify(frame, rectified_);
+  Match(rectified_, out);
 }
 
 void FrameProcessor::ComputeDepth(const MatchedFrame& matched, const depth::OverlayOptions& overlay,

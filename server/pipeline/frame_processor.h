@@ -1,6 +1,7 @@
 #pragma once
 // One frame's computation, without threads: rectify -> match -> distances from the tool ->
-// nearest surface -> overlay. The live pipeline runs the two halves on two threads; the
+// nearest surface -> overlay. The live pipeline runs rectification, matching and the depth half
+// on three threads (so rectifying the next frame overlaps with matching this one); the
 // evaluation tool and tests call them in sequence.
 
 #include <memory>
@@ -22,6 +23,16 @@
 
 namespace rovdepth::pipeline {
 
+// What rectification hands to matching.
+struct RectifiedFrame {
+  uint64_t sequence = 0;
+  sources::SteadyTime capture_time;
+  int64_t capture_unix_us = 0;
+  cv::Mat left_bgr;                            // rectified, as captured (BGR or grey)
+  cv::Mat left_grey, right_grey;               // rectified, for the matcher
+  std::vector<stereo::StageTime> stage_times;  // capture (if known), rectify
+};
+
 // What the matching half hands to the depth half.
 struct MatchedFrame {
   uint64_t sequence = 0;
@@ -29,7 +40,7 @@ struct MatchedFrame {
   int64_t capture_unix_us = 0;
   cv::Mat left_rectified_bgr;                  // for the overlay
   cv::Mat disparity;                           // CV_32FC1 px, stereo::kInvalidDisparity where none
-  std::vector<stereo::StageTime> stage_times;  // rectify, matcher stages
+  std::vector<stereo::StageTime> stage_times;  // capture, rectify, matcher stages
   std::optional<sources::JointSample> joints;  // nearest the capture time
 };
 
@@ -55,7 +66,13 @@ class FrameProcessor {
   // Why `frame` cannot be processed with this rig (size or type), or nullopt.
   std::optional<std::string> WhyUnusable(const sources::StereoFrame& frame) const;
 
-  // First half. Precondition: WhyUnusable(frame) is nullopt.
+  // Rectify, Match and ComputeDepth touch disjoint state: each may run on its own thread, one
+  // call at a time per function.
+  // Precondition: WhyUnusable(frame) is nullopt. out.stage_times becomes {rectify}.
+  void Rectify(const sources::StereoFrame& frame, RectifiedFrame& out);
+  // Takes in.left_bgr into out.left_rectified_bgr (its old buffer goes back into `in` for reuse).
+  void Match(RectifiedFrame& in, MatchedFrame& out);
+  // First half, Rectify then Match.
   void RectifyAndMatch(const sources::StereoFrame& frame, MatchedFrame& out);
   // Second half: needs out.joints; without a joint sample nothing can be measured and the
   // overlay is the plain image.
@@ -67,7 +84,8 @@ class FrameProcessor {
   std::unique_ptr<stereo::Matcher> matcher_;
   geometry::ArmModel arm_;
   geometry::RigidTransform base_from_camera_;
-  cv::Mat right_rectified_bgr_, left_grey_, right_grey_;
+  cv::Mat right_grey_scratch_;  // Rectify only
+  RectifiedFrame rectified_;    // RectifyAndMatch only
   depth::NearestSurfaceEstimator nearest_estimator_;
   std::optional<depth::DistanceColormap> colormap_;
 };

@@ -1,9 +1,11 @@
 #include "pipeline/pipeline.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <utility>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -32,6 +34,19 @@ std::string SecondsText(double ms) {
   return text;
 }
 
+// `spare` if no one else holds it any more (it is no longer published, so no one can start to),
+// else a new one.
+template <typename T>
+std::shared_ptr<T> Reuse(std::shared_ptr<T>& spare) {
+  if (spare && spare.use_count() == 1) {
+    // The last reader's release of its reference happens before we write into the buffers.
+    std::atomic_thread_fence(std::memory_order_acquire);
+    return std::move(spare);
+  }
+  spare.reset();
+  return std::make_shared<T>();
+}
+
 constexpr auto kPollInterval = 200ms;
 constexpr auto kFpsWindow = 2s;
 constexpr size_t kLatencyWindow = 100;
@@ -58,7 +73,7 @@ void Pipeline::Start() {
 
 void Pipeline::Stop() {
   stopping_ = true;
-  captured_.Close();
+  rectified_.Close();
   matched_.Close();
   for (std::thread* t : {&capture_thread_, &match_thread_, &depth_thread_})
     if (t->joinable()) t->join();
@@ -107,7 +122,7 @@ PipelineSnapshot Pipeline::Snapshot() const {
   snapshot.settings = settings_;
   snapshot.overlay_viewers = overlay_viewers_;
   snapshot.capture_drops = 0;  // the source paces itself; frames it could not deliver are its own
-  snapshot.match_drops = captured_.drops();
+  snapshot.match_drops = rectified_.drops();
   snapshot.depth_drops = matched_.drops();
   // Fps over the last window, falling to 0 when frames stop coming.
   size_t recent = 0;
@@ -125,25 +140,32 @@ PipelineSnapshot Pipeline::Snapshot() const {
 
 void Pipeline::CaptureLoop() {
   sources::StereoFrame frame;
+  RectifiedFrame rectified;
   while (!stopping_) {
     if (!source_.Grab(frame, Clock::now() + kPollInterval)) continue;
-    captured_.Put(frame);
-  }
-}
-
-void Pipeline::MatchLoop() {
-  sources::StereoFrame frame;
-  MatchedFrame matched;
-  while (!stopping_) {
-    if (!captured_.Take(frame, Clock::now() + kPollInterval)) continue;
+    // The source's own work on the frame (noise, transfer): its share of the latency.
+    const double capture_ms = MsBetween(frame.capture_time, Clock::now());
     if (auto why = processor_->WhyUnusable(frame)) {
       std::lock_guard lock(mutex_);
       stats_.rejected_frame_reason = *why;
       ++stats_.rejected_frames;
       continue;
     }
-    processor_->RectifyAndMatch(frame, matched);
-    matched.joints = joints_.history().Nearest(frame.capture_time);
+    // Rectified here rather than on the match thread, so it overlaps with matching the
+    // previous frame instead of adding to the matcher's time per frame.
+    processor_->Rectify(frame, rectified);
+    rectified.stage_times.insert(rectified.stage_times.begin(), {"capture", capture_ms});
+    rectified_.Put(rectified);
+  }
+}
+
+void Pipeline::MatchLoop() {
+  RectifiedFrame rectified;
+  MatchedFrame matched;
+  while (!stopping_) {
+    if (!rectified_.Take(rectified, Clock::now() + kPollInterval)) continue;
+    processor_->Match(rectified, matched);
+    matched.joints = joints_.history().Nearest(matched.capture_time);
     matched_.Put(matched);
   }
 }
@@ -167,7 +189,7 @@ void Pipeline::PublishOverlay(const cv::Mat& overlay_bgr, const MatchedFrame& fr
     std::lock_guard lock(mutex_);
     quality = settings_.overlay.jpeg_quality;
   }
-  auto encoded = std::make_shared<EncodedFrame>();
+  std::shared_ptr<EncodedFrame> encoded = Reuse(spare_jpeg_);
   const cv::Mat* image = &overlay_bgr;
   if (!banner.empty()) {
     overlay_bgr.copyTo(banner_scratch_);
@@ -182,7 +204,7 @@ void Pipeline::PublishOverlay(const cv::Mat& overlay_bgr, const MatchedFrame& fr
   {
     std::lock_guard lock(mutex_);
     encoded->image_sequence = ++image_sequence_;
-    latest_jpeg_ = std::move(encoded);
+    spare_jpeg_ = std::exchange(latest_jpeg_, std::move(encoded));
     notify = on_publish_;
   }
   if (notify) notify();
@@ -214,7 +236,7 @@ void Pipeline::DepthLoop() {
     }
     processor_->ComputeDepth(current, settings_now.overlay, settings_now.nearest_surface, depth);
     have_frame = true;
-    auto distance = std::make_shared<DistanceImage>();
+    std::shared_ptr<DistanceImage> distance = Reuse(spare_distance_);
     depth::DistanceToMillimetres16(depth.distances.distance_mm, distance->millimetres);
     distance->frame_sequence = current.sequence;
     distance->capture_unix_us = current.capture_unix_us;
@@ -231,7 +253,7 @@ void Pipeline::DepthLoop() {
     last_refresh = done;
 
     std::lock_guard lock(mutex_);
-    latest_distance_ = std::move(distance);
+    spare_distance_ = std::exchange(latest_distance_, std::move(distance));
     stats_.has_frame = true;
     stats_.frame_sequence = current.sequence;
     stats_.capture_unix_us = current.capture_unix_us;

@@ -1,7 +1,7 @@
 #pragma once
-// The live frame loop: capture -> match -> depth/overlay/encode on three named threads joined by
-// latest-value slots. Capture never waits for matching; each stage drops what it cannot keep up
-// with and counts it. Every frame carries its monotonic capture time from start to encode.
+// The live frame loop: capture+rectify -> match -> depth/overlay/encode on three named threads
+// joined by latest-value slots. Capture never waits for matching; each stage drops what it cannot
+// keep up with and counts it. Every frame carries its monotonic capture time from start to encode.
 // A stereo frame or arm pose older than its limit is never shown silently: the overlay gets a
 // banner and the status says so.
 
@@ -107,7 +107,7 @@ class Pipeline {
   const sources::JointSource& joints_;
   std::unique_ptr<FrameProcessor> processor_;
 
-  LatestSlot<sources::StereoFrame> captured_;
+  LatestSlot<RectifiedFrame> rectified_;
   LatestSlot<MatchedFrame> matched_;
   std::atomic<bool> stopping_{false};
   std::thread capture_thread_, match_thread_, depth_thread_;
@@ -117,14 +117,19 @@ class Pipeline {
   std::function<void()> on_publish_;
   int overlay_viewers_ = 0;
   sources::SteadyTime snapshot_wanted_until_{};
-  std::shared_ptr<const EncodedFrame> latest_jpeg_;
-  std::shared_ptr<const DistanceImage> latest_distance_;
+  // Written only by the encode thread before publishing; everyone else gets them as const.
+  std::shared_ptr<EncodedFrame> latest_jpeg_;
+  std::shared_ptr<DistanceImage> latest_distance_;
   uint64_t image_sequence_ = 0;
   PipelineSnapshot stats_;
   std::deque<sources::SteadyTime> frame_times_;  // for fps over the last seconds
   std::deque<double> latencies_ms_;
   sources::SteadyTime last_capture_time_{};
   cv::Mat banner_scratch_;  // encode thread only
+  // Encode thread only: the images published before the newest, reused once no reader holds
+  // them any more, so that a frame does not allocate (and page-fault in) megabytes.
+  std::shared_ptr<EncodedFrame> spare_jpeg_;
+  std::shared_ptr<DistanceImage> spare_distance_;
 };
 
 }  // namespace rovdepth::pipeline
