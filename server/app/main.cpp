@@ -11,6 +11,8 @@
 #include <string>
 #include <thread>
 
+#include <opencv2/core/utility.hpp>
+
 #include "app/composition.h"
 #include "app/pipeline_backend.h"
 #include "config/rovdepth_config.h"
@@ -117,6 +119,11 @@ int main(int argc, char** argv) {
             << config.name << ")\n";
   for (const std::string& note : config.notes) std::cerr << "rovdepth: note: " << note << "\n";
   std::cerr << "rovdepth: effective configuration: " << config::ToJson(config).dump() << "\n";
+
+  // The pipeline's parallelism is its stage threads and the matcher's own pool. OpenCV's pool
+  // on top (remap, colour conversion, JPEG) would only compete with the matcher for the cores,
+  // and its idle workers spin before they sleep. (The SGBM matcher sets its own thread count.)
+  cv::setNumThreads(1);
 
   std::string error;
   std::unique_ptr<app::Rig> rig = app::BuildRig(config, error);

@@ -44,13 +44,13 @@ std::optional<std::string> FrameProcessor::WhyUnusable(const sources::StereoFram
   return std::nullopt;
 }
 
-void FrameProcessor::Rectify(const sources::StereoFrame& frame, RectifiedFrame& out) {
+void FrameProcessor::Rectify(const sources::StereoFrame& frame, RectifiedFrame& out) const {
   out.sequence = frame.sequence;
   out.capture_time = frame.capture_time;
   out.capture_unix_us = frame.capture_unix_us;
   const auto start = Clock::now();
   rectifier_.RectifyForMatching(frame.left, frame.right, out.left_bgr, out.left_grey,
-                                out.right_grey, right_grey_scratch_);
+                                out.right_grey, out.right_grey_unrectified);
   out.stage_times.clear();
   out.stage_times.push_back({"rectify", MsSince(start)});
 }

@@ -31,6 +31,7 @@ struct RectifiedFrame {
   cv::Mat left_bgr;                            // rectified, as captured (BGR or grey)
   cv::Mat left_grey, right_grey;               // rectified, for the matcher
   std::vector<stereo::StageTime> stage_times;  // capture (if known), rectify
+  cv::Mat right_grey_unrectified;              // Rectify's scratch, reused
 };
 
 // What the matching half hands to the depth half.
@@ -66,10 +67,10 @@ class FrameProcessor {
   // Why `frame` cannot be processed with this rig (size or type), or nullopt.
   std::optional<std::string> WhyUnusable(const sources::StereoFrame& frame) const;
 
-  // Rectify, Match and ComputeDepth touch disjoint state: each may run on its own thread, one
-  // call at a time per function.
+  // Rectify may run on any threads at once; Match and ComputeDepth each on one thread at a time
+  // (they touch disjoint state, so the three may run in parallel).
   // Precondition: WhyUnusable(frame) is nullopt. out.stage_times becomes {rectify}.
-  void Rectify(const sources::StereoFrame& frame, RectifiedFrame& out);
+  void Rectify(const sources::StereoFrame& frame, RectifiedFrame& out) const;
   // Takes in.left_bgr into out.left_rectified_bgr (its old buffer goes back into `in` for reuse).
   void Match(RectifiedFrame& in, MatchedFrame& out);
   // First half, Rectify then Match.
@@ -84,8 +85,7 @@ class FrameProcessor {
   std::unique_ptr<stereo::Matcher> matcher_;
   geometry::ArmModel arm_;
   geometry::RigidTransform base_from_camera_;
-  cv::Mat right_grey_scratch_;  // Rectify only
-  RectifiedFrame rectified_;    // RectifyAndMatch only
+  RectifiedFrame rectified_;  // RectifyAndMatch only
   depth::NearestSurfaceEstimator nearest_estimator_;
   std::optional<depth::DistanceColormap> colormap_;
 };

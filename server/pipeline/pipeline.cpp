@@ -1,5 +1,7 @@
 #include "pipeline/pipeline.h"
 
+#include <pthread.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -69,11 +71,15 @@ void Pipeline::Start() {
   capture_thread_ = std::thread([this] { CaptureLoop(); });
   match_thread_ = std::thread([this] { MatchLoop(); });
   depth_thread_ = std::thread([this] { DepthLoop(); });
+  // Named, so that top -H, perf and gdb show which stage uses the CPU (at most 15 characters).
+  pthread_setname_np(capture_thread_.native_handle(), "capture");
+  pthread_setname_np(match_thread_.native_handle(), "match");
+  pthread_setname_np(depth_thread_.native_handle(), "depth+encode");
 }
 
 void Pipeline::Stop() {
   stopping_ = true;
-  rectified_.Close();
+  captured_.Close();
   matched_.Close();
   for (std::thread* t : {&capture_thread_, &match_thread_, &depth_thread_})
     if (t->joinable()) t->join();
@@ -122,7 +128,7 @@ PipelineSnapshot Pipeline::Snapshot() const {
   snapshot.settings = settings_;
   snapshot.overlay_viewers = overlay_viewers_;
   snapshot.capture_drops = 0;  // the source paces itself; frames it could not deliver are its own
-  snapshot.match_drops = rectified_.drops();
+  snapshot.match_drops = captured_.drops();
   snapshot.depth_drops = matched_.drops();
   // Fps over the last window, falling to 0 when frames stop coming.
   size_t recent = 0;
@@ -138,33 +144,56 @@ PipelineSnapshot Pipeline::Snapshot() const {
   return snapshot;
 }
 
+bool WorthRectifyingNow(const RectifyDecision& decision) {
+  if (!decision.matcher_free_at) return true;
+  return *decision.matcher_free_at <=
+         decision.now + decision.frame_interval + decision.rectify_time;
+}
+
 void Pipeline::CaptureLoop() {
-  sources::StereoFrame frame;
-  RectifiedFrame rectified;
+  CapturedFrame captured;
+  std::optional<Clock::time_point> previous_grab;
+  Clock::duration frame_interval{}, rectify_time{};
   while (!stopping_) {
-    if (!source_.Grab(frame, Clock::now() + kPollInterval)) continue;
-    // The source's own work on the frame (noise, transfer): its share of the latency.
-    const double capture_ms = MsBetween(frame.capture_time, Clock::now());
-    if (auto why = processor_->WhyUnusable(frame)) {
+    if (!source_.Grab(captured.raw, Clock::now() + kPollInterval)) continue;
+    const auto grabbed = Clock::now();
+    captured.capture_ms = MsBetween(captured.raw.capture_time, grabbed);
+    if (previous_grab) frame_interval = grabbed - *previous_grab;
+    previous_grab = grabbed;
+    if (auto why = processor_->WhyUnusable(captured.raw)) {
       std::lock_guard lock(mutex_);
       stats_.rejected_frame_reason = *why;
       ++stats_.rejected_frames;
       continue;
     }
-    // Rectified here rather than on the match thread, so it overlaps with matching the
-    // previous frame instead of adding to the matcher's time per frame.
-    processor_->Rectify(frame, rectified);
-    rectified.stage_times.insert(rectified.stage_times.begin(), {"capture", capture_ms});
-    rectified_.Put(rectified);
+    const int64_t free_at_ticks = matcher_free_at_ticks_.load();
+    std::optional<Clock::time_point> matcher_free_at;
+    if (free_at_ticks != 0) matcher_free_at = Clock::time_point(Clock::duration(free_at_ticks));
+    captured.is_rectified =
+        WorthRectifyingNow({grabbed, matcher_free_at, frame_interval, rectify_time});
+    if (captured.is_rectified) {
+      processor_->Rectify(captured.raw, captured.rectified);
+      rectify_time = Clock::now() - grabbed;
+    }
+    captured_.Put(captured);
   }
 }
 
 void Pipeline::MatchLoop() {
-  RectifiedFrame rectified;
+  CapturedFrame captured;
   MatchedFrame matched;
+  Clock::duration match_time{};
   while (!stopping_) {
-    if (!rectified_.Take(rectified, Clock::now() + kPollInterval)) continue;
+    if (!captured_.Take(captured, Clock::now() + kPollInterval)) continue;
+    const auto start = Clock::now();
+    matcher_free_at_ticks_ = (start + match_time).time_since_epoch().count();
+    RectifiedFrame& rectified = captured.rectified;
+    if (!captured.is_rectified) processor_->Rectify(captured.raw, rectified);
+    rectified.stage_times.insert(rectified.stage_times.begin(), {"capture", captured.capture_ms});
     processor_->Match(rectified, matched);
+    const auto done = Clock::now();
+    match_time = done - start;
+    matcher_free_at_ticks_ = 0;  // waiting for the next frame from here on
     matched.joints = joints_.history().Nearest(matched.capture_time);
     matched_.Put(matched);
   }

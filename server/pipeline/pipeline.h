@@ -7,6 +7,7 @@
 
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <deque>
 #include <functional>
 #include <memory>
@@ -31,6 +32,26 @@ struct EncodedFrame {
   uint64_t frame_sequence = 0;  // the stereo frame it shows
   sources::SteadyTime capture_time;
   int64_t capture_unix_us = 0;
+};
+
+// Whether the capture thread should rectify a frame it just got (overlapping with matching the
+// previous one), or hand it over raw because the matcher will still be busy when the next frame
+// has come and been rectified: a frame rectified but never matched is CPU taken from the
+// matcher. Should the matcher take a raw frame after all, it rectifies it itself.
+struct RectifyDecision {
+  sources::SteadyTime now;
+  std::optional<sources::SteadyTime> matcher_free_at;  // nullopt: the matcher is waiting
+  std::chrono::nanoseconds frame_interval;             // expected time until the next frame
+  std::chrono::nanoseconds rectify_time;               // what rectifying a frame takes
+};
+bool WorthRectifyingNow(const RectifyDecision& decision);
+
+// What the capture thread hands to the matcher.
+struct CapturedFrame {
+  sources::StereoFrame raw;
+  bool is_rectified = false;  // `rectified` holds this frame's rectification
+  RectifiedFrame rectified;
+  double capture_ms = 0;  // the source's own work on the frame
 };
 
 struct PipelineSettings {
@@ -107,9 +128,12 @@ class Pipeline {
   const sources::JointSource& joints_;
   std::unique_ptr<FrameProcessor> processor_;
 
-  LatestSlot<RectifiedFrame> rectified_;
+  LatestSlot<CapturedFrame> captured_;
   LatestSlot<MatchedFrame> matched_;
   std::atomic<bool> stopping_{false};
+  // When the matcher is expected to finish the frame it is working on (steady-clock ticks since
+  // the clock's epoch; 0 while it waits for a frame).
+  std::atomic<int64_t> matcher_free_at_ticks_{0};
   std::thread capture_thread_, match_thread_, depth_thread_;
 
   mutable std::mutex mutex_;  // guards everything below

@@ -1,9 +1,11 @@
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <random>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "camera/rectifier.h"
 #include "depth/colormap.h"
@@ -67,8 +69,8 @@ TEST(DistanceMap, RectificationRotationIsUndone) {
   // With a rotated right camera, rectification rotates the left frame (R1 != I); camera-frame
   // depths must still be those of the plane in {C}.
   camera::StereoRig rig = IdealRig(700, 100);
-  rig.right_from_left =
-      geometry::RigidTransform::RotationY(0.02) * geometry::RigidTransform::Translation({-100, 3, -8});
+  rig.right_from_left = geometry::RigidTransform::RotationY(0.02) *
+                        geometry::RigidTransform::Translation({-100, 3, -8});
   const camera::Rectifier rectifier(rig);
   const auto& g = rectifier.geometry();
   ASSERT_GT(std::abs(g.rectified_from_camera(0, 2)), 1e-3);
@@ -171,6 +173,76 @@ TEST(NearestSurface, IgnoresStrayPixelsButSeesASmallCloseSurface) {
   EXPECT_GE(*reading.distance_mm, 30);
   EXPECT_LT(*reading.distance_mm, 33);
   EXPECT_FALSE(estimator.Compute(distance, {200, 40000}).distance_mm) << "too few valid pixels";
+}
+
+TEST(NearestSurface, ReadingDoesNotDependOnEarlierFrames) {
+  // The estimator narrows its search to just above its previous reading; a scene that moved
+  // away (or closer) since must still give the exact 200th-smallest distance.
+  std::mt19937 rng(5);
+  auto scene = [&](float near_mm, float far_mm) {
+    cv::Mat distance(120, 160, CV_32FC1);
+    std::uniform_real_distribution<float> range(near_mm, far_mm);
+    for (int v = 0; v < distance.rows; ++v)
+      for (int u = 0; u < distance.cols; ++u)
+        distance.at<float>(v, u) = (u + v) % 7 == 0 ? kNoDistance : range(rng);
+    return distance;
+  };
+  auto exact = [](const cv::Mat& distance) {
+    std::vector<float> valid;
+    for (float d : cv::Mat_<float>(distance))
+      if (d >= 0) valid.push_back(d);
+    std::nth_element(valid.begin(), valid.begin() + 199, valid.end());
+    return valid[199];
+  };
+  NearestSurfaceEstimator estimator;
+  for (const auto& [near_mm, far_mm] :
+       {std::pair{100.f, 200.f}, {900.f, 3000.f}, {40.f, 3000.f}, {41.f, 45.f}, {2000.f, 2100.f}}) {
+    const cv::Mat distance = scene(near_mm, far_mm);
+    const NearestSurfaceReading reading = estimator.Compute(distance, {200, 100});
+    ASSERT_TRUE(reading.distance_mm);
+    EXPECT_EQ(*reading.distance_mm, exact(distance)) << near_mm << " .. " << far_mm;
+    EXPECT_EQ(reading.valid_points, cv::countNonZero(distance >= 0));
+  }
+}
+
+TEST(Rectifier, ForMatchingGivesTheSameImagesWithLessWork) {
+  camera::StereoRig rig = IdealRig(500, 100);
+  rig.left.k1 = rig.right.k1 = -0.2;
+  rig.right_from_left = geometry::RigidTransform::Translation({-100, 1, 0}) *
+                        geometry::RigidTransform::RotationY(0.01);
+  const camera::Rectifier rectifier(rig);
+  cv::Mat left(rig.image_size, CV_8UC3), right(rig.image_size, CV_8UC3);
+  cv::randu(left, 0, 255);
+  cv::randu(right, 0, 255);
+  cv::GaussianBlur(left, left, {5, 5}, 1.5);
+  cv::GaussianBlur(right, right, {5, 5}, 1.5);
+  cv::Mat left_bgr, right_bgr, left_grey, right_grey;
+  rectifier.Rectify(left, right, left_bgr, right_bgr);
+  cv::cvtColor(left_bgr, left_grey, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(right_bgr, right_grey, cv::COLOR_BGR2GRAY);
+  cv::Mat fast_left_bgr, fast_left_grey, fast_right_grey, scratch;
+  rectifier.RectifyForMatching(left, right, fast_left_bgr, fast_left_grey, fast_right_grey,
+                               scratch);
+  EXPECT_EQ(cv::norm(fast_left_bgr, left_bgr, cv::NORM_INF), 0);
+  EXPECT_EQ(cv::norm(fast_left_grey, left_grey, cv::NORM_INF), 0);
+  // Grey before interpolation instead of after: rounding differs by at most a grey level.
+  EXPECT_LE(cv::norm(fast_right_grey, right_grey, cv::NORM_INF), 1);
+  // Grey input: the same images, without conversion.
+  cv::Mat grey_left_rectified, grey_left, grey_right;
+  rectifier.RectifyForMatching(left_grey, right_grey, grey_left_rectified, grey_left, grey_right,
+                               scratch);
+  EXPECT_EQ(grey_left_rectified.type(), CV_8UC1);
+  EXPECT_EQ(cv::norm(grey_left_rectified, grey_left, cv::NORM_INF), 0);
+}
+
+TEST(DistanceMap, MillimetresRoundAndClamp) {
+  cv::Mat distance =
+      (cv::Mat_<float>(1, 7) << kNoDistance, 0.2f, 1.49f, 1.5f, 999.5f, 65534.6f, 1e7f);
+  cv::Mat mm;
+  DistanceToMillimetres16(distance, mm);
+  EXPECT_EQ(mm.type(), CV_16UC1);
+  const std::vector<uint16_t> expected{0, 1, 1, 2, 1000, 65535, 65535};
+  for (int u = 0; u < 7; ++u) EXPECT_EQ(mm.at<uint16_t>(0, u), expected[u]) << u;
 }
 
 }  // namespace

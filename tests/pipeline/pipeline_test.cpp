@@ -162,6 +162,37 @@ TEST(Pipeline, FramesFlowAndAreEncodedOnlyWhenWatched) {
   h.pipeline.Stop();
 }
 
+TEST(Pipeline, ReportsTheTimeOfEveryStageInOrder) {
+  Harness h;
+  h.pipeline.SetOverlayViewers(1);
+  h.pipeline.Start();
+  const PipelineSnapshot s = h.WaitFor([](const PipelineSnapshot& s) {
+    return s.frame_sequence >= 3 && !s.stage_times.empty() &&
+           s.stage_times.back().stage == "encode";
+  });
+  std::vector<std::string> stages;
+  for (const auto& stage : s.stage_times) {
+    EXPECT_GE(stage.ms, 0) << stage.stage;
+    if (!stage.stage.starts_with("match.")) stages.push_back(stage.stage);  // matcher's own
+  }
+  EXPECT_EQ(stages, (std::vector<std::string>{"capture", "rectify", "match", "depth", "nearest",
+                                              "overlay", "encode"}));
+  h.pipeline.Stop();
+}
+
+TEST(WorthRectifyingNow, OnlyWhenTheMatcherWillTakeThisFrame) {
+  const auto now = Clock::now();
+  const RectifyDecision idle{now, std::nullopt, 100ms, 10ms};
+  EXPECT_TRUE(WorthRectifyingNow(idle)) << "a waiting matcher takes it at once";
+  // Free before the next frame could be ready: this one is what it will take.
+  EXPECT_TRUE(WorthRectifyingNow({now, now + 60ms, 100ms, 10ms}));
+  EXPECT_TRUE(WorthRectifyingNow({now, now + 110ms, 100ms, 10ms}));
+  // Still busy when the next frame is rectified: that one supersedes this.
+  EXPECT_FALSE(WorthRectifyingNow({now, now + 150ms, 100ms, 10ms}));
+  // An overdue matcher (expected free in the past) takes the newest frame.
+  EXPECT_TRUE(WorthRectifyingNow({now, now - 20ms, 100ms, 10ms}));
+}
+
 TEST(Pipeline, SilentArmMakesTheArmPoseStale) {
   Harness h(StalenessOptions{1000, 100});
   h.pipeline.Start();
