@@ -1,9 +1,13 @@
 #include "pipeline/pipeline.h"
 
+#include <pthread.h>
+
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <utility>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -32,6 +36,19 @@ std::string SecondsText(double ms) {
   return text;
 }
 
+// `spare` if no one else holds it any more (it is no longer published, so no one can start to),
+// else a new one.
+template <typename T>
+std::shared_ptr<T> Reuse(std::shared_ptr<T>& spare) {
+  if (spare && spare.use_count() == 1) {
+    // The last reader's release of its reference happens before we write into the buffers.
+    std::atomic_thread_fence(std::memory_order_acquire);
+    return std::move(spare);
+  }
+  spare.reset();
+  return std::make_shared<T>();
+}
+
 constexpr auto kPollInterval = 200ms;
 constexpr auto kFpsWindow = 2s;
 constexpr size_t kLatencyWindow = 100;
@@ -54,6 +71,10 @@ void Pipeline::Start() {
   capture_thread_ = std::thread([this] { CaptureLoop(); });
   match_thread_ = std::thread([this] { MatchLoop(); });
   depth_thread_ = std::thread([this] { DepthLoop(); });
+  // Named, so that top -H, perf and gdb show which stage uses the CPU (at most 15 characters).
+  pthread_setname_np(capture_thread_.native_handle(), "capture");
+  pthread_setname_np(match_thread_.native_handle(), "match");
+  pthread_setname_np(depth_thread_.native_handle(), "depth+encode");
 }
 
 void Pipeline::Stop() {
@@ -123,27 +144,57 @@ PipelineSnapshot Pipeline::Snapshot() const {
   return snapshot;
 }
 
-void Pipeline::CaptureLoop() {
-  sources::StereoFrame frame;
-  while (!stopping_) {
-    if (!source_.Grab(frame, Clock::now() + kPollInterval)) continue;
-    captured_.Put(frame);
-  }
+bool WorthRectifyingNow(const RectifyDecision& decision) {
+  if (!decision.matcher_free_at) return true;
+  return *decision.matcher_free_at <=
+         decision.now + decision.frame_interval + decision.rectify_time;
 }
 
-void Pipeline::MatchLoop() {
-  sources::StereoFrame frame;
-  MatchedFrame matched;
+void Pipeline::CaptureLoop() {
+  CapturedFrame captured;
+  std::optional<Clock::time_point> previous_grab;
+  Clock::duration frame_interval{}, rectify_time{};
   while (!stopping_) {
-    if (!captured_.Take(frame, Clock::now() + kPollInterval)) continue;
-    if (auto why = processor_->WhyUnusable(frame)) {
+    if (!source_.Grab(captured.raw, Clock::now() + kPollInterval)) continue;
+    const auto grabbed = Clock::now();
+    captured.capture_ms = MsBetween(captured.raw.capture_time, grabbed);
+    if (previous_grab) frame_interval = grabbed - *previous_grab;
+    previous_grab = grabbed;
+    if (auto why = processor_->WhyUnusable(captured.raw)) {
       std::lock_guard lock(mutex_);
       stats_.rejected_frame_reason = *why;
       ++stats_.rejected_frames;
       continue;
     }
-    processor_->RectifyAndMatch(frame, matched);
-    matched.joints = joints_.history().Nearest(frame.capture_time);
+    const int64_t free_at_ticks = matcher_free_at_ticks_.load();
+    std::optional<Clock::time_point> matcher_free_at;
+    if (free_at_ticks != 0) matcher_free_at = Clock::time_point(Clock::duration(free_at_ticks));
+    captured.is_rectified =
+        WorthRectifyingNow({grabbed, matcher_free_at, frame_interval, rectify_time});
+    if (captured.is_rectified) {
+      processor_->Rectify(captured.raw, captured.rectified);
+      rectify_time = Clock::now() - grabbed;
+    }
+    captured_.Put(captured);
+  }
+}
+
+void Pipeline::MatchLoop() {
+  CapturedFrame captured;
+  MatchedFrame matched;
+  Clock::duration match_time{};
+  while (!stopping_) {
+    if (!captured_.Take(captured, Clock::now() + kPollInterval)) continue;
+    const auto start = Clock::now();
+    matcher_free_at_ticks_ = (start + match_time).time_since_epoch().count();
+    RectifiedFrame& rectified = captured.rectified;
+    if (!captured.is_rectified) processor_->Rectify(captured.raw, rectified);
+    rectified.stage_times.insert(rectified.stage_times.begin(), {"capture", captured.capture_ms});
+    processor_->Match(rectified, matched);
+    const auto done = Clock::now();
+    match_time = done - start;
+    matcher_free_at_ticks_ = 0;  // waiting for the next frame from here on
+    matched.joints = joints_.history().Nearest(matched.capture_time);
     matched_.Put(matched);
   }
 }
@@ -167,7 +218,7 @@ void Pipeline::PublishOverlay(const cv::Mat& overlay_bgr, const MatchedFrame& fr
     std::lock_guard lock(mutex_);
     quality = settings_.overlay.jpeg_quality;
   }
-  auto encoded = std::make_shared<EncodedFrame>();
+  std::shared_ptr<EncodedFrame> encoded = Reuse(spare_jpeg_);
   const cv::Mat* image = &overlay_bgr;
   if (!banner.empty()) {
     overlay_bgr.copyTo(banner_scratch_);
@@ -182,7 +233,7 @@ void Pipeline::PublishOverlay(const cv::Mat& overlay_bgr, const MatchedFrame& fr
   {
     std::lock_guard lock(mutex_);
     encoded->image_sequence = ++image_sequence_;
-    latest_jpeg_ = std::move(encoded);
+    spare_jpeg_ = std::exchange(latest_jpeg_, std::move(encoded));
     notify = on_publish_;
   }
   if (notify) notify();
@@ -214,7 +265,7 @@ void Pipeline::DepthLoop() {
     }
     processor_->ComputeDepth(current, settings_now.overlay, settings_now.nearest_surface, depth);
     have_frame = true;
-    auto distance = std::make_shared<DistanceImage>();
+    std::shared_ptr<DistanceImage> distance = Reuse(spare_distance_);
     depth::DistanceToMillimetres16(depth.distances.distance_mm, distance->millimetres);
     distance->frame_sequence = current.sequence;
     distance->capture_unix_us = current.capture_unix_us;
@@ -231,7 +282,7 @@ void Pipeline::DepthLoop() {
     last_refresh = done;
 
     std::lock_guard lock(mutex_);
-    latest_distance_ = std::move(distance);
+    spare_distance_ = std::exchange(latest_distance_, std::move(distance));
     stats_.has_frame = true;
     stats_.frame_sequence = current.sequence;
     stats_.capture_unix_us = current.capture_unix_us;
