@@ -288,7 +288,8 @@ inline void MatchDenseRowsBody(const DenseMatchInputs& in, int row_begin, int ro
           }
           list = disparities;
         }
-        best = argmin(linear_source, faint_source, stride, list, zero_bonus, count);
+        best = kAvx2 ? ArgminAvx2(linear_source, faint_source, stride, list, zero_bonus, count)
+                     : argmin(linear_source, faint_source, stride, list, zero_bonus, count);
         best_d = list[best.index];
       }
       // Then the plane candidates with their prior; on equal energy the grid candidate (listed
