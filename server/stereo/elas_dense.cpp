@@ -199,6 +199,42 @@ RangeArgminFunction BestRangeArgmin() {
 
 namespace {
 
+// The grid candidates of two horizontally adjacent pixels u and u + 1 with the same list, SAD
+// alone (no faint term, no bonus): for a disparity d their partners u - d and u + 1 - d (or
+// u + d and u + 1 + d) are adjacent descriptors, so one 32-byte load serves both pixels. Lane 0
+// of every register is pixel u, lane 1 pixel u + 1. Same minimum and tie rule as ArgminAvx2.
+__attribute__((target("avx2"))) inline void ArgminPairAvx2(__m128i descriptor_u,
+                                                           __m128i descriptor_next,
+                                                           const uint8_t* base_u, ptrdiff_t stride,
+                                                           const int32_t* disparities, int count,
+                                                           Minimum& best_u, Minimum& best_next) {
+  const __m256i both =
+      _mm256_inserti128_si256(_mm256_castsi128_si256(descriptor_u), descriptor_next, 1);
+  const __m256i bias = _mm256_set1_epi32(kEnergyBias);
+  __m256i index = _mm256_setr_epi32(0, 1, 2, 3, 0, 1, 2, 3);
+  __m256i best = _mm256_set1_epi32(-1);  // UINT32_MAX
+  for (int i = 0; i < count; i += 4) {   // lists are padded to multiples of 8
+    __m256i sums[4];
+    for (int k = 0; k < 4; ++k) {
+      sums[k] = _mm256_sad_epu8(both, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(
+                                          base_u + stride * disparities[i + k])));
+    }
+    // Per 128-bit lane: [c0, c1, c2, c3] for its pixel.
+    const __m256i energy =
+        _mm256_hadd_epi32(_mm256_hadd_epi32(sums[0], sums[1]), _mm256_hadd_epi32(sums[2], sums[3]));
+    const __m256i key =
+        _mm256_or_si256(_mm256_slli_epi32(_mm256_add_epi32(energy, bias), kIndexBits), index);
+    best = _mm256_min_epu32(best, key);
+    index = _mm256_add_epi32(index, _mm256_set1_epi32(4));
+  }
+  for (int lane = 0; lane < 2; ++lane) {
+    __m128i folded = lane == 0 ? _mm256_castsi256_si128(best) : _mm256_extracti128_si256(best, 1);
+    folded = _mm_min_epu32(folded, _mm_shuffle_epi32(folded, _MM_SHUFFLE(1, 0, 3, 2)));
+    folded = _mm_min_epu32(folded, _mm_shuffle_epi32(folded, _MM_SHUFFLE(2, 3, 0, 1)));
+    (lane == 0 ? best_u : best_next) = FromKey(static_cast<uint32_t>(_mm_cvtsi128_si32(folded)));
+  }
+}
+
 // The dense loop; kAvx2 calls the AVX2 kernels directly, so that MatchDenseRowsAvx2 (compiled for
 // AVX2 and flattened) inlines them instead of calling through the pointers per pixel.
 template <bool kAvx2>
@@ -244,6 +280,9 @@ inline void MatchDenseRowsBody(const DenseMatchInputs& in, int row_begin, int ro
     const uint8_t* other_companded_row = in.other_companded->Row(v);
     const uint16_t* linear_texture_row = self.TextureRow(v);
     const uint16_t* companded_texture_row = in.texture->TextureRow(v);
+    // The grid result of the next pixel when it was computed together with this one.
+    int paired_column = -1;
+    Minimum paired_best;
     for (int c = 0; c < disparity.cols; ++c) {
       const int u = c * step;
       out[c] = kInvalidDisparity;
@@ -277,7 +316,23 @@ inline void MatchDenseRowsBody(const DenseMatchInputs& in, int row_begin, int ro
       while (count > 0 && grid_begin[count - 1] > d_max) --count;
       Minimum best;
       int best_d = -1;
-      if (count > 0) {
+      const int full_count = static_cast<int>(grid.end(cell) - grid_begin);
+      if (kAvx2 && paired_column == c) {
+        best = paired_best;  // computed with the previous pixel: full list, not faint
+        best_d = grid_begin[best.index];
+      } else if (kAvx2 && step == 1 && count > 0 && count == full_count && !faint &&
+                 u + 1 < width && triangle_row[u + 1] >= 0 &&
+                 companded_texture_row[u + 1] >= params.match_texture &&
+                 linear_texture_row[u + 1] >= kFaintTexture && grid.CellOf(u + 1, v) == cell &&
+                 grid_begin[full_count - 1] <=
+                     std::min(params.disp_max, in.direction < 0 ? u + 1 : width - 2 - u)) {
+        // The next pixel is matched against the same whole list without the faint term: both
+        // at once. (Its own remaining checks pass too: same cell, texture, inside the image.)
+        ArgminPairAvx2(descriptor, LoadDescriptor(self.At(u + 1, v)), linear_base, stride,
+                       grid_begin, count, best, paired_best);
+        paired_column = c + 1;
+        best_d = grid_begin[best.index];
+      } else if (count > 0) {
         // The grid stores each list padded for the AVX2 kernel; a list cut at d_max (near the
         // image border) is copied and padded here.
         const int32_t* list = grid_begin;

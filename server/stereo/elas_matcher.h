@@ -69,6 +69,13 @@ class ElasMatcher final : public Matcher {
   const std::string& last_status() const { return last_status_; }
   const ElasParams& params() const { return params_; }
 
+  // For tests: the SSE2 dense-matching kernels instead of the best ones for this CPU (their
+  // results must be identical).
+  void UseBaselineDenseKernels() {
+    argmin_ = elas::ArgminSse2;
+    range_argmin_ = elas::RangeArgminSse2;
+  }
+
   // Diagnostics of the last frame.
   const std::vector<elas::SupportPoint>& support_points() const { return support_points_; }
   size_t triangle_count(elas::View view) const { return triangles_[Index(view)].size(); }

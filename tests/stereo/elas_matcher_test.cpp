@@ -166,6 +166,26 @@ TEST(ElasMatcher, DeterministicAndThreadIndependent) {
   EXPECT_EQ(0, std::memcmp(first.data, single.data, bytes));
 }
 
+// The AVX2 dense loop (pairs of pixels per load, inlined kernels, 8-lane plane range) against the
+// SSE2 kernels, bit for bit, on both maps, with and without subsampling.
+TEST(ElasMatcher, WideDenseKernelsMatchBaseline) {
+  if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "no AVX2 on this CPU";
+  const SlantedPlane plane = MakeSlantedPlane(256, 192);
+  for (const bool subsampling : {false, true}) {
+    ElasParams params = PlaneParams();
+    params.subsampling = subsampling;
+    ElasMatcher wide(params);
+    ElasMatcher baseline(params);
+    baseline.UseBaselineDenseKernels();
+    cv::Mat wide_left, wide_right, baseline_left, baseline_right;
+    ASSERT_TRUE(wide.MatchBoth(plane.left, plane.right, wide_left, wide_right));
+    ASSERT_TRUE(baseline.MatchBoth(plane.left, plane.right, baseline_left, baseline_right));
+    const size_t bytes = wide_left.total() * wide_left.elemSize();
+    EXPECT_EQ(0, std::memcmp(wide_left.data, baseline_left.data, bytes)) << subsampling;
+    EXPECT_EQ(0, std::memcmp(wide_right.data, baseline_right.data, bytes)) << subsampling;
+  }
+}
+
 TEST(ElasMatcher, BlankImagesGiveInvalidMapAndStatus) {
   const cv::Mat blank(120, 160, CV_8UC1, cv::Scalar(128));
   ElasMatcher matcher(PlaneParams());
