@@ -170,16 +170,31 @@ TEST(ElasMatcher, DeterministicAndThreadIndependent) {
 // SSE2 kernels, bit for bit, on both maps, with and without subsampling.
 TEST(ElasMatcher, WideDenseKernelsMatchBaseline) {
   if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "no AVX2 on this CPU";
-  const SlantedPlane plane = MakeSlantedPlane(256, 192);
+  // Random texture seen through a disparity staircase (8 .. 44 px in blocks): grid cells on the
+  // steps hold long candidate lists, so every kernel path runs.
+  const int width = 320, height = 240, margin = 64;
+  cv::Mat texture(height, width + margin, CV_8UC1);
+  cv::RNG random(11);
+  random.fill(texture, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(texture, texture, cv::Size(3, 3), 0.7);
+  const cv::Mat left = texture(cv::Rect(0, 0, width, height)).clone();
+  cv::Mat right(height, width, CV_8UC1);
+  for (int v = 0; v < height; ++v) {
+    for (int x = 0; x < width; ++x) {
+      const int d = 8 + 12 * ((x / 37 + v / 29) % 4);
+      right.at<uint8_t>(v, x) = texture.at<uint8_t>(v, x + d);
+    }
+  }
   for (const bool subsampling : {false, true}) {
-    ElasParams params = PlaneParams();
+    ElasParams params = ElasParams::Robotics();
+    params.disp_max = 63;
     params.subsampling = subsampling;
     ElasMatcher wide(params);
     ElasMatcher baseline(params);
     baseline.UseBaselineDenseKernels();
     cv::Mat wide_left, wide_right, baseline_left, baseline_right;
-    ASSERT_TRUE(wide.MatchBoth(plane.left, plane.right, wide_left, wide_right));
-    ASSERT_TRUE(baseline.MatchBoth(plane.left, plane.right, baseline_left, baseline_right));
+    ASSERT_TRUE(wide.MatchBoth(left, right, wide_left, wide_right));
+    ASSERT_TRUE(baseline.MatchBoth(left, right, baseline_left, baseline_right));
     const size_t bytes = wide_left.total() * wide_left.elemSize();
     EXPECT_EQ(0, std::memcmp(wide_left.data, baseline_left.data, bytes)) << subsampling;
     EXPECT_EQ(0, std::memcmp(wide_right.data, baseline_right.data, bytes)) << subsampling;
