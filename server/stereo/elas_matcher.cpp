@@ -17,9 +17,9 @@ double Milliseconds(Clock::time_point from, Clock::time_point to) {
   return std::chrono::duration<double, std::milli>(to - from).count();
 }
 
-// Rows of the output map per matching task: small enough to balance 2 threads, large enough to
-// keep the right image's rows in cache.
-constexpr int kRowsPerTask = 8;
+// Rows of the output map per matching task: the band's descriptors of both images (4 sets of 16
+// bytes per pixel, ~330 KB at 1280 px) stay in the worker's L2 cache while both views are matched.
+constexpr int kRowsPerTask = 4;
 // Smallest image [px] with at least one support-lattice point.
 constexpr int kMinImageSide = 2 * elas::kSupportMargin + 1;
 // Largest image side [px]: keeps pixel indices within 32 bits and the rasterizer's edge arithmetic
