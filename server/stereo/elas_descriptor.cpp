@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <type_traits>
 
 namespace rovdepth::stereo::elas {
 
@@ -69,12 +70,20 @@ inline __m128i ScaledResponses8(__m128i response) {
   }
 }
 
-// Sobel responses of the 16 pixels at above/row/below[0..15] (reading one pixel either side).
-template <ResponseScale kScale>
+// Output planes of one Sobel pass: either scale may be left out (nullptr).
+struct SobelOutputs {
+  uint8_t* linear_du = nullptr;
+  uint8_t* linear_dv = nullptr;
+  uint8_t* companded_du = nullptr;
+  uint8_t* companded_dv = nullptr;
+};
+
+// Both gradients of the 16 pixels at above/row/below[0..15] (reading one pixel either side),
+// computed once and stored at each wanted scale (offset: the pixels' index in the planes).
+template <bool kLinear, bool kCompanded>
 inline void SixteenSobelResponses(const uint8_t* above, const uint8_t* row, const uint8_t* below,
-                                  uint8_t* out_du, uint8_t* out_dv) {
-  __m128i horizontal_bytes[2];
-  __m128i vertical_bytes[2];
+                                  const SobelOutputs& out, size_t offset) {
+  __m128i gradients[2][2];  // [horizontal / vertical][half]
   for (int half = 0; half < 2; ++half) {
     const bool high = half == 1;
     const __m128i above_left = Widen(above - 1, high), above_centre = Widen(above, high),
@@ -82,56 +91,74 @@ inline void SixteenSobelResponses(const uint8_t* above, const uint8_t* row, cons
     const __m128i row_left = Widen(row - 1, high), row_right = Widen(row + 1, high);
     const __m128i below_left = Widen(below - 1, high), below_centre = Widen(below, high),
                   below_right = Widen(below + 1, high);
-    const __m128i horizontal =
+    gradients[0][half] =
         _mm_add_epi16(_mm_add_epi16(_mm_sub_epi16(above_right, above_left),
                                     _mm_slli_epi16(_mm_sub_epi16(row_right, row_left), 1)),
                       _mm_sub_epi16(below_right, below_left));
-    const __m128i vertical =
+    gradients[1][half] =
         _mm_add_epi16(_mm_add_epi16(_mm_sub_epi16(below_left, above_left),
                                     _mm_slli_epi16(_mm_sub_epi16(below_centre, above_centre), 1)),
                       _mm_sub_epi16(below_right, above_right));
-    horizontal_bytes[half] = ScaledResponses8<kScale>(horizontal);
-    vertical_bytes[half] = ScaledResponses8<kScale>(vertical);
   }
   // Unsigned saturation to 0..255 is the scalar clamp.
-  _mm_storeu_si128(reinterpret_cast<__m128i*>(out_du),
-                   _mm_packus_epi16(horizontal_bytes[0], horizontal_bytes[1]));
-  _mm_storeu_si128(reinterpret_cast<__m128i*>(out_dv),
-                   _mm_packus_epi16(vertical_bytes[0], vertical_bytes[1]));
+  auto store = [&](auto scale_tag, uint8_t* du, uint8_t* dv) {
+    constexpr ResponseScale kScale = decltype(scale_tag)::value;
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(du + offset),
+                     _mm_packus_epi16(ScaledResponses8<kScale>(gradients[0][0]),
+                                      ScaledResponses8<kScale>(gradients[0][1])));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dv + offset),
+                     _mm_packus_epi16(ScaledResponses8<kScale>(gradients[1][0]),
+                                      ScaledResponses8<kScale>(gradients[1][1])));
+  };
+  if constexpr (kLinear) {
+    store(std::integral_constant<ResponseScale, ResponseScale::kLinear>{}, out.linear_du,
+          out.linear_dv);
+  }
+  if constexpr (kCompanded) {
+    store(std::integral_constant<ResponseScale, ResponseScale::kCompanded>{}, out.companded_du,
+          out.companded_dv);
+  }
 }
 
-// 3x3 Sobel of the interior; the 1-pixel border is 128 (no response) so no read leaves the image.
-template <ResponseScale kScale>
-void ComputeSobel(const uint8_t* grey, int width, int height, int stride, uint8_t* du,
-                  uint8_t* dv) {
-  // Only the border is set here; every interior value is written below.
-  std::memset(du, 128, width);
-  std::memset(dv, 128, width);
-  std::memset(du + static_cast<size_t>(height - 1) * width, 128, width);
-  std::memset(dv + static_cast<size_t>(height - 1) * width, 128, width);
-  for (int v = 1; v + 1 < height; ++v) {
-    du[static_cast<size_t>(v) * width] = dv[static_cast<size_t>(v) * width] = 128;
-    du[static_cast<size_t>(v) * width + width - 1] =
-        dv[static_cast<size_t>(v) * width + width - 1] = 128;
+// 3x3 Sobel of the interior at the wanted scales; the 1-pixel border is 128 (no response) so no
+// read leaves the image.
+template <bool kLinear, bool kCompanded>
+void ComputeSobel(const uint8_t* grey, int width, int height, int stride, const SobelOutputs& out) {
+  uint8_t* planes[4] = {out.linear_du, out.linear_dv, out.companded_du, out.companded_dv};
+  for (uint8_t* plane : planes) {
+    if (plane == nullptr) continue;
+    // Only the border is set here; every interior value is written below.
+    std::memset(plane, 128, width);
+    std::memset(plane + static_cast<size_t>(height - 1) * width, 128, width);
+    for (int v = 1; v + 1 < height; ++v) {
+      plane[static_cast<size_t>(v) * width] = plane[static_cast<size_t>(v) * width + width - 1] =
+          128;
+    }
   }
   for (int v = 1; v + 1 < height; ++v) {
     const uint8_t* above = grey + static_cast<size_t>(v - 1) * stride;
     const uint8_t* row = grey + static_cast<size_t>(v) * stride;
     const uint8_t* below = grey + static_cast<size_t>(v + 1) * stride;
-    uint8_t* out_du = du + static_cast<size_t>(v) * width;
-    uint8_t* out_dv = dv + static_cast<size_t>(v) * width;
+    const size_t row_offset = static_cast<size_t>(v) * width;
     int u = 1;
     // 16 pixels at a time (reads reach u + 16); the rest, and the reference, below.
     for (; u + 16 < width; u += 16) {
-      SixteenSobelResponses<kScale>(above + u, row + u, below + u, out_du + u, out_dv + u);
+      SixteenSobelResponses<kLinear, kCompanded>(above + u, row + u, below + u, out,
+                                                 row_offset + u);
     }
     for (; u + 1 < width; ++u) {
       const int horizontal = (above[u + 1] - above[u - 1]) + 2 * (row[u + 1] - row[u - 1]) +
                              (below[u + 1] - below[u - 1]);
       const int vertical =
           (below[u - 1] - above[u - 1]) + 2 * (below[u] - above[u]) + (below[u + 1] - above[u + 1]);
-      out_du[u] = ScaledResponse<kScale>(horizontal);
-      out_dv[u] = ScaledResponse<kScale>(vertical);
+      if constexpr (kLinear) {
+        out.linear_du[row_offset + u] = ScaledResponse<ResponseScale::kLinear>(horizontal);
+        out.linear_dv[row_offset + u] = ScaledResponse<ResponseScale::kLinear>(vertical);
+      }
+      if constexpr (kCompanded) {
+        out.companded_du[row_offset + u] = ScaledResponse<ResponseScale::kCompanded>(horizontal);
+        out.companded_dv[row_offset + u] = ScaledResponse<ResponseScale::kCompanded>(vertical);
+      }
     }
   }
 }
@@ -229,19 +256,33 @@ __attribute__((target("avx2"))) void ThirtyTwoDescriptors(const uint8_t* du, con
 
 }  // namespace
 
-void SobelPlanes::Compute(const uint8_t* grey, int width, int height, int stride,
-                          ResponseScale scale) {
+void SobelPlanes::Resize(int width, int height) {
   if (width != width_ || height != height_) {
     width_ = width;
     height_ = height;
     du_.assign(static_cast<size_t>(width) * height, 128);
     dv_.assign(static_cast<size_t>(width) * height, 128);
   }
+}
+
+void SobelPlanes::Compute(const uint8_t* grey, int width, int height, int stride,
+                          ResponseScale scale) {
+  Resize(width, height);
   if (scale == ResponseScale::kLinear) {
-    ComputeSobel<ResponseScale::kLinear>(grey, width, height, stride, du_.data(), dv_.data());
+    ComputeSobel<true, false>(grey, width, height, stride, {du_.data(), dv_.data()});
   } else {
-    ComputeSobel<ResponseScale::kCompanded>(grey, width, height, stride, du_.data(), dv_.data());
+    ComputeSobel<false, true>(grey, width, height, stride,
+                              {nullptr, nullptr, du_.data(), dv_.data()});
   }
+}
+
+void SobelPlanes::ComputeBoth(const uint8_t* grey, int width, int height, int stride,
+                              SobelPlanes& linear, SobelPlanes& companded) {
+  linear.Resize(width, height);
+  companded.Resize(width, height);
+  ComputeSobel<true, true>(
+      grey, width, height, stride,
+      {linear.du_.data(), linear.dv_.data(), companded.du_.data(), companded.dv_.data()});
 }
 
 void DescriptorImage::Compute(const uint8_t* grey, int width, int height, int stride,

@@ -44,12 +44,17 @@ class SobelPlanes {
   // Resizes the planes only when the size changes. grey: CV_8UC1 pixels with a row stride in
   // bytes.
   void Compute(const uint8_t* grey, int width, int height, int stride, ResponseScale scale);
+  // Both scales in one pass over the image (the gradients are computed once).
+  static void ComputeBoth(const uint8_t* grey, int width, int height, int stride,
+                          SobelPlanes& linear, SobelPlanes& companded);
   int width() const { return width_; }
   int height() const { return height_; }
   const uint8_t* horizontal() const { return du_.data(); }
   const uint8_t* vertical() const { return dv_.data(); }
 
  private:
+  void Resize(int width, int height);
+
   int width_ = 0;
   int height_ = 0;
   std::vector<uint8_t> du_;

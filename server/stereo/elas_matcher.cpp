@@ -151,16 +151,10 @@ bool ElasMatcher::Run(const cv::Mat& left, const cv::Mat& right, bool want_right
   auto t0 = Clock::now();
   // The Sobel planes; the descriptors are built from them band by band by the support search and
   // the dense matching (elas_descriptor.h), so the stage time of the descriptors is the planes'.
-  pool_.Run(4, [&](int task, int) {
-    const int k = task % 2;
-    const int stride = static_cast<int>(images[k]->step[0]);
-    if (task < 2) {
-      linear_planes_[k].Compute(images[k]->data, width, height, stride,
-                                elas::ResponseScale::kLinear);
-    } else {
-      companded_planes_[k].Compute(images[k]->data, width, height, stride,
-                                   elas::ResponseScale::kCompanded);
-    }
+  pool_.Run(2, [&](int k, int) {
+    elas::SobelPlanes::ComputeBoth(images[k]->data, width, height,
+                                   static_cast<int>(images[k]->step[0]), linear_planes_[k],
+                                   companded_planes_[k]);
   });
   auto t1 = Clock::now();
   stage_times_[kDescriptors].ms = Milliseconds(t0, t1);

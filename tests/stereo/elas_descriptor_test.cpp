@@ -147,6 +147,26 @@ TEST(ElasDescriptor, WindowRowsMatchFullComputation) {
   }
 }
 
+// One pass for both scales gives the planes of two separate passes (widths around the 16-pixel
+// blocks).
+TEST(ElasDescriptor, BothScalesInOnePassMatchSeparatePasses) {
+  std::mt19937 random(23);
+  for (const int width : {9, 17, 18, 33, 70}) {
+    const int height = 13;
+    std::vector<uint8_t> image(width * height);
+    for (auto& p : image) p = static_cast<uint8_t>(random());
+    SobelPlanes linear, companded, both_linear, both_companded;
+    linear.Compute(image.data(), width, height, width, ResponseScale::kLinear);
+    companded.Compute(image.data(), width, height, width, ResponseScale::kCompanded);
+    SobelPlanes::ComputeBoth(image.data(), width, height, width, both_linear, both_companded);
+    const size_t bytes = static_cast<size_t>(width) * height;
+    EXPECT_EQ(0, std::memcmp(linear.horizontal(), both_linear.horizontal(), bytes)) << width;
+    EXPECT_EQ(0, std::memcmp(linear.vertical(), both_linear.vertical(), bytes)) << width;
+    EXPECT_EQ(0, std::memcmp(companded.horizontal(), both_companded.horizontal(), bytes)) << width;
+    EXPECT_EQ(0, std::memcmp(companded.vertical(), both_companded.vertical(), bytes)) << width;
+  }
+}
+
 TEST(ElasDescriptor, SadAndTexture) {
   uint8_t a[16], b[16];
   int expected = 0, texture = 0;
