@@ -203,7 +203,8 @@ std::vector<Timing> TimeInput(const Input& input, const BenchOptions& options) {
     Timing t = TimeRuns(input.name, c.name, size, options.runs,
                         [&] { matcher->Match(input.left, input.right, disparity); });
     t.ratio = t.median / timings.front().median;
-    t.target = c.subsampling ? kSubsampledTargetRatio : kFullResTargetRatio;
+    // The targets are stated for 2 threads (as SGBM gets); 1 thread is shown for comparison.
+    if (c.threads == 2) t.target = c.subsampling ? kSubsampledTargetRatio : kFullResTargetRatio;
     timings.push_back(t);
   }
   return timings;
@@ -407,6 +408,10 @@ int main(int argc, char** argv) {
                 << Verdict(pass);
       csv << t.ratio << "," << t.target << "," << Verdict(pass);
     } else {
+      if (t.ratio > 0) {
+        std::cout << std::setw(12) << t.ratio << "  (no target)";
+        csv << t.ratio;
+      }
       csv << ",,";
     }
     std::cout << "\n";
