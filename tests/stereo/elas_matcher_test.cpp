@@ -198,6 +198,10 @@ TEST(ElasMatcher, WideDenseKernelsMatchBaseline) {
     const size_t bytes = wide_left.total() * wide_left.elemSize();
     EXPECT_EQ(0, std::memcmp(wide_left.data, baseline_left.data, bytes)) << subsampling;
     EXPECT_EQ(0, std::memcmp(wide_right.data, baseline_right.data, bytes)) << subsampling;
+    // Match alone (right map neither checked nor post-processed) gives the same left map.
+    cv::Mat left_only;
+    wide.Match(left, right, left_only);
+    EXPECT_EQ(0, std::memcmp(left_only.data, wide_left.data, bytes)) << subsampling;
   }
 }
 
