@@ -122,7 +122,8 @@ int main(int argc, char** argv) {
 
   // The pipeline's parallelism is its stage threads and the matcher's own pool. OpenCV's pool
   // on top (remap, colour conversion, JPEG) would only compete with the matcher for the cores,
-  // and its idle workers spin before they sleep. (The SGBM matcher sets its own thread count.)
+  // and its idle workers spin before they sleep. (An SGBM matcher, built below and before any
+  // thread starts, sets the count to its own thread setting.)
   cv::setNumThreads(1);
 
   std::string error;

@@ -7,34 +7,38 @@ namespace rovdepth::stereo {
 
 std::optional<std::string> SgbmParams::Check() const {
   std::ostringstream why;
-  if (disp_min < 0 || disp_min > 1023) why << "sgbm.disp_min = " << disp_min << " is outside 0 .. 1023";
+  if (disp_min < 0 || disp_min > 1023)
+    why << "sgbm.disp_min = " << disp_min << " is outside 0 .. 1023";
   else if (disp_max <= disp_min || disp_max > 1023)
     why << "sgbm.disp_max = " << disp_max << " must be in " << disp_min + 1 << " .. 1023";
   else if (block_size < 1 || block_size > 31 || block_size % 2 == 0)
     why << "sgbm.block_size = " << block_size << " must be odd, 1 .. 31";
   else if (uniqueness_ratio < 0 || uniqueness_ratio > 100)
     why << "sgbm.uniqueness_ratio = " << uniqueness_ratio << " is outside 0 .. 100";
-  else if (threads < 1 || threads > 64) why << "sgbm.threads = " << threads << " is outside 1 .. 64";
-  else return std::nullopt;
+  else if (threads < 1 || threads > 64)
+    why << "sgbm.threads = " << threads << " is outside 1 .. 64";
+  else
+    return std::nullopt;
   return why.str();
 }
 
 SgbmMatcher::SgbmMatcher(const SgbmParams& params) : params_(params) {
   const int range = ((params.disp_max - params.disp_min + 1 + 15) / 16) * 16;
   const int area = params.block_size * params.block_size;
-  sgbm_ = cv::StereoSGBM::create(params.disp_min, range, params.block_size, 8 * area, 32 * area,
-                                 params.disp12_max_diff, 0, params.uniqueness_ratio,
-                                 params.speckle_window_size, params.speckle_range,
-                                 params.three_way ? cv::StereoSGBM::MODE_SGBM_3WAY
-                                                  : cv::StereoSGBM::MODE_SGBM);
+  sgbm_ = cv::StereoSGBM::create(
+      params.disp_min, range, params.block_size, 8 * area, 32 * area, params.disp12_max_diff, 0,
+      params.uniqueness_ratio, params.speckle_window_size, params.speckle_range,
+      params.three_way ? cv::StereoSGBM::MODE_SGBM_3WAY : cv::StereoSGBM::MODE_SGBM);
+  // OpenCV's thread count is process-wide, and changing it while another thread is inside
+  // cv::parallel_for_ crashes its TBB backend (seen: the server's capture thread converting
+  // colours while the matcher set and restored the count around every frame). So it is set
+  // once, here, when the matcher is built: before the server starts its threads.
+  cv::setNumThreads(params.threads);
 }
 
 void SgbmMatcher::Match(const cv::Mat& left, const cv::Mat& right, cv::Mat& disparity) {
   const auto start = std::chrono::steady_clock::now();
-  const int previous_threads = cv::getNumThreads();
-  cv::setNumThreads(params_.threads);
   sgbm_->compute(left, right, fixed_point_);
-  cv::setNumThreads(previous_threads);
   const auto matched = std::chrono::steady_clock::now();
   disparity.create(left.size(), CV_32FC1);
   // OpenCV marks "no disparity" as (disp_min - 1) * 16.
@@ -52,7 +56,8 @@ void SgbmMatcher::Match(const cv::Mat& left, const cv::Mat& right, cv::Mat& disp
   }
   const auto converted = std::chrono::steady_clock::now();
   using ms = std::chrono::duration<double, std::milli>;
-  stage_times_ = {{"sgbm", ms(matched - start).count()}, {"convert", ms(converted - matched).count()}};
+  stage_times_ = {{"sgbm", ms(matched - start).count()},
+                  {"convert", ms(converted - matched).count()}};
 }
 
 }  // namespace rovdepth::stereo

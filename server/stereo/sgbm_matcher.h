@@ -12,16 +12,16 @@
 namespace rovdepth::stereo {
 
 struct SgbmParams {
-  int disp_min = 0;       // [px]
-  int disp_max = 255;     // [px]; the searched range is rounded up to a multiple of 16
-  int block_size = 5;     // odd, [px]
-  bool three_way = true;  // MODE_SGBM_3WAY (parallel) instead of MODE_SGBM
-  int uniqueness_ratio = 10;   // [%]
+  int disp_min = 0;               // [px]
+  int disp_max = 255;             // [px]; the searched range is rounded up to a multiple of 16
+  int block_size = 5;             // odd, [px]
+  bool three_way = true;          // MODE_SGBM_3WAY (parallel) instead of MODE_SGBM
+  int uniqueness_ratio = 10;      // [%]
   int speckle_window_size = 100;  // [px]
-  int speckle_range = 2;       // [px]
-  int disp12_max_diff = 1;     // [px]
-  bool subpixel = true;        // keep OpenCV's 1/16 px (else rounded to whole pixels)
-  int threads = 2;             // OpenCV threads while matching
+  int speckle_range = 2;          // [px]
+  int disp12_max_diff = 1;        // [px]
+  bool subpixel = true;           // keep OpenCV's 1/16 px (else rounded to whole pixels)
+  int threads = 2;                // OpenCV threads (process-wide, set when the matcher is built)
 
   std::optional<std::string> Check() const;
 };
