@@ -31,6 +31,13 @@ inline Minimum FromKey(uint32_t key) {
   return {static_cast<int>(key >> kIndexBits) - kEnergyBias,
           static_cast<int>(key & ((1u << kIndexBits) - 1))};
 }
+// The minimum of four packed keys (their lowest energy, the first index among equals); AVX2
+// kernels only (pminud is SSE4.1).
+__attribute__((target("avx2"))) inline Minimum MinimumOfKeys(__m128i keys) {
+  keys = _mm_min_epu32(keys, _mm_shuffle_epi32(keys, _MM_SHUFFLE(1, 0, 3, 2)));
+  keys = _mm_min_epu32(keys, _mm_shuffle_epi32(keys, _MM_SHUFFLE(2, 3, 0, 1)));
+  return FromKey(static_cast<uint32_t>(_mm_cvtsi128_si32(keys)));
+}
 }  // namespace
 
 Minimum ArgminSse2(const SadSource& a, const SadSource* b, ptrdiff_t stride,
@@ -85,10 +92,9 @@ __attribute__((target("avx2"))) Minimum ArgminAvx2(const SadSource& a, const Sad
     best = _mm256_min_epu32(best, key);
     index = _mm256_add_epi32(index, _mm256_set1_epi32(8));
   }
-  __m128i folded = _mm_min_epu32(_mm256_castsi256_si128(best), _mm256_extracti128_si256(best, 1));
-  folded = _mm_min_epu32(folded, _mm_shuffle_epi32(folded, _MM_SHUFFLE(1, 0, 3, 2)));
-  folded = _mm_min_epu32(folded, _mm_shuffle_epi32(folded, _MM_SHUFFLE(2, 3, 0, 1)));
-  return count > 0 ? FromKey(static_cast<uint32_t>(_mm_cvtsi128_si32(folded))) : Minimum{};
+  return count > 0 ? MinimumOfKeys(_mm_min_epu32(_mm256_castsi256_si128(best),
+                                                 _mm256_extracti128_si256(best, 1)))
+                   : Minimum{};
 }
 
 ArgminFunction BestArgmin() { return __builtin_cpu_supports("avx2") ? ArgminAvx2 : ArgminSse2; }
@@ -187,10 +193,8 @@ __attribute__((target("avx2"))) Minimum RangeArgminEightAvx2(const SadSource& a,
   const __m256i key = _mm256_or_si256(
       _mm256_slli_epi32(_mm256_add_epi32(energy, _mm256_set1_epi32(kEnergyBias)), kIndexBits),
       _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
-  __m128i folded = _mm_min_epu32(_mm256_castsi256_si128(key), _mm256_extracti128_si256(key, 1));
-  folded = _mm_min_epu32(folded, _mm_shuffle_epi32(folded, _MM_SHUFFLE(1, 0, 3, 2)));
-  folded = _mm_min_epu32(folded, _mm_shuffle_epi32(folded, _MM_SHUFFLE(2, 3, 0, 1)));
-  return FromKey(static_cast<uint32_t>(_mm_cvtsi128_si32(folded)));
+  return MinimumOfKeys(
+      _mm_min_epu32(_mm256_castsi256_si128(key), _mm256_extracti128_si256(key, 1)));
 }
 
 RangeArgminFunction BestRangeArgmin() {
@@ -227,12 +231,8 @@ __attribute__((target("avx2"))) inline void ArgminPairAvx2(__m128i descriptor_u,
     best = _mm256_min_epu32(best, key);
     index = _mm256_add_epi32(index, _mm256_set1_epi32(4));
   }
-  for (int lane = 0; lane < 2; ++lane) {
-    __m128i folded = lane == 0 ? _mm256_castsi256_si128(best) : _mm256_extracti128_si256(best, 1);
-    folded = _mm_min_epu32(folded, _mm_shuffle_epi32(folded, _MM_SHUFFLE(1, 0, 3, 2)));
-    folded = _mm_min_epu32(folded, _mm_shuffle_epi32(folded, _MM_SHUFFLE(2, 3, 0, 1)));
-    (lane == 0 ? best_u : best_next) = FromKey(static_cast<uint32_t>(_mm_cvtsi128_si32(folded)));
-  }
+  best_u = MinimumOfKeys(_mm256_castsi256_si128(best));
+  best_next = MinimumOfKeys(_mm256_extracti128_si256(best, 1));
 }
 
 // The dense loop; kAvx2 calls the AVX2 kernels directly, so that MatchDenseRowsAvx2 (compiled for

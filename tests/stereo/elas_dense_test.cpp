@@ -57,25 +57,42 @@ TEST(ElasDense, Avx2ArgminMatchesSse2) {
   }
 }
 
+// Two rows of random descriptors (a: mid-grey, b: anything) and a pair of descriptors drawn
+// anew per trial, matched at column 150: both directions stay inside the rows for disparities
+// up to 109.
+struct RandomRows {
+  static constexpr int kColumns = 300;
+  std::vector<uint8_t> row_a, row_b;
+  uint8_t descriptor_a[16], descriptor_b[16];
+  explicit RandomRows(std::mt19937& random)
+      : row_a(kColumns * kDescriptorBytes), row_b(kColumns * kDescriptorBytes) {
+    for (auto& x : row_a) x = static_cast<uint8_t>(random() % 40 + 100);
+    for (auto& x : row_b) x = static_cast<uint8_t>(random());
+  }
+  void NewDescriptors(std::mt19937& random) {
+    for (auto& x : descriptor_a) x = static_cast<uint8_t>(random() % 40 + 100);
+    for (auto& x : descriptor_b) x = static_cast<uint8_t>(random());
+  }
+  SadSource SourceA() const {
+    return {LoadDescriptor(descriptor_a), row_a.data() + 150 * kDescriptorBytes};
+  }
+  SadSource SourceB() const {
+    return {LoadDescriptor(descriptor_b), row_b.data() + 150 * kDescriptorBytes};
+  }
+};
+
 TEST(ElasDense, Avx2RangeArgminMatchesSse2) {
   if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "no AVX2 on this CPU";
   std::mt19937 random(8);
-  const int columns = 300;
-  std::vector<uint8_t> row_a(columns * kDescriptorBytes), row_b(columns * kDescriptorBytes);
-  for (auto& x : row_a) x = static_cast<uint8_t>(random() % 40 + 100);
-  for (auto& x : row_b) x = static_cast<uint8_t>(random());
-  uint8_t descriptor_a[16], descriptor_b[16];
+  RandomRows rows(random);
   for (int trial = 0; trial < 400; ++trial) {
-    for (auto& x : descriptor_a) x = static_cast<uint8_t>(random() % 40 + 100);
-    for (auto& x : descriptor_b) x = static_cast<uint8_t>(random());
+    rows.NewDescriptors(random);
     const int count = 1 + static_cast<int>(random() % 9);
     const int first = static_cast<int>(random() % 100);
     std::vector<int32_t> bonus(count);
     for (auto& x : bonus) x = -static_cast<int>(random() % 15);
     for (const int direction : {-1, +1}) {
-      // Column 150: both directions stay inside the row for disparities up to 109.
-      const SadSource a{LoadDescriptor(descriptor_a), row_a.data() + 150 * kDescriptorBytes};
-      const SadSource b{LoadDescriptor(descriptor_b), row_b.data() + 150 * kDescriptorBytes};
+      const SadSource a = rows.SourceA(), b = rows.SourceB();
       for (const SadSource* second : {static_cast<const SadSource*>(nullptr), &b}) {
         std::vector<int32_t> energies_sse2(count), energies_avx2(count);
         const Minimum sse2 =
@@ -96,22 +113,16 @@ TEST(ElasDense, Avx2RangeArgminMatchesSse2) {
 TEST(ElasDense, EightLaneRangeArgminMatchesSse2) {
   if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "no AVX2 on this CPU";
   std::mt19937 random(9);
-  const int columns = 300;
-  std::vector<uint8_t> row_a(columns * kDescriptorBytes), row_b(columns * kDescriptorBytes);
-  for (auto& x : row_a) x = static_cast<uint8_t>(random() % 40 + 100);
-  for (auto& x : row_b) x = static_cast<uint8_t>(random());
-  uint8_t descriptor_a[16], descriptor_b[16];
+  RandomRows rows(random);
   for (int trial = 0; trial < 400; ++trial) {
-    for (auto& x : descriptor_a) x = static_cast<uint8_t>(random() % 40 + 100);
-    for (auto& x : descriptor_b) x = static_cast<uint8_t>(random());
+    rows.NewDescriptors(random);
     const int count = 1 + static_cast<int>(random() % kRangeLanes);
     const int first = static_cast<int>(random() % 100);
     std::vector<int32_t> bonus(kRangeLanes, kRangePadBonus);
     // Equal bonuses make ties likely: the lower index must win in both kernels.
     for (int i = 0; i < count; ++i) bonus[i] = -static_cast<int>(random() % 3) * 7;
     for (const int direction : {-1, +1}) {
-      const SadSource a{LoadDescriptor(descriptor_a), row_a.data() + 150 * kDescriptorBytes};
-      const SadSource b{LoadDescriptor(descriptor_b), row_b.data() + 150 * kDescriptorBytes};
+      const SadSource a = rows.SourceA(), b = rows.SourceB();
       for (const SadSource* second : {static_cast<const SadSource*>(nullptr), &b}) {
         std::vector<int32_t> energies_sse2(count), energies_eight(kRangeLanes);
         const Minimum sse2 =
