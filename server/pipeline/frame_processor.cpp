@@ -74,7 +74,8 @@ void FrameProcessor::RectifyAndMatch(const sources::StereoFrame& frame, MatchedF
 }
 
 void FrameProcessor::ComputeDepth(const MatchedFrame& matched, const depth::OverlayOptions& overlay,
-                                  const depth::NearestSurfaceOptions& nearest, DepthFrame& out) {
+                                  const depth::NearestSurfaceOptions& nearest, DepthFrame& out,
+                                  bool render_overlay) {
   out.stage_times.clear();
   auto start = Clock::now();
   if (!colormap_ || colormap_->min_distance_mm() != overlay.min_distance_mm ||
@@ -99,9 +100,16 @@ void FrameProcessor::ComputeDepth(const MatchedFrame& matched, const depth::Over
   start = Clock::now();
   out.nearest = nearest_estimator_.Compute(out.distances.distance_mm, nearest);
   out.stage_times.push_back({"nearest", MsSince(start)});
-  start = Clock::now();
+  out.has_overlay = false;
+  if (render_overlay) RenderOverlay(matched, overlay, out);
+}
+
+void FrameProcessor::RenderOverlay(const MatchedFrame& matched,
+                                   const depth::OverlayOptions& overlay, DepthFrame& out) {
+  const auto start = Clock::now();
   depth::RenderOverlay(matched.left_rectified_bgr, out.distances.distance_mm, *colormap_,
                        overlay.alpha, out.overlay_bgr);
+  out.has_overlay = true;
   out.stage_times.push_back({"overlay", MsSince(start)});
 }
 

@@ -51,6 +51,7 @@ struct DepthFrame {
   geometry::RigidTransform base_from_tool;
   std::vector<int> joints_outside_limits;
   cv::Mat overlay_bgr;
+  bool has_overlay = false;  // overlay_bgr shows this frame (it is rendered only when wanted)
   std::vector<stereo::StageTime> stage_times;  // depth, nearest, overlay
 };
 
@@ -77,8 +78,13 @@ class FrameProcessor {
   void RectifyAndMatch(const sources::StereoFrame& frame, MatchedFrame& out);
   // Second half: needs out.joints; without a joint sample nothing can be measured and the
   // overlay is the plain image.
+  // render_overlay false: nobody watches, the overlay is left for RenderOverlay on demand.
   void ComputeDepth(const MatchedFrame& matched, const depth::OverlayOptions& overlay,
-                    const depth::NearestSurfaceOptions& nearest, DepthFrame& out);
+                    const depth::NearestSurfaceOptions& nearest, DepthFrame& out,
+                    bool render_overlay = true);
+  // The overlay of a frame ComputeDepth has measured; appends its stage time.
+  void RenderOverlay(const MatchedFrame& matched, const depth::OverlayOptions& overlay,
+                     DepthFrame& out);
 
  private:
   camera::Rectifier rectifier_;

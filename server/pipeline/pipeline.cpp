@@ -258,12 +258,18 @@ void Pipeline::DepthLoop() {
       const auto now = Clock::now();
       if (have_frame && encode_wanted && now - last_refresh >= 500ms) {
         const std::string banner = StalenessBanner(current, now);
-        if (!banner.empty()) PublishOverlay(depth.overlay_bgr, current, banner);
+        if (!banner.empty()) {
+          // A viewer may have come since the frame was measured unwatched.
+          if (!depth.has_overlay) processor_->RenderOverlay(current, settings_now.overlay, depth);
+          PublishOverlay(depth.overlay_bgr, current, banner);
+        }
         last_refresh = now;
       }
       continue;
     }
-    processor_->ComputeDepth(current, settings_now.overlay, settings_now.nearest_surface, depth);
+    // The overlay is rendered only for viewers or a snapshot; the distances always.
+    processor_->ComputeDepth(current, settings_now.overlay, settings_now.nearest_surface, depth,
+                             encode_wanted);
     have_frame = true;
     std::shared_ptr<DistanceImage> distance = Reuse(spare_distance_);
     depth::DistanceToMillimetres16(depth.distances.distance_mm, distance->millimetres);

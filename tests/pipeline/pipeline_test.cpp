@@ -148,6 +148,9 @@ TEST(Pipeline, FramesFlowAndAreEncodedOnlyWhenWatched) {
   EXPECT_GT(s.fps, 0);
   EXPECT_EQ(h.pipeline.LatestOverlayJpeg(), nullptr) << "encoded although nobody watches";
   ASSERT_NE(h.pipeline.LatestDistance(), nullptr);
+  for (const auto& stage : s.stage_times) {
+    EXPECT_NE(stage.stage, "overlay") << "overlay rendered although nobody watches";
+  }
 
   h.pipeline.SetOverlayViewers(1);
   std::atomic<int> published{0};
