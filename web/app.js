@@ -66,10 +66,8 @@ async function loadSharedColormap() {
   }
 }
 
-/** The stops in force: the status's own, else the shared file's, else the built-in ones. */
-function colormapFor(status) {
-  const fromStatus = status?.overlay?.colormap;
-  if (fromStatus !== undefined && fromStatus !== null) return parseColormap(fromStatus);
+/** The stops in force: the shared file's (the server's colouriser follows it), else built-in. */
+function currentColormap() {
   if (sharedColormap !== null) return sharedColormap;
   return {...parseColormap(null), error: `${COLORMAP_URL} not loaded; built-in stops shown`};
 }
@@ -186,7 +184,7 @@ function drawDistance(status, verdict, now) {
   setClass(readout, 'no-number', !hasNumber);
 
   const overlay = status?.overlay ?? {};
-  const {stops} = colormapFor(status);
+  const {stops} = currentColormap();
   const t = scalePosition(mm, overlay.min_distance_mm, overlay.max_distance_mm);
   const swatch =
       verdict.trusted && Number.isFinite(t) ? cssColour(colourAt(stops, t)) : 'transparent';
@@ -222,7 +220,7 @@ function drawDistance(status, verdict, now) {
 function drawLegend(status, verdict) {
   if (status === null) return;
   const overlay = status.overlay ?? {};
-  const {stops, error} = colormapFor(status);
+  const {stops, error} = currentColormap();
   legend.update({
     minMm: overlay.min_distance_mm,
     maxMm: overlay.max_distance_mm,

@@ -1,6 +1,6 @@
-// The distance colour map of the legend and the readout swatch. Its stops come, first found:
-// from the status document's overlay.colormap, from the project's shared/colormap.json (which
-// the server's colouriser follows too), else from DEFAULT_STOPS (the same stops, built in, with
+// The distance colour map of the legend and the readout swatch. Its stops come from the
+// project's shared/colormap.json (which the server's colouriser follows too), else from
+// DEFAULT_STOPS (the same stops, built in, with
 // a note on the legend that they could not be checked against the server's).
 //
 // A stop is {position, rgb}: position 0 is overlay.min_distance_mm (near), 1 is
@@ -23,7 +23,7 @@ export const COLORMAP_URL = 'shared/colormap.json';
 
 /**
  * Reads a colour map: an array of stops, or an object with a `stops` array (the layout of
- * shared/colormap.json); used both for that file and for overlay.colormap in the status.
+ * shared/colormap.json).
  * Returns {stops, error}: the default stops with error null when absent, the default stops with a
  * message when present but malformed (the legend must then say it may not match the video).
  */

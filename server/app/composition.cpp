@@ -1,7 +1,6 @@
 #include "app/composition.h"
 
-#include <cstdio>
-
+#include "base/log.h"
 #include "sources/dive_workspace.h"
 #include "stereo/elas_matcher.h"
 #include "stereo/sgbm_matcher.h"
@@ -63,7 +62,7 @@ std::unique_ptr<Rig> BuildRig(const config::RovdepthConfig& config, std::string&
   rig->stereo_source = MakeSyntheticDive(config, error, [&](double fraction) {
     const int percent = static_cast<int>(fraction * 100);
     if (percent / 10 != last_percent / 10) {
-      std::fprintf(stderr, "rovdepth: rendering the synthetic dive %3d %%\n", percent);
+      log::Info("dive", "rendering the synthetic dive ", percent, " %");
       last_percent = percent;
     }
   });

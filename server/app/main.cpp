@@ -15,6 +15,7 @@
 
 #include "app/composition.h"
 #include "app/pipeline_backend.h"
+#include "base/log.h"
 #include "config/rovdepth_config.h"
 #include "net/http_server.h"
 
@@ -111,14 +112,14 @@ int main(int argc, char** argv) {
 
   config::LoadResult loaded = config::LoadConfig(args->config);
   if (!loaded.ok()) {
-    std::cerr << "rovdepth: " << loaded.error << "\n";
+    log::Error("rovdepth", loaded.error);
     return 2;
   }
   const config::RovdepthConfig& config = *loaded.config;
-  std::cerr << "rovdepth " << ROVDEPTH_VERSION << ": config " << config.file.string() << " ("
-            << config.name << ")\n";
-  for (const std::string& note : config.notes) std::cerr << "rovdepth: note: " << note << "\n";
-  std::cerr << "rovdepth: effective configuration: " << config::ToJson(config).dump() << "\n";
+  log::Info("rovdepth", "version ", ROVDEPTH_VERSION, ", config ", config.file.string(), " (",
+            config.name, ")");
+  for (const std::string& note : config.notes) log::Info("config", "note: ", note);
+  log::Info("config", "effective configuration: ", config::ToJson(config).dump());
 
   // The pipeline's parallelism is its stage threads and the matcher's own pool. OpenCV's pool
   // on top (remap, colour conversion, JPEG) would only compete with the matcher for the cores,
@@ -129,7 +130,7 @@ int main(int argc, char** argv) {
   std::string error;
   std::unique_ptr<app::Rig> rig = app::BuildRig(config, error);
   if (!rig) {
-    std::cerr << "rovdepth: " << error << "\n";
+    log::Error("rovdepth", error);
     return 2;
   }
   app::PipelineBackend backend(*rig->pipeline);
@@ -140,19 +141,19 @@ int main(int argc, char** argv) {
   server_options.web_root = args->web_root;
   server_options.shared_root = std::filesystem::path(ROVDEPTH_SOURCE_DIR) / "shared";
   if (auto why = server_options.Check()) {
-    std::cerr << "rovdepth: " << *why << "\n";
+    log::Error("rovdepth", *why);
     return 2;
   }
   net::HttpServer server(server_options, backend);
   if (auto why = server.Start()) {
-    std::cerr << "rovdepth: " << *why << "\n";
+    log::Error("rovdepth", *why);
     return 1;
   }
 
   std::thread signal_thread([&] {
     int signal_number = 0;
     sigwait(&stop_signals, &signal_number);
-    std::cerr << "rovdepth: " << strsignal(signal_number) << ", stopping\n";
+    log::Info("rovdepth", strsignal(signal_number), ", stopping");
     server.RequestStop();
   });
 
@@ -169,6 +170,6 @@ int main(int argc, char** argv) {
   // Release the signal thread if the loop ended for another reason.
   pthread_kill(signal_thread.native_handle(), SIGTERM);
   signal_thread.join();
-  std::cerr << "rovdepth: stopped\n";
+  log::Info("rovdepth", "stopped");
   return 0;
 }

@@ -3,14 +3,8 @@
 #include <cmath>
 #include <numbers>
 
-#include <opencv2/imgcodecs.hpp>
-
 namespace rovdepth::app {
 namespace {
-
-int64_t SteadyNanoseconds(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
-}
 
 // Rounds for the wire: status numbers are for people and plots, not bit-exact.
 double Round(double value, int decimals) {
@@ -24,34 +18,11 @@ PipelineBackend::PipelineBackend(pipeline::Pipeline& pipeline)
     : pipeline_(pipeline), started_(std::chrono::steady_clock::now()) {}
 
 std::shared_ptr<const net::EncodedImage> PipelineBackend::LatestOverlayJpeg() {
-  const std::shared_ptr<const pipeline::EncodedFrame> latest = pipeline_.LatestOverlayJpeg();
-  if (!latest) return nullptr;
-  std::lock_guard lock(mutex_);
-  if (!overlay_cache_ || overlay_cache_->sequence != latest->image_sequence) {
-    auto image = std::make_shared<net::EncodedImage>();
-    image->bytes = latest->bytes;
-    image->sequence = latest->image_sequence;
-    image->capture_unix_us = latest->capture_unix_us;
-    image->capture_steady_ns = SteadyNanoseconds(latest->capture_time);
-    overlay_cache_ = std::move(image);
-  }
-  return overlay_cache_;
+  return pipeline_.LatestOverlayJpeg();
 }
 
 std::shared_ptr<const net::EncodedImage> PipelineBackend::LatestDistancePng() {
-  const auto latest = pipeline_.LatestDistance();
-  if (!latest) return nullptr;
-  std::lock_guard lock(mutex_);
-  // PNG encoding is done at most once per frame, and only when someone asks.
-  if (!distance_cache_ || distance_cache_->sequence != latest->frame_sequence) {
-    auto image = std::make_shared<net::EncodedImage>();
-    cv::imencode(".png", latest->millimetres, image->bytes, {cv::IMWRITE_PNG_COMPRESSION, 1});
-    image->sequence = latest->frame_sequence;
-    image->capture_unix_us = latest->capture_unix_us;
-    image->capture_steady_ns = SteadyNanoseconds(latest->capture_time);
-    distance_cache_ = std::move(image);
-  }
-  return distance_cache_;
+  return pipeline_.LatestDistancePng();
 }
 
 nlohmann::json PipelineBackend::Status() {
@@ -84,8 +55,21 @@ nlohmann::json StatusJson(const pipeline::PipelineSnapshot& s, double uptime_s) 
   status["latency_ms"] = {{"last", Round(s.latency_last_ms, 1)},
                           {"p50", Round(s.latency_p50_ms, 1)},
                           {"p95", Round(s.latency_p95_ms, 1)}};
-  status["drops"] = {
-      {"capture", s.capture_drops}, {"match", s.match_drops}, {"depth", s.depth_drops}};
+  status["drops"] = {{"match", s.match_drops}, {"depth", s.depth_drops}};
+  json errors = json::object(), failing = json::array();
+  for (const pipeline::StageHealth& health : s.stage_health) {
+    errors[health.stage] = health.errors;
+    if (health.last_error_age_ms < 0) continue;
+    failing.push_back({{"stage", health.stage},
+                       {"state", health.down              ? "down"
+                                 : health.consecutive > 0 ? "failing"
+                                                          : "recovered"},
+                       {"consecutive", health.consecutive},
+                       {"last_error", health.last_error},
+                       {"last_error_age_ms", Round(health.last_error_age_ms, 1)}});
+  }
+  status["errors"] = errors;
+  status["stage_failures"] = failing;
   json stages = json::object();
   for (const auto& stage : s.stage_times) stages[stage.stage] = Round(stage.ms, 2);
   status["stage_ms"] = stages;

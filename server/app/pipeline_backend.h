@@ -1,11 +1,10 @@
 #pragma once
-// The adapter between the pipeline and the net module's hand-off interface: it turns pipeline
-// products into shared encoded images and the status document. The net module sees only this
-// through net::Backend.
+// The adapter between the pipeline and the net module's hand-off interface: it hands over the
+// pipeline's encoded images as they are and makes the status document. The net module sees only
+// this through net::Backend. Everything here is cheap: it runs on the lws service thread.
 
+#include <chrono>
 #include <memory>
-#include <mutex>
-#include <string>
 
 #include "config/rovdepth_config.h"
 #include "net/backend.h"
@@ -27,9 +26,6 @@ class PipelineBackend final : public net::Backend {
  private:
   pipeline::Pipeline& pipeline_;
   std::chrono::steady_clock::time_point started_;
-  std::mutex mutex_;  // the caches below
-  std::shared_ptr<const net::EncodedImage> overlay_cache_;
-  std::shared_ptr<const net::EncodedImage> distance_cache_;
 };
 
 // The status document (shared/status.example.json) from a pipeline snapshot.

@@ -15,7 +15,7 @@ namespace rovdepth::camera {
 struct CameraIntrinsics {
   double fx_px = 0, fy_px = 0;  // focal lengths
   double cx_px = 0, cy_px = 0;  // principal point
-  double skew = 0;              // K(0,1) = skew * fx (affinity/shear terms of later issues)
+  double skew = 0;              // K(0,1) = skew * fx: the pixel axes' shear
   // Radial k1 k2 k3 and decentring (tangential) p1 p2, in OpenCV's order k1 k2 p1 p2 k3.
   double k1 = 0, k2 = 0, p1 = 0, p2 = 0, k3 = 0;
 

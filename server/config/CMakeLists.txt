@@ -9,9 +9,9 @@ if(NOT delimiter_at EQUAL -1)
 endif()
 configure_file(config_schema_text.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/config_schema_text.cpp @ONLY)
 
-# StalenessOptions::Check lives in rovdepth_pipeline, which sits above config in the module
-# order; it is linked here for that one options struct (pipeline does not link config).
+# config binds the options of every module below it, so it links them all, pipeline included
+# (for StalenessOptions and its Check); none of them links config.
 rovdepth_module(config
   SOURCES json_schema.cpp rovdepth_config.cpp ${CMAKE_CURRENT_BINARY_DIR}/config_schema_text.cpp
-  DEPS rovdepth_geometry rovdepth_camera rovdepth_stereo rovdepth_sources rovdepth_depth
+  DEPS rovdepth_base rovdepth_geometry rovdepth_camera rovdepth_stereo rovdepth_sources rovdepth_depth
        rovdepth_pipeline nlohmann_json::nlohmann_json)

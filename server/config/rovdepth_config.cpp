@@ -19,6 +19,7 @@
 #include <type_traits>
 #include <variant>
 
+#include "base/log.h"
 #include "geometry/camera_chain.h"
 
 namespace rovdepth::config {
@@ -666,7 +667,7 @@ const JsonSchema& ConfigSchema() {
       compiled = std::string("shared/config.schema.json is not valid JSON: ") + error.what();
     }
     if (const auto* why = std::get_if<std::string>(&compiled)) {
-      std::fprintf(stderr, "rovdepth: the embedded config schema is unusable: %s\n", why->c_str());
+      log::Error("config", "the embedded config schema is unusable: ", *why);
       std::abort();
     }
     return std::get<JsonSchema>(std::move(compiled));

@@ -62,9 +62,15 @@ void DrawWarningBanner(cv::Mat& overlay_bgr, const std::string& text) {
   const int height = std::max(40, overlay_bgr.rows / 14);
   cv::Mat band = overlay_bgr(cv::Rect(0, 0, overlay_bgr.cols, std::min(height, overlay_bgr.rows)));
   band.setTo(cv::Scalar(0, 0, 190));
-  const double scale = height / 32.0;
+  // As large as the band allows, smaller where a long message (a stage's error) would otherwise
+  // run off the right edge.
+  double scale = height / 32.0;
   int baseline = 0;
-  const cv::Size size = cv::getTextSize(text, cv::FONT_HERSHEY_DUPLEX, scale, 2, &baseline);
+  cv::Size size = cv::getTextSize(text, cv::FONT_HERSHEY_DUPLEX, scale, 2, &baseline);
+  if (size.width > overlay_bgr.cols - 16 && size.width > 0) {
+    scale *= static_cast<double>(overlay_bgr.cols - 16) / size.width;
+    size = cv::getTextSize(text, cv::FONT_HERSHEY_DUPLEX, scale, 2, &baseline);
+  }
   cv::putText(
       overlay_bgr, text,
       cv::Point(std::max(8, (overlay_bgr.cols - size.width) / 2), (height + size.height) / 2),

@@ -7,19 +7,16 @@
 #include <functional>
 #include <memory>
 #include <optional>
-#include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "base/encoded_image.h"
+
 namespace rovdepth::net {
 
-// One encoded image, shared read-only by every client that sends it.
-struct EncodedImage {
-  std::vector<uint8_t> bytes;
-  uint64_t sequence = 0;          // frame sequence number; a new one means a new frame
-  int64_t capture_unix_us = 0;    // capture time of the stereo pair it was made from
-  int64_t capture_steady_ns = 0;  // the same instant on the monotonic clock (for latency)
-};
+// One encoded image, shared read-only by every client that sends it: the pipeline's own type, so
+// that no image is copied between the two. A new `sequence` means a new image.
+using EncodedImage = rovdepth::EncodedImage;
 
 class Backend {
  public:

@@ -22,11 +22,17 @@
 
 #include <libwebsockets.h>
 
+#include "base/log.h"
 #include "net/http_format.h"
 #include "net/static_files.h"
 
 namespace rovdepth::net {
 namespace {
+
+// lws's own warnings and errors, in the server's log.
+void EmitLwsLog(int level, const char* line) {
+  log::Write(level == LLL_ERR ? log::Level::kError : log::Level::kWarning, "lws", line);
+}
 
 enum class Method { kGet, kHead, kPost, kPut, kPatch, kDelete, kOptions, kOther };
 
@@ -354,6 +360,7 @@ class HttpServer::Impl {
   std::filesystem::path web_root_, shared_root_;  // canonical, or empty
   std::vector<Session*> streams_;                 // MJPEG viewers
   std::vector<Session*> snapshot_waiters_;
+  log::Throttle error_log_{std::chrono::seconds(5)};  // a failing request, however often
 };
 
 const HttpServer::Impl::Route HttpServer::Impl::kRoutes[] = {
@@ -391,7 +398,7 @@ std::optional<std::string> HttpServer::Impl::Start() {
   if (!address) return "bind_address = \"" + options_.bind_address + "\" is not an IP address";
   if (auto why = ProbeBind(*address, options_.bind_address, options_.port)) return why;
 
-  lws_set_log_level(LLL_ERR | LLL_WARN, nullptr);
+  lws_set_log_level(LLL_ERR | LLL_WARN, &EmitLwsLog);
   // tx_packet_size: lws would otherwise cut each write into 4 KiB sends and buffer the rest.
   protocols_[0] = {"http",
                    &Impl::Callback,
@@ -468,9 +475,10 @@ int HttpServer::Impl::Callback(lws* wsi, lws_callback_reasons reason, void* user
         return lws_callback_http_dummy(wsi, reason, user, in, len);
     }
   } catch (const std::exception& error) {
-    lwsl_err("rovdepth net: %s\n", error.what());
+    self->error_log_.Write(log::Level::kError, "net",
+                           std::string("request failed: ") + error.what());
   } catch (...) {
-    lwsl_err("rovdepth net: unknown exception\n");
+    self->error_log_.Write(log::Level::kError, "net", "request failed: unknown exception");
   }
   return -1;
 }

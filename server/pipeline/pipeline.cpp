@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <thread>
 #include <utility>
 
 #include <opencv2/imgcodecs.hpp>
@@ -49,7 +50,15 @@ std::shared_ptr<T> Reuse(std::shared_ptr<T>& spare) {
   return std::make_shared<T>();
 }
 
+int64_t SteadyNanoseconds(Clock::time_point t) {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
+}
+
 constexpr auto kPollInterval = 200ms;
+constexpr auto kBannerRefresh = 500ms;     // how often a frozen picture is re-sent with its banner
+constexpr auto kErrorBannerHold = 3s;      // a stage's failure stays on the video this long
+constexpr size_t kBannerDetailChars = 72;  // of the failure's message, on the video
+constexpr auto kErrorLogInterval = 5s;     // one log line per stage per interval while failing
 constexpr auto kFpsWindow = 2s;
 constexpr size_t kLatencyWindow = 100;
 constexpr auto kSnapshotInterest = 3s;
@@ -62,6 +71,7 @@ Pipeline::Pipeline(sources::StereoSource& source, const sources::JointSource& jo
   stats_.matcher_name = processor_->matcher().name();
   stats_.width = source.rig().image_size.width;
   stats_.height = source.rig().image_size.height;
+  for (auto& throttle : error_logs_) throttle = std::make_unique<log::Throttle>(kErrorLogInterval);
 }
 
 Pipeline::~Pipeline() { Stop(); }
@@ -100,9 +110,14 @@ void Pipeline::RequestSnapshot() {
   snapshot_wanted_until_ = Clock::now() + kSnapshotInterest;
 }
 
-std::shared_ptr<const EncodedFrame> Pipeline::LatestOverlayJpeg() const {
+std::shared_ptr<const EncodedImage> Pipeline::LatestOverlayJpeg() const {
   std::lock_guard lock(mutex_);
   return latest_jpeg_;
+}
+
+std::shared_ptr<const EncodedImage> Pipeline::LatestDistancePng() const {
+  std::lock_guard lock(mutex_);
+  return latest_distance_png_;
 }
 
 std::shared_ptr<const Pipeline::DistanceImage> Pipeline::LatestDistance() const {
@@ -127,7 +142,6 @@ PipelineSnapshot Pipeline::Snapshot() const {
   PipelineSnapshot snapshot = stats_;
   snapshot.settings = settings_;
   snapshot.overlay_viewers = overlay_viewers_;
-  snapshot.capture_drops = 0;  // the source paces itself; frames it could not deliver are its own
   snapshot.match_drops = captured_.drops();
   snapshot.depth_drops = matched_.drops();
   // Fps over the last window, falling to 0 when frames stop coming.
@@ -139,6 +153,17 @@ PipelineSnapshot Pipeline::Snapshot() const {
   snapshot.stereo_age_ms = stats_.has_frame ? MsBetween(last_capture_time_, now) : -1;
   snapshot.stereo_fresh =
       snapshot.has_frame && snapshot.stereo_age_ms <= settings_.staleness.stereo_limit_ms;
+  for (int stage = 0; stage < kStageCount; ++stage) {
+    const StageFailures& failures = failures_[stage];
+    StageHealth& health = snapshot.stage_health[stage];
+    health.stage = StageName(static_cast<Stage>(stage));
+    health.errors = failures.errors;
+    health.consecutive = failures.consecutive;
+    health.down = failures.consecutive >= kStageDownAfterFailures;
+    health.last_error = failures.last_error;
+    health.last_error_age_ms =
+        failures.last_error_time ? MsBetween(*failures.last_error_time, now) : -1;
+  }
   snapshot.arm_fresh = snapshot.joints.has_value() && snapshot.arm_offset_ms >= 0 &&
                        snapshot.arm_offset_ms <= settings_.staleness.arm_limit_ms;
   return snapshot;
@@ -150,32 +175,128 @@ bool WorthRectifyingNow(const RectifyDecision& decision) {
          decision.now + decision.frame_interval + decision.rectify_time;
 }
 
+const char* StageName(Stage stage) {
+  switch (stage) {
+    case Stage::kCapture:
+      return "capture";
+    case Stage::kMatch:
+      return "match";
+    case Stage::kDepth:
+      return "depth";
+    case Stage::kEncode:
+      return "encode";
+  }
+  return "?";
+}
+
+template <typename Work>
+bool Pipeline::Guarded(Stage stage, Work&& work) {
+  try {
+    work();
+    RecordSuccess(stage);
+    return true;
+  } catch (const cv::Exception& error) {
+    // OpenCV's what() is a paragraph with the source path; its parts are enough for people.
+    RecordFailure(stage, error.err + (error.func.empty() ? "" : " in " + error.func));
+  } catch (const std::exception& error) {
+    RecordFailure(stage, error.what());
+  } catch (...) {
+    RecordFailure(stage, "unknown exception");
+  }
+  BackOff(stage);
+  return false;
+}
+
+void Pipeline::RecordFailure(Stage stage, const std::string& what) {
+  uint64_t consecutive;
+  {
+    std::lock_guard lock(mutex_);
+    StageFailures& failures = failures_[static_cast<int>(stage)];
+    ++failures.errors;
+    consecutive = ++failures.consecutive;
+    failures.last_error = what;
+    failures.last_error_time = Clock::now();
+  }
+  if (consecutive == kStageDownAfterFailures) {
+    log::Error("pipeline", StageName(stage), " is down: ", consecutive,
+               " failures in a row, the last: ", what, "; retrying once a second");
+  } else {
+    error_logs_[static_cast<int>(stage)]->Write(
+        log::Level::kError, "pipeline",
+        log::Concat(StageName(stage), " failed (", consecutive, " in a row): ", what));
+  }
+}
+
+void Pipeline::RecordSuccess(Stage stage) {
+  uint64_t was_failing;
+  {
+    std::lock_guard lock(mutex_);
+    was_failing = std::exchange(failures_[static_cast<int>(stage)].consecutive, 0);
+  }
+  if (was_failing >= kStageDownAfterFailures)
+    log::Info("pipeline", StageName(stage), " works again after ", was_failing, " failures");
+}
+
+void Pipeline::BackOff(Stage stage) {
+  uint64_t consecutive;
+  {
+    std::lock_guard lock(mutex_);
+    consecutive = failures_[static_cast<int>(stage)].consecutive;
+  }
+  // One failure costs nothing (the next frame is tried at once); a run of them slows the retries
+  // down to one a second, so a broken stage neither spins a core nor floods the log.
+  if (consecutive <= 1) return;
+  const auto delay =
+      std::min<Clock::duration>(1s, 20ms * (1 << std::min<uint64_t>(consecutive - 2, 6)));
+  const auto until = Clock::now() + delay;
+  while (!stopping_ && Clock::now() < until)
+    std::this_thread::sleep_for(std::min<Clock::duration>(50ms, until - Clock::now()));
+}
+
+std::string Pipeline::StageErrorBanner(sources::SteadyTime now) const {
+  static constexpr std::array<const char*, kStageCount> kLabels = {"CAMERA ERROR", "MATCHER ERROR",
+                                                                   "DEPTH ERROR", "ENCODER ERROR"};
+  std::lock_guard lock(mutex_);
+  for (int stage = 0; stage < kStageCount; ++stage) {
+    const StageFailures& failures = failures_[stage];
+    if (!failures.last_error_time || now - *failures.last_error_time > kErrorBannerHold) continue;
+    std::string what = failures.last_error;
+    if (what.size() > kBannerDetailChars) what = what.substr(0, kBannerDetailChars - 3) + "...";
+    std::string banner = std::string(kLabels[stage]) + ": " + what;
+    if (failures.consecutive >= kStageDownAfterFailures) banner += " (down)";
+    return banner;
+  }
+  return {};
+}
+
 void Pipeline::CaptureLoop() {
   CapturedFrame captured;
   std::optional<Clock::time_point> previous_grab;
   Clock::duration frame_interval{}, rectify_time{};
   while (!stopping_) {
-    if (!source_.Grab(captured.raw, Clock::now() + kPollInterval)) continue;
-    const auto grabbed = Clock::now();
-    captured.capture_ms = MsBetween(captured.raw.capture_time, grabbed);
-    if (previous_grab) frame_interval = grabbed - *previous_grab;
-    previous_grab = grabbed;
-    if (auto why = processor_->WhyUnusable(captured.raw)) {
-      std::lock_guard lock(mutex_);
-      stats_.rejected_frame_reason = *why;
-      ++stats_.rejected_frames;
-      continue;
-    }
-    const int64_t free_at_ticks = matcher_free_at_ticks_.load();
-    std::optional<Clock::time_point> matcher_free_at;
-    if (free_at_ticks != 0) matcher_free_at = Clock::time_point(Clock::duration(free_at_ticks));
-    captured.is_rectified =
-        WorthRectifyingNow({grabbed, matcher_free_at, frame_interval, rectify_time});
-    if (captured.is_rectified) {
-      processor_->Rectify(captured.raw, captured.rectified);
-      rectify_time = Clock::now() - grabbed;
-    }
-    captured_.Put(captured);
+    Guarded(Stage::kCapture, [&] {
+      if (!source_.Grab(captured.raw, Clock::now() + kPollInterval)) return;
+      const auto grabbed = Clock::now();
+      captured.capture_ms = MsBetween(captured.raw.capture_time, grabbed);
+      if (previous_grab) frame_interval = grabbed - *previous_grab;
+      previous_grab = grabbed;
+      if (auto why = processor_->WhyUnusable(captured.raw)) {
+        std::lock_guard lock(mutex_);
+        stats_.rejected_frame_reason = *why;
+        ++stats_.rejected_frames;
+        return;
+      }
+      const int64_t free_at_ticks = matcher_free_at_ticks_.load();
+      std::optional<Clock::time_point> matcher_free_at;
+      if (free_at_ticks != 0) matcher_free_at = Clock::time_point(Clock::duration(free_at_ticks));
+      captured.is_rectified =
+          WorthRectifyingNow({grabbed, matcher_free_at, frame_interval, rectify_time});
+      if (captured.is_rectified) {
+        processor_->Rectify(captured.raw, captured.rectified);
+        rectify_time = Clock::now() - grabbed;
+      }
+      captured_.Put(captured);
+    });
   }
 }
 
@@ -187,13 +308,15 @@ void Pipeline::MatchLoop() {
     if (!captured_.Take(captured, Clock::now() + kPollInterval)) continue;
     const auto start = Clock::now();
     matcher_free_at_ticks_ = (start + match_time).time_since_epoch().count();
-    RectifiedFrame& rectified = captured.rectified;
-    if (!captured.is_rectified) processor_->Rectify(captured.raw, rectified);
-    rectified.stage_times.insert(rectified.stage_times.begin(), {"capture", captured.capture_ms});
-    processor_->Match(rectified, matched);
-    const auto done = Clock::now();
-    match_time = done - start;
+    const bool matched_ok = Guarded(Stage::kMatch, [&] {
+      RectifiedFrame& rectified = captured.rectified;
+      if (!captured.is_rectified) processor_->Rectify(captured.raw, rectified);
+      rectified.stage_times.insert(rectified.stage_times.begin(), {"capture", captured.capture_ms});
+      processor_->Match(rectified, matched);
+    });
+    match_time = Clock::now() - start;
     matcher_free_at_ticks_ = 0;  // waiting for the next frame from here on
+    if (!matched_ok) continue;
     matched.joints = joints_.history().Nearest(matched.capture_time);
     matched_.Put(matched);
   }
@@ -211,29 +334,65 @@ std::string Pipeline::StalenessBanner(const MatchedFrame& frame, sources::Steady
   return {};
 }
 
-void Pipeline::PublishOverlay(const cv::Mat& overlay_bgr, const MatchedFrame& frame,
+bool Pipeline::PublishOverlay(const cv::Mat& overlay_bgr, const MatchedFrame& frame,
                               const std::string& banner) {
   int quality;
   {
     std::lock_guard lock(mutex_);
     quality = settings_.overlay.jpeg_quality;
   }
-  std::shared_ptr<EncodedFrame> encoded = Reuse(spare_jpeg_);
-  const cv::Mat* image = &overlay_bgr;
-  if (!banner.empty()) {
-    overlay_bgr.copyTo(banner_scratch_);
-    depth::DrawWarningBanner(banner_scratch_, banner);
-    image = &banner_scratch_;
-  }
-  cv::imencode(".jpg", *image, encoded->bytes, {cv::IMWRITE_JPEG_QUALITY, quality});
+  std::shared_ptr<EncodedImage> encoded = Reuse(spare_jpeg_);
+  const bool encoded_ok = Guarded(Stage::kEncode, [&] {
+    const cv::Mat* image = &overlay_bgr;
+    if (!banner.empty()) {
+      overlay_bgr.copyTo(banner_scratch_);
+      depth::DrawWarningBanner(banner_scratch_, banner);
+      image = &banner_scratch_;
+    }
+    cv::imencode(".jpg", *image, encoded->bytes, {cv::IMWRITE_JPEG_QUALITY, quality});
+  });
+  if (!encoded_ok) return false;
   encoded->frame_sequence = frame.sequence;
-  encoded->capture_time = frame.capture_time;
+  encoded->capture_steady_ns = SteadyNanoseconds(frame.capture_time);
   encoded->capture_unix_us = frame.capture_unix_us;
   std::function<void()> notify;
   {
     std::lock_guard lock(mutex_);
-    encoded->image_sequence = ++image_sequence_;
+    encoded->sequence = ++image_sequence_;
     spare_jpeg_ = std::exchange(latest_jpeg_, std::move(encoded));
+    notify = on_publish_;
+  }
+  if (notify) notify();
+  return true;
+}
+
+void Pipeline::PublishNoFrame(const std::string& banner) {
+  if (no_frame_bgr_.empty()) {
+    no_frame_bgr_.create(stats_.height, stats_.width, CV_8UC3);
+    no_frame_bgr_.setTo(cv::Scalar(40, 40, 40));
+  }
+  MatchedFrame none;  // sequence 0: no stereo frame behind it
+  none.capture_time = Clock::now();
+  none.capture_unix_us = std::chrono::duration_cast<std::chrono::microseconds>(
+                             std::chrono::system_clock::now().time_since_epoch())
+                             .count();
+  PublishOverlay(no_frame_bgr_, none, banner);
+}
+
+void Pipeline::PublishDistancePng(const DistanceImage& distance) {
+  std::shared_ptr<EncodedImage> encoded = Reuse(spare_distance_png_);
+  const bool encoded_ok = Guarded(Stage::kEncode, [&] {
+    cv::imencode(".png", distance.millimetres, encoded->bytes, {cv::IMWRITE_PNG_COMPRESSION, 1});
+  });
+  if (!encoded_ok) return;
+  encoded->sequence = distance.frame_sequence;
+  encoded->frame_sequence = distance.frame_sequence;
+  encoded->capture_unix_us = distance.capture_unix_us;
+  encoded->capture_steady_ns = SteadyNanoseconds(distance.capture_time);
+  std::function<void()> notify;
+  {
+    std::lock_guard lock(mutex_);
+    spare_distance_png_ = std::exchange(latest_distance_png_, std::move(encoded));
     notify = on_publish_;
   }
   if (notify) notify();
@@ -244,78 +403,99 @@ void Pipeline::DepthLoop() {
   DepthFrame depth;
   bool have_frame = false;
   auto last_refresh = Clock::now();
-  while (!stopping_) {
-    const bool got = matched_.Take(current, Clock::now() + kPollInterval);
-    if (stopping_) break;
-    const PipelineSettings settings_now = settings();
-    bool encode_wanted;
-    {
-      std::lock_guard lock(mutex_);
-      encode_wanted = overlay_viewers_ > 0 || Clock::now() < snapshot_wanted_until_;
-    }
-    if (!got) {
-      // No new frame: keep telling viewers, so a frozen picture is never mistaken for live.
-      const auto now = Clock::now();
-      if (have_frame && encode_wanted && now - last_refresh >= 500ms) {
-        const std::string banner = StalenessBanner(current, now);
+  while (!stopping_) DepthIteration(current, depth, have_frame, last_refresh);
+}
+
+void Pipeline::DepthIteration(MatchedFrame& current, DepthFrame& depth, bool& have_frame,
+                              sources::SteadyTime& last_refresh) {
+  const bool got = matched_.Take(current, Clock::now() + kPollInterval);
+  if (stopping_) return;
+  const PipelineSettings settings_now = settings();
+  bool encode_wanted, snapshot_wanted;
+  {
+    std::lock_guard lock(mutex_);
+    snapshot_wanted = Clock::now() < snapshot_wanted_until_;
+    encode_wanted = overlay_viewers_ > 0 || snapshot_wanted;
+  }
+  if (!got) {
+    // No new frame: keep telling viewers, so a frozen picture is never mistaken for live, and a
+    // failing stage is seen on the video and not only in the status.
+    const auto now = Clock::now();
+    if (encode_wanted && now - last_refresh >= kBannerRefresh) {
+      std::string banner = StageErrorBanner(now);
+      if (!have_frame) {
+        if (!banner.empty()) PublishNoFrame(banner);
+      } else {
+        if (banner.empty()) banner = StalenessBanner(current, now);
         if (!banner.empty()) {
           // A viewer may have come since the frame was measured unwatched.
-          if (!depth.has_overlay) processor_->RenderOverlay(current, settings_now.overlay, depth);
-          PublishOverlay(depth.overlay_bgr, current, banner);
+          const bool rendered = depth.has_overlay || Guarded(Stage::kDepth, [&] {
+                                  processor_->RenderOverlay(current, settings_now.overlay, depth);
+                                });
+          if (rendered) PublishOverlay(depth.overlay_bgr, current, banner);
         }
-        last_refresh = now;
       }
-      continue;
+      last_refresh = now;
     }
+    return;
+  }
+  std::shared_ptr<DistanceImage> distance;
+  const bool measured = Guarded(Stage::kDepth, [&] {
     // The overlay is rendered only for viewers or a snapshot; the distances always.
     processor_->ComputeDepth(current, settings_now.overlay, settings_now.nearest_surface, depth,
                              encode_wanted);
-    have_frame = true;
-    std::shared_ptr<DistanceImage> distance = Reuse(spare_distance_);
+    distance = Reuse(spare_distance_);
     depth::DistanceToMillimetres16(depth.distances.distance_mm, distance->millimetres);
     distance->frame_sequence = current.sequence;
     distance->capture_unix_us = current.capture_unix_us;
     distance->capture_time = current.capture_time;
-
-    std::string banner = StalenessBanner(current, Clock::now());
-    if (banner.empty() && !depth.joints_outside_limits.empty()) {
-      banner = "JOINT OUTSIDE LIMITS:";
-      for (int joint : depth.joints_outside_limits) banner += " q" + std::to_string(joint + 1);
-    }
-    const auto encode_start = Clock::now();
-    if (encode_wanted) PublishOverlay(depth.overlay_bgr, current, banner);
-    const auto done = Clock::now();
-    last_refresh = done;
-
-    std::lock_guard lock(mutex_);
-    spare_distance_ = std::exchange(latest_distance_, std::move(distance));
-    stats_.has_frame = true;
-    stats_.frame_sequence = current.sequence;
-    stats_.capture_unix_us = current.capture_unix_us;
-    last_capture_time_ = current.capture_time;
-    stats_.stage_times = current.stage_times;
-    stats_.stage_times.insert(stats_.stage_times.end(), depth.stage_times.begin(),
-                              depth.stage_times.end());
-    if (encode_wanted) stats_.stage_times.push_back({"encode", MsBetween(encode_start, done)});
-    stats_.joints = current.joints;
-    stats_.arm_offset_ms =
-        current.joints ? std::abs(MsBetween(current.joints->sample_time, current.capture_time))
-                       : -1;
-    stats_.joints_outside_limits = depth.joints_outside_limits;
-    stats_.base_from_tool = depth.base_from_tool;
-    stats_.nearest_surface_mm = current.joints ? depth.nearest.distance_mm : std::nullopt;
-    stats_.valid_pixel_fraction = depth.nearest.valid_fraction;
-    frame_times_.push_back(done);
-    while (!frame_times_.empty() && done - frame_times_.front() > kFpsWindow)
-      frame_times_.pop_front();
-    const double latency = MsBetween(current.capture_time, done);
-    latencies_ms_.push_back(latency);
-    if (latencies_ms_.size() > kLatencyWindow) latencies_ms_.pop_front();
-    stats_.latency_last_ms = latency;
-    std::vector<double> window(latencies_ms_.begin(), latencies_ms_.end());
-    stats_.latency_p50_ms = Percentile(window, 50);
-    stats_.latency_p95_ms = Percentile(window, 95);
+  });
+  if (!measured) {
+    have_frame = false;  // `depth` holds no consistent measurement of any frame now
+    return;
   }
+  have_frame = true;
+
+  const auto encode_start = Clock::now();
+  std::string banner = StageErrorBanner(encode_start);
+  if (banner.empty()) banner = StalenessBanner(current, encode_start);
+  if (banner.empty() && !depth.joints_outside_limits.empty()) {
+    banner = "JOINT OUTSIDE LIMITS:";
+    for (int joint : depth.joints_outside_limits) banner += " q" + std::to_string(joint + 1);
+  }
+  if (snapshot_wanted) PublishDistancePng(*distance);
+  if (encode_wanted) PublishOverlay(depth.overlay_bgr, current, banner);
+  const auto done = Clock::now();
+  last_refresh = done;
+
+  std::lock_guard lock(mutex_);
+  spare_distance_ = std::exchange(latest_distance_, std::move(distance));
+  stats_.has_frame = true;
+  stats_.frame_sequence = current.sequence;
+  stats_.capture_unix_us = current.capture_unix_us;
+  last_capture_time_ = current.capture_time;
+  stats_.stage_times = current.stage_times;
+  stats_.stage_times.insert(stats_.stage_times.end(), depth.stage_times.begin(),
+                            depth.stage_times.end());
+  if (encode_wanted || snapshot_wanted)
+    stats_.stage_times.push_back({"encode", MsBetween(encode_start, done)});
+  stats_.joints = current.joints;
+  stats_.arm_offset_ms =
+      current.joints ? std::abs(MsBetween(current.joints->sample_time, current.capture_time)) : -1;
+  stats_.joints_outside_limits = depth.joints_outside_limits;
+  stats_.base_from_tool = depth.base_from_tool;
+  stats_.nearest_surface_mm = current.joints ? depth.nearest.distance_mm : std::nullopt;
+  stats_.valid_pixel_fraction = depth.nearest.valid_fraction;
+  frame_times_.push_back(done);
+  while (!frame_times_.empty() && done - frame_times_.front() > kFpsWindow)
+    frame_times_.pop_front();
+  const double latency = MsBetween(current.capture_time, done);
+  latencies_ms_.push_back(latency);
+  if (latencies_ms_.size() > kLatencyWindow) latencies_ms_.pop_front();
+  stats_.latency_last_ms = latency;
+  std::vector<double> window(latencies_ms_.begin(), latencies_ms_.end());
+  stats_.latency_p50_ms = Percentile(window, 50);
+  stats_.latency_p95_ms = Percentile(window, 95);
 }
 
 }  // namespace rovdepth::pipeline

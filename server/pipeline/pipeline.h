@@ -17,6 +17,8 @@
 #include <thread>
 #include <vector>
 
+#include "base/encoded_image.h"
+#include "base/log.h"
 #include "depth/depth_options.h"
 #include "pipeline/frame_processor.h"
 #include "pipeline/latest_slot.h"
@@ -26,13 +28,22 @@
 
 namespace rovdepth::pipeline {
 
-struct EncodedFrame {
-  std::vector<uint8_t> bytes;
-  uint64_t image_sequence = 0;  // increases with every published image (also banner refreshes)
-  uint64_t frame_sequence = 0;  // the stereo frame it shows
-  sources::SteadyTime capture_time;
-  int64_t capture_unix_us = 0;
+// The pipeline's stages, each on its own thread but encode (on the depth thread). A stage whose
+// work throws is counted, logged (throttled), shown on the video and retried with the next frame;
+// one that keeps failing is reported down and retried at a slow pace, never in a hot loop.
+enum class Stage { kCapture = 0, kMatch, kDepth, kEncode };
+constexpr int kStageCount = 4;
+const char* StageName(Stage stage);  // "capture", "match", "depth", "encode"
+
+struct StageHealth {
+  std::string stage;
+  uint64_t errors = 0;            // failures since the start
+  uint64_t consecutive = 0;       // failures since its last success
+  bool down = false;              // consecutive >= kStageDownAfterFailures
+  std::string last_error;         // what the last failure said; empty if none
+  double last_error_age_ms = -1;  // -1 = never failed
 };
+constexpr uint64_t kStageDownAfterFailures = 10;
 
 // Whether the capture thread should rectify a frame it just got (overlapping with matching the
 // previous one), or hand it over raw because the matcher will still be busy when the next frame
@@ -70,7 +81,9 @@ struct PipelineSnapshot {
   double stereo_age_ms = -1;  // now - capture time of the newest processed frame; -1 = none yet
   double fps = 0;
   double latency_last_ms = 0, latency_p50_ms = 0, latency_p95_ms = 0;  // capture -> encoded
-  uint64_t capture_drops = 0, match_drops = 0, depth_drops = 0;
+  // Frames a stage dropped because the next one came before it was free. (Capture drops none of
+  // its own: the source paces itself.)
+  uint64_t match_drops = 0, depth_drops = 0;
   std::vector<stereo::StageTime> stage_times;
   std::optional<sources::JointSample> joints;  // used for the newest frame
   double arm_offset_ms = -1;  // |joint sample time - capture time| of that frame; -1 = none
@@ -82,6 +95,7 @@ struct PipelineSnapshot {
   bool stereo_fresh = false, arm_fresh = false;
   std::string rejected_frame_reason;  // last reason a source frame was refused, if any
   uint64_t rejected_frames = 0;
+  std::array<StageHealth, kStageCount> stage_health;  // indexed by Stage
   PipelineSettings settings;
   int overlay_viewers = 0;
 };
@@ -95,14 +109,19 @@ class Pipeline {
   void Start();
   void Stop();
 
-  // Called whenever a new overlay image is published (from the encode thread).
+  // Called whenever a new overlay JPEG or distance PNG is published (from the encode thread).
   void SetPublishCallback(std::function<void()> on_publish);
   // Number of clients watching the overlay: JPEGs are encoded only while it is > 0 or a
   // snapshot is wanted.
   void SetOverlayViewers(int viewers);
-  void RequestSnapshot();  // encode the next frames for a snapshot even without viewers
+  // Encode the overlay JPEG and the distance PNG of the next frames (for a few seconds) even
+  // without viewers.
+  void RequestSnapshot();
 
-  std::shared_ptr<const EncodedFrame> LatestOverlayJpeg() const;
+  std::shared_ptr<const EncodedImage> LatestOverlayJpeg() const;
+  // The distance map as a 16-bit PNG in millimetres, encoded on the depth thread for frames
+  // measured while a snapshot was wanted; `sequence` is the frame sequence.
+  std::shared_ptr<const EncodedImage> LatestDistancePng() const;
   // The newest per-pixel distance map (CV_16UC1 mm, 0 = none) with its capture times.
   struct DistanceImage {
     cv::Mat millimetres;
@@ -120,9 +139,25 @@ class Pipeline {
   void CaptureLoop();
   void MatchLoop();
   void DepthLoop();
-  void PublishOverlay(const cv::Mat& overlay_bgr, const MatchedFrame& frame,
+  void DepthIteration(MatchedFrame& current, DepthFrame& depth, bool& have_frame,
+                      sources::SteadyTime& last_refresh);
+  // Encodes and publishes; false if encoding threw (counted as an encode failure).
+  bool PublishOverlay(const cv::Mat& overlay_bgr, const MatchedFrame& frame,
                       const std::string& banner);
+  void PublishNoFrame(const std::string& banner);  // a dark frame with `banner`, no frame yet
+  void PublishDistancePng(const DistanceImage& distance);
   std::string StalenessBanner(const MatchedFrame& frame, sources::SteadyTime now) const;
+  // The banner of the first stage that failed in the last few seconds, or empty.
+  std::string StageErrorBanner(sources::SteadyTime now) const;
+
+  // Runs `work` as one iteration of `stage`: an exception is recorded, not propagated. Returns
+  // whether it completed; after a failure the calling thread waits before its next try, longer
+  // the more failures there were in a row.
+  template <typename Work>
+  bool Guarded(Stage stage, Work&& work);
+  void RecordFailure(Stage stage, const std::string& what);
+  void RecordSuccess(Stage stage);
+  void BackOff(Stage stage);
 
   sources::StereoSource& source_;
   const sources::JointSource& joints_;
@@ -142,7 +177,8 @@ class Pipeline {
   int overlay_viewers_ = 0;
   sources::SteadyTime snapshot_wanted_until_{};
   // Written only by the encode thread before publishing; everyone else gets them as const.
-  std::shared_ptr<EncodedFrame> latest_jpeg_;
+  std::shared_ptr<EncodedImage> latest_jpeg_;
+  std::shared_ptr<EncodedImage> latest_distance_png_;
   std::shared_ptr<DistanceImage> latest_distance_;
   uint64_t image_sequence_ = 0;
   PipelineSnapshot stats_;
@@ -150,10 +186,19 @@ class Pipeline {
   std::deque<double> latencies_ms_;
   sources::SteadyTime last_capture_time_{};
   cv::Mat banner_scratch_;  // encode thread only
+  cv::Mat no_frame_bgr_;    // encode thread only: what viewers see before any frame
   // Encode thread only: the images published before the newest, reused once no reader holds
   // them any more, so that a frame does not allocate (and page-fault in) megabytes.
-  std::shared_ptr<EncodedFrame> spare_jpeg_;
+  std::shared_ptr<EncodedImage> spare_jpeg_;
+  std::shared_ptr<EncodedImage> spare_distance_png_;
   std::shared_ptr<DistanceImage> spare_distance_;
+  struct StageFailures {
+    uint64_t errors = 0, consecutive = 0;
+    std::string last_error;
+    std::optional<sources::SteadyTime> last_error_time;
+  };
+  std::array<StageFailures, kStageCount> failures_;  // guarded by mutex_
+  std::array<std::unique_ptr<log::Throttle>, kStageCount> error_logs_;
 };
 
 }  // namespace rovdepth::pipeline

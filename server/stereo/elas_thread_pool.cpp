@@ -1,5 +1,7 @@
 #include "stereo/elas_thread_pool.h"
 
+#include <utility>
+
 namespace rovdepth::stereo::elas {
 
 ThreadPool::ThreadPool(int threads) {
@@ -19,7 +21,15 @@ ThreadPool::~ThreadPool() {
 
 void ThreadPool::DrainTasks(int worker) {
   for (int task = next_task_.fetch_add(1); task < tasks_; task = next_task_.fetch_add(1)) {
-    function_(context_, task, worker);
+    try {
+      function_(context_, task, worker);
+    } catch (...) {
+      // An exception must not end a worker thread (that would terminate the process): the first
+      // one is kept for Run's caller, and the tasks no one has taken yet are skipped.
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!failure_) failure_ = std::current_exception();
+      next_task_.store(tasks_);
+    }
   }
 }
 
@@ -42,6 +52,7 @@ void ThreadPool::RunErased(int tasks, TaskFunction function, void* context) {
   DrainTasks(0);
   std::unique_lock<std::mutex> lock(mutex_);
   work_done_.wait(lock, [this] { return busy_workers_ == 0; });
+  if (failure_) std::rethrow_exception(std::exchange(failure_, nullptr));
 }
 
 void ThreadPool::WorkerLoop(int worker) {

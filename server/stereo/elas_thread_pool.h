@@ -1,13 +1,15 @@
 #pragma once
 // A fork-join pool for the ELAS stages: the workers live as long as the matcher, so a frame
 // starts no thread and allocates nothing. Run(tasks, f) calls f(task, worker) once for every task
-// in 0..tasks-1 (the calling thread is worker 0) and returns when all are done. Tasks are taken
-// in any order by any worker: a stage stays deterministic by writing disjoint outputs per task
-// and keeping per-worker scratch free of results.
+// in 0..tasks-1 (the calling thread is worker 0) and returns when all are done. If a task throws,
+// the tasks not yet taken are skipped and Run rethrows the first exception once all are done. Tasks
+// are taken in any order by any worker: a stage stays deterministic by writing disjoint outputs per
+// task and keeping per-worker scratch free of results.
 
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <exception>
 #include <mutex>
 #include <thread>
 #include <type_traits>
@@ -48,6 +50,7 @@ class ThreadPool {
   void* context_ = nullptr;
   int tasks_ = 0;
   std::atomic<int> next_task_{0};
+  std::exception_ptr failure_;  // the first exception of the current Run
   std::vector<std::thread> workers_;
 };
 

@@ -1,5 +1,5 @@
 #pragma once
-// The interface every dense stereo matcher implements (SGBM now, ELAS by its own issue).
+// The interface every dense stereo matcher implements (our ELAS and OpenCV's SGBM).
 
 #include <string>
 #include <utility>

@@ -25,3 +25,7 @@ if(TARGET rovdepth-evaluate)
       -DOUT=${CMAKE_CURRENT_BINARY_DIR}/evaluate-one-frame -P ${CMAKE_CURRENT_SOURCE_DIR}/run_evaluate_tool.cmake)
   set_tests_properties(app/evaluate_tool_one_frame PROPERTIES LABELS accuracy TIMEOUT 600)
 endif()
+
+# The server keeps serving, and says so in the status and on the video, while a stage throws.
+rovdepth_test(app serving_through_failures_test SOURCES serving_through_failures_test.cpp
+  DEPS rovdepth_app opencv_imgcodecs)

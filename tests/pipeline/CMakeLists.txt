@@ -1,2 +1,4 @@
 rovdepth_test(pipeline latest_slot_test SOURCES latest_slot_test.cpp DEPS rovdepth_pipeline)
 rovdepth_test(pipeline pipeline_test SOURCES pipeline_test.cpp DEPS rovdepth_pipeline)
+# Exception barriers, with a camera and a matcher that throw on demand (failing_parts.h).
+rovdepth_test(pipeline stage_failures_test SOURCES stage_failures_test.cpp DEPS rovdepth_pipeline)

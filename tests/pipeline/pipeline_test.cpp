@@ -218,10 +218,10 @@ TEST(Pipeline, StoppedCameraMakesTheFrameStaleAndTheVideoSaysSo) {
   EXPECT_GT(s.stereo_age_ms, 300);
   // The video keeps coming, re-encoded with a banner, so a frozen picture is never mistaken for
   // a live one.
-  const uint64_t before = h.pipeline.LatestOverlayJpeg()->image_sequence;
+  const uint64_t before = h.pipeline.LatestOverlayJpeg()->sequence;
   std::this_thread::sleep_for(1500ms);
   const auto jpeg = h.pipeline.LatestOverlayJpeg();
-  EXPECT_GT(jpeg->image_sequence, before);
+  EXPECT_GT(jpeg->sequence, before);
   const cv::Mat decoded = cv::imdecode(jpeg->bytes, cv::IMREAD_COLOR);
   const cv::Vec3b banner = decoded.at<cv::Vec3b>(2, 2);
   EXPECT_GT(banner[2], 150) << "no red banner on the stale picture";

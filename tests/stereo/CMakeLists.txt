@@ -3,6 +3,7 @@
 # --- stereo I/O, metrics, accuracy on public data, rovdepth-match tool (eval) ---
 rovdepth_test(stereo io SOURCES stereo_io_test.cpp DEPS rovdepth_stereo opencv_imgcodecs)
 rovdepth_test(stereo disparity_metrics SOURCES disparity_metrics_test.cpp DEPS rovdepth_stereo)
+rovdepth_test(stereo accuracy_summary SOURCES accuracy_summary_test.cpp)
 rovdepth_test(stereo accuracy SOURCES accuracy_test.cpp
   DEPS rovdepth_stereo opencv_imgcodecs opencv_imgproc)
 target_compile_definitions(stereo_accuracy PRIVATE
@@ -23,3 +24,4 @@ rovdepth_test(stereo elas_prior SOURCES elas_prior_test.cpp DEPS rovdepth_stereo
 rovdepth_test(stereo elas_postprocess SOURCES elas_postprocess_test.cpp DEPS rovdepth_stereo)
 rovdepth_test(stereo elas_matcher SOURCES elas_matcher_test.cpp DEPS rovdepth_stereo)
 rovdepth_test(stereo elas_dense SOURCES elas_dense_test.cpp DEPS rovdepth_stereo)
+rovdepth_test(stereo elas_thread_pool SOURCES elas_thread_pool_test.cpp DEPS rovdepth_stereo)

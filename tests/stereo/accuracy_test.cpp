@@ -30,6 +30,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "stereo/accuracy_summary.h"
 #include "stereo/disparity_metrics.h"
 #include "stereo/stereo_io.h"
 #include "stereo/stereo_test_support.h"
@@ -415,12 +416,13 @@ INSTANTIATE_TEST_SUITE_P(Scenes, SceneAccuracy, ::testing::ValuesIn(SceneNames()
 class AccuracySummary : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(AccuracySummary, TableChartAndMediansOverScenes) {
-  std::vector<std::string> scenes;
+  testing::SceneCoverage coverage;
+  std::vector<std::string>& scenes = coverage.checked;
   std::vector<Row> rows;
-  std::vector<std::string> missing;
   for (const auto& scene : SceneNames()) {
     if (auto why = WhyMissing(scene)) {
-      missing.push_back(scene + ": " + *why);
+      std::cout << "skipped " << scene << ": " << *why << "\n";
+      coverage.missing.push_back(scene);
       continue;
     }
     std::string error;
@@ -429,7 +431,7 @@ TEST_P(AccuracySummary, TableChartAndMediansOverScenes) {
     scenes.push_back(scene);
     rows.insert(rows.end(), scene_rows.begin(), scene_rows.end());
   }
-  for (const auto& why : missing) std::cout << "skipped " << why << "\n";
+  std::cout << coverage.Describe() << "\n";
   if (kSanitizedBuild)
     std::cout << "sanitizer build: elas_middlebury and elas_subsampled are not run\n";
   if (scenes.empty()) GTEST_SKIP() << "no stereo scene with ground truth is available";
@@ -473,6 +475,10 @@ TEST_P(AccuracySummary, TableChartAndMediansOverScenes) {
   std::cout << "wrote " << csv_path.string() << " and " << chart_path.string() << "\n";
 
   ASSERT_FALSE(bad2["elas_robotics"].empty());
+  // The table and chart above are written for whatever is here; the medians are judged only
+  // over the whole set (see accuracy_summary.h).
+  if (!coverage.complete())
+    GTEST_SKIP() << "medians are judged only over every listed scene: " << coverage.Describe();
   EXPECT_LE(Median(bad2["elas_robotics"]), kMedianBad2LimitPercent)
       << "median ELAS robotics bad > 2 px over " << scenes.size() << " scenes";
   EXPECT_LE(Median(mae["elas_robotics"]), kMedianMaeLimitPx)

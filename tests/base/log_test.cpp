@@ -1,0 +1,82 @@
+// The logger: one whole line per message with a monotonic timestamp, the level and the component;
+// lines below the level dropped; a throttle that lets one message through per interval and says
+// how many it held back.
+
+#include <chrono>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "base/log.h"
+
+namespace rovdepth::log {
+namespace {
+using namespace std::chrono_literals;
+
+class LogTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    SetSink([this](std::string_view line) { lines.emplace_back(line); });
+    SetLevel(Level::kInfo);
+  }
+  void TearDown() override {
+    SetSink({});
+    SetLevel(Level::kInfo);
+  }
+  std::vector<std::string> lines;
+};
+
+TEST_F(LogTest, ALineCarriesTimeLevelComponentAndMessage) {
+  Info("pipeline", "matched ", 3, " frames");
+  Error("net", "lws says hello\n");  // lws's lines end in a newline: no empty line follows
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_TRUE(
+      std::regex_match(lines[0], std::regex(R"(\[ *\d+\.\d{3}\] I pipeline: matched 3 frames\n)")))
+      << lines[0];
+  EXPECT_TRUE(std::regex_match(lines[1], std::regex(R"(\[ *\d+\.\d{3}\] E net: lws says hello\n)")))
+      << lines[1];
+}
+
+TEST_F(LogTest, LinesBelowTheLevelAreDropped) {
+  Debug("x", "hidden");
+  SetLevel(Level::kWarning);
+  Info("x", "hidden too");
+  Warning("x", "shown");
+  Error("x", "shown");
+  SetLevel(Level::kDebug);
+  Debug("x", "shown");
+  ASSERT_EQ(lines.size(), 3u);
+  EXPECT_NE(lines[0].find("] W x: shown"), std::string::npos) << lines[0];
+  EXPECT_NE(lines[2].find("] D x: shown"), std::string::npos) << lines[2];
+}
+
+TEST_F(LogTest, LevelsParseByName) {
+  Level level = Level::kInfo;
+  EXPECT_TRUE(ParseLevel("debug", level));
+  EXPECT_EQ(level, Level::kDebug);
+  EXPECT_TRUE(ParseLevel("error", level));
+  EXPECT_EQ(level, Level::kError);
+  EXPECT_FALSE(ParseLevel("loud", level));
+  EXPECT_EQ(level, Level::kError) << "a refused name changed the level";
+  EXPECT_EQ(LevelName(Level::kWarning), "warning");
+}
+
+TEST_F(LogTest, AThrottleLetsOneThroughPerIntervalAndCountsTheRest) {
+  Throttle throttle(1s);
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_TRUE(throttle.Write(Level::kError, "match", "failed", t0));
+  for (int i = 1; i <= 4; ++i)
+    EXPECT_FALSE(throttle.Write(Level::kError, "match", "failed", t0 + i * 100ms));
+  EXPECT_EQ(throttle.suppressed(), 4u);
+  EXPECT_TRUE(throttle.Write(Level::kError, "match", "failed again", t0 + 1100ms));
+  EXPECT_EQ(throttle.suppressed(), 0u);
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_NE(lines[1].find("failed again (and 4 like it held back since the last)"),
+            std::string::npos)
+      << lines[1];
+}
+
+}  // namespace
+}  // namespace rovdepth::log
