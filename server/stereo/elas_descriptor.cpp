@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <type_traits>
 
@@ -168,7 +169,7 @@ inline const uint8_t* TapPointer(const uint8_t* du, const uint8_t* dv, int width
                                  int t) {
   const Tap tap = t < 12 ? kHorizontalTaps[t] : kVerticalTaps[t - 12];
   const uint8_t* plane = t < 12 ? du : dv;
-  return plane + static_cast<ptrdiff_t>(v + tap.dv) * width + (u + tap.du);
+  return plane + static_cast<std::ptrdiff_t>(v + tap.dv) * width + (u + tap.du);
 }
 
 constexpr int BitReverse4(int x) {

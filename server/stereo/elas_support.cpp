@@ -54,7 +54,9 @@ __attribute__((target("avx2"))) int SupportCostsAvx2(const DescriptorImage& self
 // -Wuninitialized flags inside them; the kernel reads nothing uninitialised.
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wuninitialized"
+#ifndef __clang__  // a GCC-only warning; clang would reject the unknown name under -Werror
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 // Costs of disparities d_first .. (the returned d) - 1 in chunks of 16: one 64-byte load holds
 // the descriptors of 4 adjacent disparities of one tap, so a chunk is 16 loads and 16 psadbw.
 __attribute__((target("avx512f,avx512bw"))) int SupportCostsAvx512(const DescriptorImage& self,
