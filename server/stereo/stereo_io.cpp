@@ -188,12 +188,9 @@ std::optional<std::string> CheckSameSize(const std::string& what, const cv::Mat&
          std::to_string(expected.width) + "x" + std::to_string(expected.height);
 }
 
-}  // namespace
-
-std::optional<std::string> ReadPfm(const std::string& path, cv::Mat& image) {
-  if (auto why = CheckReadable(path)) return why;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Quote(path) + ": cannot be opened";
+// The PFM parser behind ReadPfm and ReadPfmFromMemory; `path` names the input in messages.
+std::optional<std::string> ReadPfmStream(std::istream& in, const std::string& path,
+                                         cv::Mat& image) {
   std::string magic, width_text, height_text, scale_text;
   if (!ReadHeaderToken(in, magic) || (magic != "Pf" && magic != "PF")) {
     return Quote(path) + ": not a PFM file (expected the header to start with 'Pf')";
@@ -239,6 +236,21 @@ std::optional<std::string> ReadPfm(const std::string& path, cv::Mat& image) {
   }
   image = loaded;
   return std::nullopt;
+}
+
+}  // namespace
+
+std::optional<std::string> ReadPfm(const std::string& path, cv::Mat& image) {
+  if (auto why = CheckReadable(path)) return why;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Quote(path) + ": cannot be opened";
+  return ReadPfmStream(in, path, image);
+}
+
+std::optional<std::string> ReadPfmFromMemory(std::string_view bytes, const std::string& name,
+                                             cv::Mat& image) {
+  std::istringstream in(std::string(bytes), std::ios::binary);
+  return ReadPfmStream(in, name, image);
 }
 
 std::optional<std::string> WritePfmDisparity(const std::string& path, const cv::Mat& disparity) {
@@ -293,18 +305,13 @@ std::optional<std::string> WritePng16Disparity(const std::string& path, const cv
   return std::nullopt;
 }
 
-std::optional<std::string> ReadGroundTruth(const std::string& path,
-                                           const GroundTruthEncoding& encoding,
-                                           cv::Mat& disparity) {
-  if (!(encoding.scale > 0) || !std::isfinite(encoding.scale)) {
-    return Quote(path) + ": ground-truth scale " + std::to_string(encoding.scale) +
-           " must be positive";
-  }
-  cv::Mat stored;
-  if (encoding.format == GroundTruthEncoding::Format::kPfm) {
-    if (auto why = ReadPfm(path, stored)) return why;
-  } else {
-    if (auto why = ImreadChecked(path, cv::IMREAD_UNCHANGED, stored)) return why;
+namespace {
+
+// Ground truth as stored (the decoded PNG, or the PFM's values) to a disparity map.
+std::optional<std::string> GroundTruthFromStored(cv::Mat stored, const std::string& path,
+                                                 const GroundTruthEncoding& encoding,
+                                                 cv::Mat& disparity) {
+  if (encoding.format != GroundTruthEncoding::Format::kPfm) {
     const int expected = encoding.format == GroundTruthEncoding::Format::kPng8 ? CV_8UC1 : CV_16UC1;
     if (stored.type() != expected) {
       return Quote(path) + ": ground truth is " + TypeName(stored) + ", expected " +
@@ -327,6 +334,52 @@ std::optional<std::string> ReadGroundTruth(const std::string& path,
   }
   disparity = result;
   return std::nullopt;
+}
+
+std::optional<std::string> CheckScale(const std::string& path,
+                                      const GroundTruthEncoding& encoding) {
+  if (!(encoding.scale > 0) || !std::isfinite(encoding.scale)) {
+    return Quote(path) + ": ground-truth scale " + std::to_string(encoding.scale) +
+           " must be positive";
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+std::optional<std::string> ReadGroundTruth(const std::string& path,
+                                           const GroundTruthEncoding& encoding,
+                                           cv::Mat& disparity) {
+  if (auto why = CheckScale(path, encoding)) return why;
+  cv::Mat stored;
+  if (encoding.format == GroundTruthEncoding::Format::kPfm) {
+    if (auto why = ReadPfm(path, stored)) return why;
+  } else {
+    if (auto why = ImreadChecked(path, cv::IMREAD_UNCHANGED, stored)) return why;
+  }
+  return GroundTruthFromStored(std::move(stored), path, encoding, disparity);
+}
+
+std::optional<std::string> DecodeGroundTruth(std::string_view bytes, const std::string& name,
+                                             const GroundTruthEncoding& encoding,
+                                             cv::Mat& disparity) {
+  if (auto why = CheckScale(name, encoding)) return why;
+  cv::Mat stored;
+  if (encoding.format == GroundTruthEncoding::Format::kPfm) {
+    if (auto why = ReadPfmFromMemory(bytes, name, stored)) return why;
+  } else {
+    if (bytes.empty()) return Quote(name) + ": not an image OpenCV can decode";
+    // imdecode only reads the buffer; the Mat header over it just lacks a const constructor.
+    const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1,
+                         const_cast<char*>(bytes.data()));
+    try {
+      stored = cv::imdecode(buffer, cv::IMREAD_UNCHANGED);
+    } catch (const cv::Exception& e) {
+      return Quote(name) + ": OpenCV could not decode it (" + e.what() + ")";
+    }
+    if (stored.empty()) return Quote(name) + ": not an image OpenCV can decode";
+  }
+  return GroundTruthFromStored(std::move(stored), name, encoding, disparity);
 }
 
 std::optional<std::string> ReadMask(const std::string& path, MaskEncoding encoding, cv::Mat& mask) {

@@ -14,6 +14,7 @@
 
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include <opencv2/core.hpp>
 
@@ -55,6 +56,9 @@ struct StereoScene {
 // Reads a PFM file. It must be single-channel ("Pf"). `image` receives CV_32FC1 with rows top
 // to bottom and the stored values unchanged (inf stays inf).
 std::optional<std::string> ReadPfm(const std::string& path, cv::Mat& image);
+// The same parser on a file's bytes already in memory; `name` stands for the file in messages.
+std::optional<std::string> ReadPfmFromMemory(std::string_view bytes, const std::string& name,
+                                             cv::Mat& image);
 
 // Writes a disparity map (CV_32FC1) as PFM the Middlebury way: "Pf", scale -1 (little-endian),
 // rows bottom to top, +inf where the disparity is invalid (or not finite).
@@ -67,6 +71,11 @@ std::optional<std::string> WritePng16Disparity(const std::string& path, const cv
 // Reads a ground-truth disparity file in the given encoding into a disparity map.
 std::optional<std::string> ReadGroundTruth(const std::string& path,
                                            const GroundTruthEncoding& encoding, cv::Mat& disparity);
+// The same from the file's bytes in memory (PNG decoded by cv::imdecode instead of cv::imread);
+// `name` stands for the file in messages.
+std::optional<std::string> DecodeGroundTruth(std::string_view bytes, const std::string& name,
+                                             const GroundTruthEncoding& encoding,
+                                             cv::Mat& disparity);
 
 // Reads a mask file (8-bit grey) into CV_8UC1 with 255 = evaluate, 0 = skip.
 std::optional<std::string> ReadMask(const std::string& path, MaskEncoding encoding, cv::Mat& mask);
