@@ -327,12 +327,6 @@ json ParseJson(const std::string& text, const fs::path& file) {
   return document;
 }
 
-json ReadJsonFile(const fs::path& file) {
-  std::string text;
-  if (auto why = ReadText(file, text)) throw Refusal{PathText(file) + ": cannot read: " + *why};
-  return ParseJson(text, file);
-}
-
 // `where` prefixes every message: the file (and for an arm file, whose arm it is).
 void Validate(const json& document, const char* schema_pointer, const std::string& where) {
   const std::vector<SchemaViolation> violations = ConfigSchema().Validate(document, schema_pointer);
@@ -682,12 +676,20 @@ LoadResult ConfigFromJson(const json& document, const fs::path& file) {
   }
 }
 
-LoadResult LoadConfig(const fs::path& file) {
+LoadResult ConfigFromText(const std::string& text, const fs::path& file) {
   try {
-    return LoadResult{Bind(ReadJsonFile(file), file), {}};
+    return LoadResult{Bind(ParseJson(text, file), file), {}};
   } catch (const Refusal& refusal) {
     return LoadResult{std::nullopt, refusal.message};
   }
+}
+
+LoadResult LoadConfig(const fs::path& file) {
+  std::string text;
+  if (auto why = ReadText(file, text)) {
+    return LoadResult{std::nullopt, PathText(file) + ": cannot read: " + *why};
+  }
+  return ConfigFromText(text, file);
 }
 
 json ToJson(const RovdepthConfig& config, ArmInJson arm) {

@@ -93,6 +93,10 @@ struct LoadResult {
 // Reads, validates and binds a config file (and the arm file it names).
 LoadResult LoadConfig(const std::filesystem::path& file);
 
+// The same from the file's text (what LoadConfig does once it has read `file`); `file` is used in
+// messages and to resolve a relative arm path.
+LoadResult ConfigFromText(const std::string& text, const std::filesystem::path& file);
+
 // The same from an already parsed document; `file` is used in messages and to resolve a relative
 // arm path (for REST updates: ToJson, change, ConfigFromJson).
 LoadResult ConfigFromJson(const nlohmann::json& document, const std::filesystem::path& file);
