@@ -23,51 +23,27 @@
 #include <libwebsockets.h>
 
 #include "net/http_format.h"
+#include "net/request_route.h"
 #include "net/static_files.h"
 
 namespace rovdepth::net {
 namespace {
 
-enum class Method { kGet, kHead, kPost, kPut, kPatch, kDelete, kOptions, kOther };
-
-constexpr unsigned Bit(Method method) { return 1u << static_cast<unsigned>(method); }
-constexpr unsigned kGetOrHead = Bit(Method::kGet) | Bit(Method::kHead);
-
 struct MethodToken {
   lws_token_indexes token;
   Method method;
-  std::string_view name;
 };
 constexpr MethodToken kMethods[] = {
-    {WSI_TOKEN_GET_URI, Method::kGet, "GET"},
-    {WSI_TOKEN_HEAD_URI, Method::kHead, "HEAD"},
-    {WSI_TOKEN_POST_URI, Method::kPost, "POST"},
-    {WSI_TOKEN_PUT_URI, Method::kPut, "PUT"},
-    {WSI_TOKEN_PATCH_URI, Method::kPatch, "PATCH"},
-    {WSI_TOKEN_DELETE_URI, Method::kDelete, "DELETE"},
-    {WSI_TOKEN_OPTIONS_URI, Method::kOptions, "OPTIONS"},
+    {WSI_TOKEN_GET_URI, Method::kGet},         {WSI_TOKEN_HEAD_URI, Method::kHead},
+    {WSI_TOKEN_POST_URI, Method::kPost},       {WSI_TOKEN_PUT_URI, Method::kPut},
+    {WSI_TOKEN_PATCH_URI, Method::kPatch},     {WSI_TOKEN_DELETE_URI, Method::kDelete},
+    {WSI_TOKEN_OPTIONS_URI, Method::kOptions},
 };
 
 Method MethodOf(lws* wsi) {
   for (const MethodToken& entry : kMethods)
     if (lws_hdr_total_length(wsi, entry.token) > 0) return entry.method;
   return Method::kOther;
-}
-
-std::string_view MethodName(Method method) {
-  for (const MethodToken& entry : kMethods)
-    if (entry.method == method) return entry.name;
-  return "?";
-}
-
-std::string AllowHeader(unsigned methods) {
-  std::string allow;
-  for (const MethodToken& entry : kMethods) {
-    if (!(methods & Bit(entry.method))) continue;
-    if (!allow.empty()) allow += ", ";
-    allow += entry.name;
-  }
-  return allow;
 }
 
 // The address to bind, parsed once; `any` means the wildcard address of its family.
@@ -285,20 +261,6 @@ class HttpServer::Impl {
   static int Callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, size_t len);
 
  private:
-  using Handler = void (Impl::*)(Session&, std::string_view rest);
-  enum class Match { kExact, kPrefix };
-  struct Route {
-    std::string_view path;
-    Match match;
-    unsigned methods;  // 0 with no handler: the prefix has no such route (404)
-    Handler handler;
-  };
-  // Every URL path the server answers, first match wins. REST parameter routes (PUT with a
-  // JSON body) and WebSocket paths join this table as they come.
-  static const Route kRoutes[];
-
-  static const Route* FindRoute(std::string_view path);
-
   // lws callbacks.
   int OnRequest(lws* wsi, PerSessionData* data, std::string_view path);
   int OnWritable(Session& session);
@@ -355,26 +317,6 @@ class HttpServer::Impl {
   std::vector<Session*> streams_;                 // MJPEG viewers
   std::vector<Session*> snapshot_waiters_;
 };
-
-const HttpServer::Impl::Route HttpServer::Impl::kRoutes[] = {
-    {"/api/v1/status", Match::kExact, kGetOrHead, &Impl::ServeStatus},
-    {"/api/v1/snapshot/overlay.jpg", Match::kExact, kGetOrHead, &Impl::ServeOverlaySnapshot},
-    {"/api/v1/snapshot/distance.png", Match::kExact, kGetOrHead, &Impl::ServeDistanceSnapshot},
-    {"/stream/overlay.mjpg", Match::kExact, kGetOrHead, &Impl::ServeOverlayStream},
-    // Other API and stream paths are unknown routes, never file look-ups.
-    {"/api/", Match::kPrefix, 0, nullptr},
-    {"/stream/", Match::kPrefix, 0, nullptr},
-    {"/shared/", Match::kPrefix, kGetOrHead, &Impl::ServeSharedFile},
-    {"/", Match::kPrefix, kGetOrHead, &Impl::ServeWebFile},
-};
-
-const HttpServer::Impl::Route* HttpServer::Impl::FindRoute(std::string_view path) {
-  for (const Route& route : kRoutes) {
-    if (route.match == Match::kExact ? path == route.path : path.starts_with(route.path))
-      return &route;
-  }
-  return nullptr;
-}
 
 std::optional<std::string> HttpServer::Impl::Start() {
   if (context_) return "HttpServer::Start was already called";
@@ -484,39 +426,41 @@ int HttpServer::Impl::OnRequest(lws* wsi, PerSessionData* data, std::string_view
   // stream or a waiting snapshot): answers cannot be interleaved, so the connection ends.
   if (session.state != Session::State::kIdle) return -1;
   session.BeginRequest(MethodOf(wsi));
-  const Method method = session.method;
-  // A body that is not read would be parsed as the next request: close after answering.
-  session.close_after = method == Method::kPost || method == Method::kPut ||
-                        method == Method::kPatch ||
-                        lws_hdr_total_length(wsi, WSI_TOKEN_HTTP_CONTENT_LENGTH) > 0 ||
-                        lws_hdr_total_length(wsi, WSI_TOKEN_HTTP_TRANSFER_ENCODING) > 0;
-  session.is_api = path.starts_with("/api/");
-  const std::string shown_path(path.substr(0, 200));
-  const size_t url_bytes =
-      path.size() +
+  RequestHead head;
+  head.method = session.method;
+  head.path = path;
+  head.query_bytes =
       static_cast<size_t>(std::max(0, lws_hdr_total_length(wsi, WSI_TOKEN_HTTP_URI_ARGS)));
-  if (url_bytes > static_cast<size_t>(options_.max_url_bytes)) {
-    RespondError(session, 414, "uri_too_long",
-                 "request URL has " + std::to_string(url_bytes) + " bytes, the limit is " +
-                     std::to_string(options_.max_url_bytes));
+  head.has_body_header = lws_hdr_total_length(wsi, WSI_TOKEN_HTTP_CONTENT_LENGTH) > 0 ||
+                         lws_hdr_total_length(wsi, WSI_TOKEN_HTTP_TRANSFER_ENCODING) > 0;
+  const RouteDecision decision = DecideRoute(head, static_cast<size_t>(options_.max_url_bytes));
+  session.close_after = decision.close_after;
+  session.is_api = decision.is_api;
+  if (decision.error) {
+    if (!decision.allow.empty()) session.AddHeader("allow:", decision.allow);
+    RespondError(session, decision.error->status, decision.error->code, decision.error->message);
     return 0;
   }
-  const Route* route = FindRoute(path);
-  if (!route || !route->handler) {
-    RespondError(session, 404, "not_found",
-                 "no route " + std::string(MethodName(method)) + " " + shown_path);
-    return 0;
+  switch (decision.handler) {
+    case RouteHandler::kStatus:
+      ServeStatus(session, decision.rest);
+      break;
+    case RouteHandler::kOverlaySnapshot:
+      ServeOverlaySnapshot(session, decision.rest);
+      break;
+    case RouteHandler::kDistanceSnapshot:
+      ServeDistanceSnapshot(session, decision.rest);
+      break;
+    case RouteHandler::kOverlayStream:
+      ServeOverlayStream(session, decision.rest);
+      break;
+    case RouteHandler::kSharedFile:
+      ServeSharedFile(session, decision.rest);
+      break;
+    case RouteHandler::kWebFile:
+      ServeWebFile(session, decision.rest);
+      break;
   }
-  if (!(route->methods & Bit(method))) {
-    session.AddHeader("allow:", AllowHeader(route->methods));
-    RespondError(session, 405, "method_not_allowed",
-                 std::string(MethodName(method)) + " is not allowed on " + shown_path +
-                     " (allowed: " + AllowHeader(route->methods) + ")");
-    return 0;
-  }
-  const std::string_view rest =
-      route->match == Match::kPrefix ? path.substr(route->path.size()) : std::string_view();
-  (this->*route->handler)(session, rest);
   return 0;
 }
 
