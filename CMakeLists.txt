@@ -13,6 +13,7 @@ endif()
 option(ROVDEPTH_WERROR "Treat warnings as errors (on in CI)" OFF)
 option(ROVDEPTH_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(ROVDEPTH_BUILD_TESTS "Build the tests" ON)
+option(ROVDEPTH_FUZZ "Build the libFuzzer targets of tests/fuzz (Clang only; tests/fuzz/run)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 # GCC 12 at -O3 reports -Wrestrict inside libstdc++'s std::string code (GCC bug 105329), a false
@@ -25,6 +26,16 @@ if(ROVDEPTH_WERROR)
 endif()
 if(ROVDEPTH_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(ROVDEPTH_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "ROVDEPTH_FUZZ needs Clang (libFuzzer): configure with CXX=clang++")
+  endif()
+  # Every library gets libFuzzer's coverage hooks and the sanitizers; only the fuzz targets link
+  # libFuzzer itself (-fsanitize=fuzzer, in tests/fuzz), so the libraries keep no main of theirs.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 # Asserts are programmer-error checks and stay on in every build type.

@@ -1,0 +1,198 @@
+// The HTTP request path: the input is a request head as a client sends it ("GET /a?b HTTP/1.1",
+// then header lines). The harness splits it the way lws hands it over (method token, path,
+// query length, whether Content-Length / Transfer-Encoding are present) and runs what the lws
+// callback runs: DecideRoute, then for file routes ResolveFileUnder on a scratch root made at
+// start-up (files, a sub-folder, a hidden file, symlinks pointing inside and outside), and
+// ErrorEnvelope for refusals. lws itself decodes '%' escapes and collapses dot segments first;
+// the raw path is given here too, since ResolveFileUnder promises not to rely on that.
+//
+// Invariants: a resolved file is a regular file inside the root (the scratch root holds a
+// symlink to a file outside it); refusals are 400/404/405/414 with an envelope that parses as
+// JSON and carries the same status; a 405 has an Allow header; "rest" is a suffix of the path.
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <string_view>
+
+#include <nlohmann/json.hpp>
+
+#include "fuzz_check.h"
+#include "net/http_format.h"
+#include "net/http_server.h"
+#include "net/request_route.h"
+#include "net/static_files.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace rovdepth::net;
+
+fs::path g_root;  // canonical
+
+// A small tree like web/ and shared/, plus a way out that must stay shut.
+void MakeScratchRoot() {
+  const fs::path base =
+      fs::temp_directory_path() / ("rovdepth_fuzz_http_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  fs::create_directories(base / "root" / "sub");
+  std::ofstream(base / "root" / "index.html") << "page";
+  std::ofstream(base / "root" / "app.js") << "js";
+  std::ofstream(base / "root" / "sub" / "index.html") << "sub";
+  std::ofstream(base / "root" / "sub" / "a.json") << "{}";
+  std::ofstream(base / "root" / ".hidden") << "hidden";
+  std::ofstream(base / "secret.txt") << "secret";
+  fs::create_symlink(base / "secret.txt", base / "root" / "out.txt");
+  fs::create_symlink(base, base / "root" / "up");
+  fs::create_symlink(base / "root" / "sub" / "a.json", base / "root" / "in.json");
+  g_root = fs::canonical(base / "root");
+}
+
+Method MethodFromToken(std::string_view token) {
+  for (Method method : {Method::kGet, Method::kHead, Method::kPost, Method::kPut, Method::kPatch,
+                        Method::kDelete, Method::kOptions})
+    if (MethodName(method) == token) return method;
+  return Method::kOther;
+}
+
+// What lws does to the path before the callback: '%XX' decoded, "." and ".." segments removed.
+std::string LwsLikeNormalise(std::string_view raw) {
+  std::string decoded;
+  for (size_t i = 0; i < raw.size(); ++i) {
+    auto hex = [](char c) -> int {
+      if (c >= '0' && c <= '9') return c - '0';
+      if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+      if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+      return -1;
+    };
+    if (raw[i] == '%' && i + 2 < raw.size() && hex(raw[i + 1]) >= 0 && hex(raw[i + 2]) >= 0) {
+      decoded.push_back(static_cast<char>(hex(raw[i + 1]) * 16 + hex(raw[i + 2])));
+      i += 2;
+    } else {
+      decoded.push_back(raw[i]);
+    }
+  }
+  std::string out;
+  size_t begin = 0;
+  while (begin <= decoded.size()) {
+    size_t end = decoded.find('/', begin);
+    if (end == std::string::npos) end = decoded.size();
+    const std::string_view segment(decoded.data() + begin, end - begin);
+    if (segment == "..") {
+      const size_t slash = out.rfind('/');
+      out.resize(slash == std::string::npos ? 0 : slash);
+    } else if (segment != "." && !(segment.empty() && begin != 0 && end != decoded.size())) {
+      if (begin != 0) out.push_back('/');
+      out.append(segment);
+    }
+    begin = end + 1;
+  }
+  if (out.empty() || out.front() != '/') out.insert(out.begin(), '/');
+  return out;
+}
+
+bool HeaderIs(std::string_view line, std::string_view name) {
+  if (line.size() <= name.size() || line[name.size()] != ':') return false;
+  for (size_t i = 0; i < name.size(); ++i) {
+    char c = line[i];
+    if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
+    if (c != name[i]) return false;
+  }
+  return true;
+}
+
+void CheckPath(Method method, std::string_view path, size_t query_bytes, bool body_header,
+               size_t max_url_bytes) {
+  RequestHead head;
+  head.method = method;
+  head.path = path;
+  head.query_bytes = query_bytes;
+  head.has_body_header = body_header;
+  const RouteDecision decision = DecideRoute(head, max_url_bytes);
+  FUZZ_CHECK(decision.is_api == path.starts_with("/api/"), "is_api wrong");
+  if (method == Method::kPost || method == Method::kPut || method == Method::kPatch || body_header)
+    FUZZ_CHECK(decision.close_after, "a request that may carry a body keeps the connection");
+
+  int status = 200;
+  std::string code, message;
+  if (decision.error) {
+    status = decision.error->status;
+    FUZZ_CHECK(status == 404 || status == 405 || status == 414, "status %d", status);
+    FUZZ_CHECK(status != 414 || path.size() + query_bytes > max_url_bytes, "414 on a short URL");
+    FUZZ_CHECK(status == 414 || path.size() + query_bytes <= max_url_bytes, "long URL routed");
+    FUZZ_CHECK((status == 405) == !decision.allow.empty(), "Allow header and 405 disagree");
+    code = decision.error->code;
+    message = decision.error->message;
+  } else {
+    FUZZ_CHECK(method == Method::kGet || method == Method::kHead, "%s was routed",
+               std::string(MethodName(method)).c_str());
+    FUZZ_CHECK(path.ends_with(decision.rest), "rest is not the end of the path");
+    if (decision.handler == RouteHandler::kWebFile ||
+        decision.handler == RouteHandler::kSharedFile) {
+      auto resolved = ResolveFileUnder(g_root, decision.rest);
+      if (const auto* file = std::get_if<fs::path>(&resolved)) {
+        const std::string root = g_root.string() + "/";
+        FUZZ_CHECK(file->string().starts_with(root), "resolved '%s' outside the root",
+                   file->c_str());
+        struct stat info {};
+        FUZZ_CHECK(::lstat(file->c_str(), &info) == 0 && S_ISREG(info.st_mode),
+                   "resolved '%s' is not a regular file", file->c_str());
+        (void)ContentTypeFor(*file);
+      } else {
+        const HttpError& error = std::get<HttpError>(resolved);
+        status = error.status;
+        FUZZ_CHECK(status == 400 || status == 404, "file status %d", status);
+        code = error.code;
+        message = error.message;
+      }
+    }
+  }
+  if (status == 200) return;
+  // The envelope holds request bytes (any bytes): it must still be JSON, with the status.
+  const std::string envelope = ErrorEnvelope(status, code, message);
+  const nlohmann::json parsed = nlohmann::json::parse(envelope, nullptr, false);
+  FUZZ_CHECK(!parsed.is_discarded(), "envelope is not JSON: %s", envelope.c_str());
+  FUZZ_CHECK(parsed["error"]["status"] == status, "envelope status differs");
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  MakeScratchRoot();
+  return 0;
+}
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  const std::string_view input(reinterpret_cast<const char*>(data), size);
+  const size_t line_end = std::min(input.find("\r\n"), input.size());
+  const std::string_view request_line = input.substr(0, line_end);
+  const size_t space = request_line.find(' ');
+  if (space == std::string_view::npos) return 0;
+  const Method method = MethodFromToken(request_line.substr(0, space));
+  std::string_view target = request_line.substr(space + 1);
+  if (const size_t version = target.rfind(" HTTP/"); version != std::string_view::npos)
+    target = target.substr(0, version);
+  const size_t question = target.find('?');
+  const std::string_view raw_path = target.substr(0, question);
+  const size_t query_bytes = question == std::string_view::npos ? 0 : target.size() - question - 1;
+
+  bool body_header = false;
+  size_t begin = line_end + 2;
+  while (begin < input.size()) {
+    const size_t end = std::min(input.find("\r\n", begin), input.size());
+    const std::string_view line = input.substr(begin, end - begin);
+    body_header =
+        body_header || HeaderIs(line, "content-length") || HeaderIs(line, "transfer-encoding");
+    begin = end + 2;
+  }
+
+  const size_t max_url_bytes = static_cast<size_t>(ServerOptions{}.max_url_bytes);
+  CheckPath(method, LwsLikeNormalise(raw_path), query_bytes, body_header, max_url_bytes);
+  CheckPath(method, raw_path, query_bytes, body_header, max_url_bytes);
+  return 0;
+}
