@@ -215,16 +215,28 @@ std::optional<std::string> ReadPfmStream(std::istream& in, const std::string& pa
   }
   const bool file_little_endian = *scale < 0;
   const size_t row_bytes = static_cast<size_t>(*width) * sizeof(float);
+  const auto ends_early = [&](size_t held) {
+    return Quote(path) + ": PFM data ends early: expected " + std::to_string(*width) + "x" +
+           std::to_string(*height) + " float32 values (" +
+           std::to_string(row_bytes * static_cast<size_t>(*height)) + " bytes), file holds " +
+           std::to_string(held);
+  };
+  // The sizes alone allow 4 GiB: a header must not make us reserve more than the data holds.
+  if (!in) return ends_early(0);  // the header reached the end of the input
+  const std::streampos data_start = in.tellg();
+  if (data_start != std::streampos(-1) && in.seekg(0, std::ios::end)) {
+    const auto held = static_cast<size_t>(in.tellg() - data_start);
+    in.seekg(data_start);
+    if (held < row_bytes * static_cast<size_t>(*height)) return ends_early(held);
+  }
+  in.clear();
   cv::Mat loaded(*height, *width, CV_32FC1);
   // PFM stores the bottom row first.
   for (int stored_row = 0; stored_row < *height; ++stored_row) {
     char* row = reinterpret_cast<char*>(loaded.ptr<float>(*height - 1 - stored_row));
     in.read(row, static_cast<std::streamsize>(row_bytes));
     if (static_cast<size_t>(in.gcount()) != row_bytes) {
-      return Quote(path) + ": PFM data ends early: expected " + std::to_string(*width) + "x" +
-             std::to_string(*height) + " float32 values (" +
-             std::to_string(row_bytes * static_cast<size_t>(*height)) + " bytes), file holds " +
-             std::to_string(stored_row * row_bytes + static_cast<size_t>(in.gcount()));
+      return ends_early(stored_row * row_bytes + static_cast<size_t>(in.gcount()));
     }
   }
   const bool host_little_endian = std::endian::native == std::endian::little;

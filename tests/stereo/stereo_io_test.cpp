@@ -145,6 +145,16 @@ TEST_F(StereoIoTest, BadPfmFilesGiveClearErrors) {
   EXPECT_NE(truncated->find("ends early"), std::string::npos) << *truncated;
   EXPECT_NE(truncated->find("64 bytes"), std::string::npos) << *truncated;
 
+  // The largest allowed sizes with hardly any data: refused before reserving 4 GiB.
+  for (const std::string& huge :
+       {std::string("Pf\n32768 32768\n-1.0\n0123"), std::string("Pf\n32768 32768\n-1.0")}) {
+    WriteText("short-huge.pfm", huge);
+    const auto why = ReadPfm(Path("short-huge.pfm"), raw);
+    ASSERT_TRUE(why.has_value());
+    EXPECT_NE(why->find("ends early"), std::string::npos) << *why;
+    EXPECT_EQ(ReadPfmFromMemory(huge, Path("short-huge.pfm"), raw), why);
+  }
+
   WriteText("header.pfm", "Pf\n4");
   EXPECT_TRUE(ReadPfm(Path("header.pfm"), raw).has_value());
   EXPECT_TRUE(ReadPfm(dir_.string(), raw).has_value());  // a folder
