@@ -308,17 +308,23 @@ json ParseJson(const std::string& text, const fs::path& file) {
     }
     return true;
   };
-  json document;
-  try {
-    document = json::parse(text, track);
-  } catch (const json::parse_error& error) {
-    // what() is "[json.exception.parse_error.101] parse error at line L, column C: ...".
+  // what() is "[json.exception.parse_error.101] parse error at line L, column C: ...".
+  const auto without_id = [](const json::exception& error) {
     std::string message = error.what();
     if (const size_t end_of_id = message.find("] "); end_of_id != std::string::npos) {
       message = message.substr(end_of_id + 2);
     }
+    return message;
+  };
+  json document;
+  try {
+    document = json::parse(text, track);
+  } catch (const json::parse_error& error) {
     throw Refusal{PathText(file) + ": malformed JSON (byte " + std::to_string(error.byte) +
-                  "): " + message};
+                  "): " + without_id(error)};
+  } catch (const json::out_of_range& error) {
+    // A number beyond double's range (1e400) is out_of_range.406, not a parse error.
+    throw Refusal{PathText(file) + ": malformed JSON: " + without_id(error)};
   }
   if (duplicate_path) {
     throw Refusal{PathText(file) + ": " + *duplicate_path +

@@ -369,6 +369,16 @@ TEST_F(ConfigFiles, RefusesMalformedJsonNamingFileAndPosition) {
   EXPECT_TRUE(Contains(result.error, "syntax error"));
 }
 
+// Found by tests/fuzz/config_fuzz: nlohmann reports such a number as out_of_range, which used to
+// escape LoadConfig and terminate the server.
+TEST_F(ConfigFiles, RefusesANumberBeyondDoubleRange) {
+  WriteText(config_file(), "{\n  \"name\": \"x\",\n  \"fx\": 451e3080\n}\n");
+  const LoadResult result = LoadConfig(config_file());
+  ASSERT_FALSE(result.ok());
+  EXPECT_TRUE(Contains(result.error, config_file().string() + ": malformed JSON: "));
+  EXPECT_TRUE(Contains(result.error, "451e3080"));
+}
+
 TEST_F(ConfigFiles, RefusesAKeyGivenTwice) {
   WriteText(folder_ / "comas-arm.json", arm_.dump(2));
   std::string text = config_.dump(2);
