@@ -15,6 +15,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -51,6 +52,10 @@ void MakeScratchRoot() {
   fs::create_symlink(base, base / "root" / "up");
   fs::create_symlink(base / "root" / "sub" / "a.json", base / "root" / "in.json");
   g_root = fs::canonical(base / "root");
+  std::atexit([] {
+    std::error_code ignored;
+    fs::remove_all(g_root.parent_path(), ignored);
+  });
 }
 
 Method MethodFromToken(std::string_view token) {
