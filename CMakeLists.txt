@@ -37,6 +37,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(libwebsockets REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
 
 set(ROVDEPTH_SOURCE_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
 # Which server/ modules and tests/ suites to configure (all by default). A narrower list lets

@@ -5,7 +5,7 @@ rovdepth_module(app
        opencv_imgcodecs)
 
 add_executable(rovdepth main.cpp)
-target_link_libraries(rovdepth PRIVATE rovdepth_app)
+target_link_libraries(rovdepth PRIVATE rovdepth_app rovdepth_command_line)
 set_target_properties(rovdepth PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
 # Command-line tools contributed by modules live in *.cmake fragments beside this file.

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "app/command_line.h"
 #include "geometry/camera_chain.h"
 #include "geometry/rigid_transform.h"
 
@@ -38,85 +39,67 @@ constexpr int kExitBadInput = 2;
 constexpr std::array<const char*, 4> kMeasurementKeys = {
     "base_from_housing", "camera_from_world", "tracker_from_housing", "tracker_from_world"};
 
-void PrintHelp() {
-  std::cout
-      << "usage: rovdepth-camera-chain MEASUREMENTS.json [--out FILE] [--tolerance T]\n"
-         "\n"
-         "Computes where the left camera {C} sits in its housing {C'} and on the arm base {0}\n"
-         "(paper section 5):\n"
-         "  housing_from_camera = inverse(tracker_from_housing) * tracker_from_world\n"
-         "                        * inverse(camera_from_world)              (eq. 6-9)\n"
-         "  base_from_camera    = base_from_housing * housing_from_camera   (eq. 5)\n"
-         "\n"
-         "MEASUREMENTS.json is an object with exactly these keys (and optionally \"comment\"):\n"
-         "  base_from_housing     the housing on the arm base\n"
-         "  camera_from_world     the calibration target {W} seen from the camera (exterior\n"
-         "                        orientation)\n"
-         "  tracker_from_housing  the housing as the optical tracker measures it\n"
-         "  tracker_from_world    the calibration target as the optical tracker measures it\n"
-         "each a transform mapping points from its source frame to its target frame, given as\n"
-         "  {\"rotation\": [[r00,r01,r02],[r10,r11,r12],[r20,r21,r22]], \"translation_mm\": "
-         "[x,y,z]}\n"
-         "or {\"matrix\": [[...4 numbers...] x 4 rows]} (last row 0 0 0 1); millimetres.\n"
-         "\n"
-         "Every matrix must be rigid (orthonormal rotation, det +1) within the tolerance\n"
-         "(default 1e-3, enough for matrices printed to 4 decimals). One that is rigid only\n"
-         "within it is replaced by the nearest rigid transform, and a note on stderr says so.\n"
-         "\n"
-         "Prints {\"housing_from_camera\": ..., \"base_from_camera\": ...} on stdout in the\n"
-         "rotation/translation_mm format above.\n"
-         "\n"
-         "options:\n"
-         "  --out FILE     also write that JSON to FILE (atomically: a temporary file in the\n"
-         "                 same folder, renamed over FILE)\n"
-         "  --tolerance T  rigidity tolerance, in (0, 0.1] (default 1e-3)\n"
-         "  --help         this text\n"
-         "\n"
-         "exit status: 0 done; 1 FILE could not be written; 2 bad usage or bad input\n"
-         "(unreadable file, malformed JSON, missing or unknown keys, wrong shapes, matrices\n"
-         "that are not rigid), with the reason on stderr.\n";
-}
-
 struct CommandLine {
   std::string measurements_path;
   std::string out_path;  // empty: stdout only
   MeasuredTransformOptions transform_options;
 };
 
-// Why the command line is unusable, or nullopt. Sets *wants_help for --help.
-std::optional<std::string> ParseCommandLine(int argc, char** argv, CommandLine* command_line,
-                                            bool* wants_help) {
-  *wants_help = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if (arg == "--help" || arg == "-h") {
-      *wants_help = true;
-      return std::nullopt;
-    }
-    if (arg == "--out" || arg == "--tolerance") {
-      if (i + 1 >= argc) return arg + " needs a value";
-      const std::string value = argv[++i];
-      if (arg == "--out") {
-        if (value.empty()) return "--out needs a file name";
-        command_line->out_path = value;
-        continue;
-      }
-      double tolerance = 0;
-      const auto [end, error] =
-          std::from_chars(value.data(), value.data() + value.size(), tolerance);
-      if (error != std::errc() || end != value.data() + value.size()) {
-        return "--tolerance " + value + " is not a number";
-      }
-      command_line->transform_options.rigid_tolerance = tolerance;
-      if (auto why = command_line->transform_options.Check()) return "--tolerance: " + *why;
-      continue;
-    }
-    if (arg.size() > 1 && arg[0] == '-') return "unknown option " + arg;
-    if (!command_line->measurements_path.empty()) return "more than one MEASUREMENTS.json given";
-    command_line->measurements_path = arg;
-  }
-  if (command_line->measurements_path.empty()) return "MEASUREMENTS.json is missing";
-  return std::nullopt;
+// Parses the command line into `command_line`; nullopt: compute, otherwise the exit status.
+std::optional<int> ParseCommandLine(int argc, char** argv, CommandLine& command_line) {
+  rovdepth::app::CommandLine parser(
+      "rovdepth-camera-chain", "MEASUREMENTS.json [--out FILE] [--tolerance T]",
+      "Computes where the left camera {C} sits in its housing {C'} and on the arm base {0}\n"
+      "(paper section 5):\n"
+      "  housing_from_camera = inverse(tracker_from_housing) * tracker_from_world\n"
+      "                        * inverse(camera_from_world)              (eq. 6-9)\n"
+      "  base_from_camera    = base_from_housing * housing_from_camera   (eq. 5)\n"
+      "\n"
+      "MEASUREMENTS.json is an object with exactly these keys (and optionally \"comment\"):\n"
+      "  base_from_housing     the housing on the arm base\n"
+      "  camera_from_world     the calibration target {W} seen from the camera (exterior\n"
+      "                        orientation)\n"
+      "  tracker_from_housing  the housing as the optical tracker measures it\n"
+      "  tracker_from_world    the calibration target as the optical tracker measures it\n"
+      "each a transform mapping points from its source frame to its target frame, given as\n"
+      "  {\"rotation\": [[r00,r01,r02],[r10,r11,r12],[r20,r21,r22]], \"translation_mm\": "
+      "[x,y,z]}\n"
+      "or {\"matrix\": [[...4 numbers...] x 4 rows]} (last row 0 0 0 1); millimetres.\n"
+      "\n"
+      "Every matrix must be rigid (orthonormal rotation, det +1) within the tolerance\n"
+      "(default 1e-3, enough for matrices printed to 4 decimals). One that is rigid only\n"
+      "within it is replaced by the nearest rigid transform, and a note on stderr says so.\n"
+      "\n"
+      "Prints {\"housing_from_camera\": ..., \"base_from_camera\": ...} on stdout in the\n"
+      "rotation/translation_mm format above.",
+      "exit status: 0 done; 1 FILE could not be written; 2 bad command line or bad input\n"
+      "(unreadable file, malformed JSON, missing or unknown keys, wrong shapes, matrices\n"
+      "that are not rigid), with the reason on stderr.");
+  CLI::App& app = parser.app();
+  app.add_option("MEASUREMENTS.json", command_line.measurements_path,
+                 "the four measured transforms (above)")
+      ->required()
+      ->type_name("FILE");
+  app.add_option("--out", command_line.out_path,
+                 "also write that JSON to FILE (atomically: a temporary file in\n"
+                 "the same folder, renamed over FILE)")
+      ->type_name("FILE")
+      ->check(rovdepth::app::NotEmpty("a file name"));
+  // MeasuredTransformOptions::Check decides what is a usable tolerance; the validator asks it.
+  const CLI::Validator usable_tolerance(
+      [](std::string& text) -> std::string {
+        MeasuredTransformOptions options;
+        const char* end = text.data() + text.size();
+        const auto [ptr, ec] = std::from_chars(text.data(), end, options.rigid_tolerance);
+        if (ec != std::errc() || ptr != end) return "expected a number, got '" + text + "'";
+        return options.Check().value_or("");
+      },
+      "");
+  app.add_option("--tolerance", command_line.transform_options.rigid_tolerance,
+                 "rigidity tolerance, in (0, 0.1] (default 1e-3)")
+      ->type_name("T")
+      ->check(usable_tolerance);
+  return parser.Parse(argc, argv);
 }
 
 // Reads `count` numbers from a JSON array at `where` into `out`; why not, or nullopt.
@@ -297,15 +280,7 @@ std::optional<std::string> WriteAtomically(const std::string& path, const std::s
 
 int Run(int argc, char** argv) {
   CommandLine command_line;
-  bool wants_help = false;
-  if (auto why = ParseCommandLine(argc, argv, &command_line, &wants_help)) {
-    std::cerr << "rovdepth-camera-chain: " << *why << " (see --help)\n";
-    return kExitBadInput;
-  }
-  if (wants_help) {
-    PrintHelp();
-    return kExitOk;
-  }
+  if (auto exit_code = ParseCommandLine(argc, argv, command_line)) return *exit_code;
   const std::string& path = command_line.measurements_path;
 
   std::error_code ignored;

@@ -1,13 +1,13 @@
 // rovdepth-evaluate: the accuracy evaluation of the paper's §6.1 on the built-in synthetic dive
 // (app/evaluation.h): depth and tool-distance RMSE by range against the dive's exact geometry.
 
-#include <charconv>
 #include <filesystem>
 #include <iostream>
 #include <optional>
 #include <string>
 #include <string_view>
 
+#include "app/command_line.h"
 #include "app/evaluation.h"
 #include "config/rovdepth_config.h"
 
@@ -15,69 +15,52 @@ namespace {
 
 constexpr int kExitBadInput = 2;
 
-constexpr const char* kUsage =
-    R"(usage: rovdepth-evaluate [--config FILE] [--frames N] [--out DIR] [--matcher elas|sgbm]
-
-Measures the depth accuracy of rovdepth on its synthetic dive, whose exact geometry is the
-ground truth (the paper's section 6.1 used a laser scanner): the dive is rendered once, N frames
-with fresh sensor noise go through the server's own rectify/match/depth chain, and the errors are
-binned by true camera-frame depth (0.5 .. 3.0 m, 0.25 m bins).
-
-Prints per bin: pixels with an estimate, density (share of the pixels with ground truth that got
-one), RMSE and bias of the camera-frame depth, the stereo-geometry prediction
-dZ = Z^2 dd / (f B) for dd = 0.25, 0.5 and 1 px, and the RMSE of the distance from the tool tip
-for three poses of the simulated arm (retracted, mid-way, approach); then the nearest-surface
-readout against its true value per pose.
-
-  --config FILE        rig configuration (JSON, see shared/config.schema.json); default: the
-                       built-in synthetic dive, config/synthetic-dive.json
-  --frames N           frames to evaluate, 1 .. 1000 (default 5)
-  --out DIR            folder for evaluation.csv and rmse_vs_range.png (default: ./evaluation)
-  --matcher elas|sgbm  matcher (default: the config's matcher.type)
-  --help               this text
-
-Progress goes to stderr. Exit status: 0 done, 2 bad arguments or a config that cannot be
-evaluated, 1 when the output files cannot be written.
-)";
-
 struct Arguments {
   std::filesystem::path config =
       std::filesystem::path(ROVDEPTH_SOURCE_DIR) / "config/synthetic-dive.json";
   int frames = 5;
   std::filesystem::path out = "evaluation";
   std::optional<rovdepth::config::MatcherType> matcher;
-  bool help = false;
 };
 
-// Why the command line is unusable, or nullopt.
-std::optional<std::string> ParseArguments(int argc, char** argv, Arguments& args) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string flag = argv[i];
-    if (flag == "--help" || flag == "-h") {
-      args.help = true;
-      return std::nullopt;
-    }
-    if (flag != "--config" && flag != "--frames" && flag != "--out" && flag != "--matcher")
-      return "unknown argument " + flag;
-    if (i + 1 >= argc) return flag + " needs a value";
-    const std::string value = argv[++i];
-    if (flag == "--config") {
-      args.config = value;
-    } else if (flag == "--out") {
-      if (value.empty()) return "--out needs a folder";
-      args.out = value;
-    } else if (flag == "--matcher") {
-      args.matcher = rovdepth::config::MatcherTypeFromName(value);
-      if (!args.matcher) return "--matcher " + value + ": expected elas or sgbm";
-    } else {
-      int frames = 0;
-      const char* end = value.data() + value.size();
-      const auto [ptr, ec] = std::from_chars(value.data(), end, frames);
-      if (ec != std::errc() || ptr != end || frames < 1 || frames > 1000)
-        return "--frames " + value + ": expected an integer in 1 .. 1000";
-      args.frames = frames;
-    }
-  }
+// Parses the command line into `args`; nullopt: evaluate, otherwise the exit status.
+std::optional<int> ParseArguments(int argc, char** argv, Arguments& args) {
+  using rovdepth::app::IntegerIn;
+  using rovdepth::app::NotEmpty;
+  using rovdepth::app::OneOf;
+  rovdepth::app::CommandLine command_line(
+      "rovdepth-evaluate", "[--config FILE] [--frames N] [--out DIR] [--matcher elas|sgbm]",
+      "Measures the depth accuracy of rovdepth on its synthetic dive, whose exact geometry is the\n"
+      "ground truth (the paper's section 6.1 used a laser scanner): the dive is rendered once, N\n"
+      "frames with fresh sensor noise go through the server's own rectify/match/depth chain, and\n"
+      "the errors are binned by true camera-frame depth (0.5 .. 3.0 m, 0.25 m bins).\n"
+      "\n"
+      "Prints per bin: pixels with an estimate, density (share of the pixels with ground truth\n"
+      "that got one), RMSE and bias of the camera-frame depth, the stereo-geometry prediction\n"
+      "dZ = Z^2 dd / (f B) for dd = 0.25, 0.5 and 1 px, and the RMSE of the distance from the\n"
+      "tool tip for three poses of the simulated arm (retracted, mid-way, approach); then the\n"
+      "nearest-surface readout against its true value per pose.",
+      "Progress goes to stderr. Exit status: 0 done; 2 bad command line, or a config that cannot\n"
+      "be evaluated; 1 when the output files cannot be written.");
+  CLI::App& app = command_line.app();
+  app.add_option("--config", args.config,
+                 "rig configuration (JSON, see shared/config.schema.json);\n"
+                 "default: the built-in synthetic dive, config/synthetic-dive.json")
+      ->type_name("FILE");
+  app.add_option("--frames", args.frames, "frames to evaluate, 1 .. 1000 (default 5)")
+      ->type_name("N")
+      ->check(IntegerIn(1, 1000));
+  app.add_option("--out", args.out,
+                 "folder for evaluation.csv and rmse_vs_range.png (default: ./evaluation)")
+      ->type_name("DIR")
+      ->check(NotEmpty("a folder"));
+  std::string matcher;
+  CLI::Option* matcher_option =
+      app.add_option("--matcher", matcher, "matcher (default: the config's matcher.type)")
+          ->type_name("elas|sgbm")
+          ->check(OneOf({"elas", "sgbm"}));
+  if (auto exit_code = command_line.Parse(argc, argv)) return exit_code;
+  if (matcher_option->count() > 0) args.matcher = rovdepth::config::MatcherTypeFromName(matcher);
   return std::nullopt;
 }
 
@@ -86,14 +69,7 @@ std::optional<std::string> ParseArguments(int argc, char** argv, Arguments& args
 int main(int argc, char** argv) {
   using namespace rovdepth;
   Arguments args;
-  if (auto why = ParseArguments(argc, argv, args)) {
-    std::cerr << "rovdepth-evaluate: " << *why << "\n" << kUsage;
-    return kExitBadInput;
-  }
-  if (args.help) {
-    std::cout << kUsage;
-    return 0;
-  }
+  if (auto exit_code = ParseArguments(argc, argv, args)) return *exit_code;
 
   config::LoadResult loaded = config::LoadConfig(args.config);
   if (!loaded.ok()) {

@@ -13,28 +13,13 @@
 
 #include <opencv2/core/utility.hpp>
 
+#include "app/command_line.h"
 #include "app/composition.h"
 #include "app/pipeline_backend.h"
 #include "config/rovdepth_config.h"
 #include "net/http_server.h"
 
 namespace {
-
-constexpr const char* kUsage =
-    R"(usage: rovdepth [--config FILE] [--port N] [--bind ADDR] [--web-root DIR]
-
-Serves the distance overlay of a stereo camera and a robot arm to browsers.
-
-  --config FILE   rig configuration (JSON, see shared/config.schema.json);
-                  default: the built-in synthetic dive, config/synthetic-dive.json
-  --port N        TCP port, 0 = any free port (default: the config's server.port)
-  --bind ADDR     address to listen on (default: the config's server.bind)
-  --web-root DIR  folder of the page (default: the source tree's web/)
-  --help          this text
-  --version       the version
-
-When ready it prints one line with its URL, http://HOST:PORT/. Ctrl-C or SIGTERM stops it.
-)";
 
 struct Arguments {
   std::filesystem::path config =
@@ -44,62 +29,46 @@ struct Arguments {
   std::filesystem::path web_root = std::filesystem::path(ROVDEPTH_SOURCE_DIR) / "web";
 };
 
-// Parses the command line; on bad input prints why and returns nullopt with `exit_code` set.
-std::optional<Arguments> ParseArguments(int argc, char** argv, int& exit_code) {
-  Arguments args;
-  for (int i = 1; i < argc; ++i) {
-    const std::string flag = argv[i];
-    auto value = [&]() -> std::optional<std::string> {
-      if (i + 1 >= argc) {
-        std::cerr << "rovdepth: " << flag << " needs a value\n" << kUsage;
-        return std::nullopt;
-      }
-      return std::string(argv[++i]);
-    };
-    if (flag == "--help" || flag == "-h") {
-      std::cout << kUsage;
-      exit_code = 0;
-      return std::nullopt;
-    } else if (flag == "--version") {
-      std::cout << "rovdepth " << ROVDEPTH_VERSION << "\n";
-      exit_code = 0;
-      return std::nullopt;
-    } else if (flag == "--config" || flag == "--bind" || flag == "--web-root" || flag == "--port") {
-      const auto text = value();
-      if (!text) break;
-      if (flag == "--config") {
-        args.config = *text;
-      } else if (flag == "--bind") {
-        args.bind = *text;
-      } else if (flag == "--web-root") {
-        args.web_root = *text;
-      } else {
-        char* end = nullptr;
-        const long port = std::strtol(text->c_str(), &end, 10);
-        if (text->empty() || *end != '\0' || port < 0 || port > 65535) {
-          std::cerr << "rovdepth: --port " << *text << " is not a port number (0 .. 65535)\n";
-          break;
-        }
-        args.port = static_cast<int>(port);
-      }
-      continue;
-    } else {
-      std::cerr << "rovdepth: unknown argument " << flag << "\n" << kUsage;
-    }
-    exit_code = 2;
-    return std::nullopt;
-  }
-  if (exit_code != -1) return std::nullopt;
-  return args;
+// Parses the command line into `args`; nullopt: serve, otherwise the exit status (--help,
+// --version, or a refused command line, which must never fall through to serving).
+std::optional<int> ParseArguments(int argc, char** argv, Arguments& args) {
+  rovdepth::app::CommandLine command_line(
+      "rovdepth", "[--config FILE] [--port N] [--bind ADDR] [--web-root DIR]",
+      "Serves the distance overlay of a stereo camera and a robot arm to browsers.",
+      "When ready it prints one line with its URL, http://HOST:PORT/. Ctrl-C or SIGTERM stops "
+      "it.\nExit status: 0 stopped cleanly; 1 cannot listen; 2 bad command line, or a config\n"
+      "that cannot be loaded or built.");
+  CLI::App& app = command_line.app();
+  app.add_option("--config", args.config,
+                 "rig configuration (JSON, see shared/config.schema.json);\n"
+                 "default: the built-in synthetic dive, config/synthetic-dive.json")
+      ->type_name("FILE");
+  int port = 0;
+  CLI::Option* port_option =
+      app.add_option("--port", port,
+                     "TCP port, 0 .. 65535, 0 = any free port\n(default: the config's server.port)")
+          ->type_name("N")
+          ->check(rovdepth::app::IntegerIn(0, 65535));
+  std::string bind;
+  CLI::Option* bind_option =
+      app.add_option("--bind", bind, "address to listen on (default: the config's server.bind)")
+          ->type_name("ADDR")
+          ->check(rovdepth::app::NotEmpty("an address"));
+  app.add_option("--web-root", args.web_root,
+                 "folder of the page (default: the source tree's web/)")
+      ->type_name("DIR");
+  if (auto exit_code = command_line.Parse(argc, argv)) return exit_code;
+  if (port_option->count() > 0) args.port = port;
+  if (bind_option->count() > 0) args.bind = bind;
+  return std::nullopt;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   using namespace rovdepth;
-  int exit_code = -1;
-  const std::optional<Arguments> args = ParseArguments(argc, argv, exit_code);
-  if (!args) return exit_code == -1 ? 2 : exit_code;
+  Arguments args;
+  if (auto exit_code = ParseArguments(argc, argv, args)) return *exit_code;
 
   // Signals go to one thread that turns them into a clean stop; block them everywhere else.
   sigset_t stop_signals;
@@ -109,7 +78,7 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   std::signal(SIGPIPE, SIG_IGN);  // a browser closing mid-frame is not an error
 
-  config::LoadResult loaded = config::LoadConfig(args->config);
+  config::LoadResult loaded = config::LoadConfig(args.config);
   if (!loaded.ok()) {
     std::cerr << "rovdepth: " << loaded.error << "\n";
     return 2;
@@ -135,9 +104,9 @@ int main(int argc, char** argv) {
   app::PipelineBackend backend(*rig->pipeline);
 
   net::ServerOptions server_options;
-  server_options.bind_address = args->bind.value_or(config.server.bind);
-  server_options.port = args->port.value_or(config.server.port);
-  server_options.web_root = args->web_root;
+  server_options.bind_address = args.bind.value_or(config.server.bind);
+  server_options.port = args.port.value_or(config.server.port);
+  server_options.web_root = args.web_root;
   server_options.shared_root = std::filesystem::path(ROVDEPTH_SOURCE_DIR) / "shared";
   if (auto why = server_options.Check()) {
     std::cerr << "rovdepth: " << *why << "\n";

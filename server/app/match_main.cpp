@@ -2,7 +2,6 @@
 // disparity map (PFM, optionally KITTI PNG16), with per-stage timing.
 
 #include <algorithm>
-#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
@@ -14,6 +13,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "app/command_line.h"
 #include "stereo/disparity.h"
 #include "stereo/elas_matcher.h"
 #include "stereo/elas_params.h"
@@ -38,100 +38,53 @@ struct MatchOptions {
   int repeat = 0;  // 0 = match once without warm-up
 };
 
-void PrintHelp() {
-  std::cout
-      << "usage: rovdepth-match LEFT RIGHT OUT.pfm [options]\n"
-         "Matches a rectified stereo pair (any image OpenCV reads; colour is converted to grey)\n"
-         "and writes the left disparity map as PFM (Middlebury: little-endian, rows bottom to\n"
-         "top, +inf = no disparity). Prints the time of each stage.\n"
-         "\n"
-         "options:\n"
-         "  --matcher elas|sgbm   matcher (default: elas)\n"
-         "  --preset robotics|middlebury   ELAS parameter preset (default robotics)\n"
-         "  --disp-max N          largest disparity searched [px], 1 .. 1023 (default 255)\n"
-         "  --subsample           ELAS only: every second row and column (half-size output)\n"
-         "  --threads N           worker threads, 1 .. 64 (default 2)\n"
-         "  --no-subpixel         whole-pixel disparities\n"
-         "  --repeat N            match N times after one warm-up and print\n"
-         "                        'match_ms median=.. min=.. max=..' of the matching alone\n"
-         "  --png16 OUT.png       also write KITTI PNG16 (d * 256, 0 = invalid)\n"
-         "  --help                this text\n"
-         "exit status: 0 success, 2 bad arguments or unreadable/mismatched images, 1 when an\n"
-         "output cannot be written.\n";
-}
-
-std::optional<int> ParseInt(const std::string& text) {
-  int value = 0;
-  const char* end = text.data() + text.size();
-  const auto [ptr, ec] = std::from_chars(text.data(), end, value);
-  if (ec != std::errc() || ptr != end) return std::nullopt;
-  return value;
-}
-
-// Returns why the command line is unusable, or nullopt. Sets `help` for --help.
-std::optional<std::string> ParseArguments(int argc, char** argv, MatchOptions& options,
-                                          bool& help) {
-  std::vector<std::string> positional;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    const auto next = [&]() -> std::optional<std::string> {
-      if (i + 1 >= argc) return std::nullopt;
-      return std::string(argv[++i]);
-    };
-    const auto int_flag = [&](const char* flag, int lo, int hi,
-                              int& field) -> std::optional<std::string> {
-      const auto text = next();
-      if (!text) return std::string(flag) + " needs a value";
-      const auto value = ParseInt(*text);
-      if (!value || *value < lo || *value > hi) {
-        return std::string(flag) + " " + *text + ": expected an integer in " + std::to_string(lo) +
-               " .. " + std::to_string(hi);
-      }
-      field = *value;
-      return std::nullopt;
-    };
-    if (arg == "--help" || arg == "-h") {
-      help = true;
-      return std::nullopt;
-    } else if (arg == "--preset") {
-      const auto text = next();
-      if (!text || (*text != "robotics" && *text != "middlebury")) {
-        return "--preset expects robotics or middlebury";
-      }
-      options.preset = *text;
-    } else if (arg == "--matcher") {
-      const auto text = next();
-      if (!text || (*text != "elas" && *text != "sgbm")) return "--matcher expects elas or sgbm";
-      options.matcher = *text;
-    } else if (arg == "--disp-max") {
-      if (auto why = int_flag("--disp-max", 1, 1023, options.disp_max)) return why;
-    } else if (arg == "--threads") {
-      if (auto why = int_flag("--threads", 1, 64, options.threads)) return why;
-    } else if (arg == "--repeat") {
-      if (auto why = int_flag("--repeat", 1, 100000, options.repeat)) return why;
-    } else if (arg == "--png16") {
-      const auto text = next();
-      if (!text) return "--png16 needs an output file name";
-      options.png16_path = *text;
-    } else if (arg == "--subsample") {
-      options.subsample = true;
-    } else if (arg == "--no-subpixel") {
-      options.subpixel = false;
-    } else if (arg.size() > 1 && arg[0] == '-') {
-      return "unknown option '" + arg + "'";
-    } else {
-      positional.push_back(arg);
-    }
-  }
-  if (positional.size() != 3) {
-    return "expected LEFT RIGHT OUT.pfm, got " + std::to_string(positional.size()) +
-           " file argument(s)";
-  }
-  options.left_path = positional[0];
-  options.right_path = positional[1];
-  options.pfm_path = positional[2];
+// Parses the command line into `options`; nullopt: match, otherwise the exit status.
+std::optional<int> ParseArguments(int argc, char** argv, MatchOptions& options) {
+  using rovdepth::app::IntegerIn;
+  using rovdepth::app::NotEmpty;
+  using rovdepth::app::OneOf;
+  rovdepth::app::CommandLine command_line(
+      "rovdepth-match", "LEFT RIGHT OUT.pfm [options]",
+      "Matches a rectified stereo pair (any image OpenCV reads; colour is converted to grey)\n"
+      "and writes the left disparity map as PFM (Middlebury: little-endian, rows bottom to\n"
+      "top, +inf = no disparity). Prints the time of each stage.",
+      "Exit status: 0 success; 2 bad command line or unreadable/mismatched images; 1 when an\n"
+      "output cannot be written.");
+  CLI::App& app = command_line.app();
+  app.add_option("LEFT", options.left_path, "left image")->required()->type_name("FILE");
+  app.add_option("RIGHT", options.right_path, "right image")->required()->type_name("FILE");
+  app.add_option("OUT.pfm", options.pfm_path, "the left disparity map to write (PFM)")
+      ->required()
+      ->type_name("FILE");
+  app.add_option("--matcher", options.matcher, "matcher (default: elas)")
+      ->type_name("elas|sgbm")
+      ->check(OneOf({"elas", "sgbm"}));
+  app.add_option("--preset", options.preset, "ELAS parameter preset (default: robotics)")
+      ->type_name("robotics|middlebury")
+      ->check(OneOf({"robotics", "middlebury"}));
+  app.add_option("--disp-max", options.disp_max,
+                 "largest disparity searched [px], 1 .. 1023 (default 255)")
+      ->type_name("N")
+      ->check(IntegerIn(1, 1023));
+  app.add_flag("--subsample", options.subsample,
+               "ELAS only: every second row and column (half-size output)");
+  app.add_option("--threads", options.threads, "worker threads, 1 .. 64 (default 2)")
+      ->type_name("N")
+      ->check(IntegerIn(1, 64));
+  bool whole_pixels = false;
+  app.add_flag("--no-subpixel", whole_pixels, "whole-pixel disparities");
+  app.add_option("--repeat", options.repeat,
+                 "match N times (1 .. 100000) after one warm-up and print\n"
+                 "'match_ms median=.. min=.. max=..' of the matching alone")
+      ->type_name("N")
+      ->check(IntegerIn(1, 100000));
+  app.add_option("--png16", options.png16_path, "also write KITTI PNG16 (d * 256, 0 = invalid)")
+      ->type_name("OUT.png")
+      ->check(NotEmpty("a file name"));
+  if (auto exit_code = command_line.Parse(argc, argv)) return exit_code;
+  options.subpixel = !whole_pixels;
   if (options.subsample && options.matcher != "elas") {
-    return "--subsample is an ELAS option (use --matcher elas)";
+    return command_line.Refuse("--subsample is an ELAS option (use --matcher elas)");
   }
   return std::nullopt;
 }
@@ -244,15 +197,7 @@ int Run(const MatchOptions& options) {
 
 int main(int argc, char** argv) {
   MatchOptions options;
-  bool help = false;
-  if (auto why = ParseArguments(argc, argv, options, help)) {
-    std::cerr << "rovdepth-match: " << *why << " (see --help)\n";
-    return kExitBadInput;
-  }
-  if (help) {
-    PrintHelp();
-    return 0;
-  }
+  if (auto exit_code = ParseArguments(argc, argv, options)) return *exit_code;
   try {
     return Run(options);
   } catch (const std::exception& e) {

@@ -25,3 +25,25 @@ if(TARGET rovdepth-evaluate)
       -DOUT=${CMAKE_CURRENT_BINARY_DIR}/evaluate-one-frame -P ${CMAKE_CURRENT_SOURCE_DIR}/run_evaluate_tool.cmake)
   set_tests_properties(app/evaluate_tool_one_frame PROPERTIES LABELS accuracy TIMEOUT 600)
 endif()
+
+# Every program's command line (app/command_line.h), each binary run as a user would. The bench
+# is configured after this folder, so the programs are looked up once the whole tree has been
+# read; one that this configuration does not build (ROVDEPTH_ONLY) gets an empty path and its
+# cases skip.
+rovdepth_test(app command_line_test SOURCES command_line_test.cpp DEPS rovdepth_command_line)
+function(rovdepth_command_line_test_programs)
+  foreach(program rovdepth rovdepth-evaluate rovdepth-match rovdepth-camera-chain rovdepth-bench)
+    string(REPLACE "rovdepth-" "" macro "${program}")
+    string(REPLACE "rovdepth" "server" macro "${macro}")
+    string(REPLACE "-" "_" macro "${macro}")
+    string(TOUPPER "ROVDEPTH_${macro}_TOOL" macro)
+    if(TARGET ${program})
+      target_compile_definitions(app_command_line_test PRIVATE
+        ${macro}="$<TARGET_FILE:${program}>")
+      add_dependencies(app_command_line_test ${program})
+    else()
+      target_compile_definitions(app_command_line_test PRIVATE ${macro}="")
+    endif()
+  endforeach()
+endfunction()
+cmake_language(DEFER DIRECTORY ${ROVDEPTH_SOURCE_ROOT} CALL rovdepth_command_line_test_programs)

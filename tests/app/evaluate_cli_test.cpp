@@ -89,13 +89,14 @@ TEST_F(EvaluateTool, BadArgumentsExit2NamingThem) {
     std::vector<std::string> args;
     const char* message;
   } cases[] = {
-      {{"--frobnicate"}, "unknown argument --frobnicate"},
+      {{"--frobnicate"}, "not expected: --frobnicate"},
       {{"--frames"}, "--frames needs a value"},
-      {{"--frames", "0"}, "--frames 0: expected an integer in 1 .. 1000"},
-      {{"--frames", "2x"}, "--frames 2x: expected an integer"},
-      {{"--frames", "1001"}, "--frames 1001: expected"},
-      {{"--matcher", "bm"}, "--matcher bm: expected elas or sgbm"},
-      {{"--out", ""}, "--out needs a folder"},
+      {{"--frames", "0"}, "--frames: expected an integer in 1 .. 1000, got '0'"},
+      {{"--frames", "2x"}, "--frames: expected an integer in 1 .. 1000, got '2x'"},
+      {{"--frames", "1001"}, "got '1001'"},
+      {{"--frames", "3", "--frames", "4"}, "--frames is given 2 times"},
+      {{"--matcher", "bm"}, "--matcher: expected elas or sgbm, got 'bm'"},
+      {{"--out", ""}, "--out: expected a folder, got an empty value"},
   };
   for (const auto& c : cases) {
     const ToolRun run = Run(c.args);

@@ -5,7 +5,7 @@ if(TARGET rovdepth_stereo AND TARGET rovdepth_sources)
   add_executable(rovdepth-bench bench_main.cpp dive_frame.cpp)
   target_include_directories(rovdepth-bench PRIVATE ${ROVDEPTH_SOURCE_ROOT}/tests)
   target_link_libraries(rovdepth-bench PRIVATE rovdepth_stereo rovdepth_sources opencv_calib3d
-    opencv_imgcodecs opencv_imgproc opencv_core)
+    opencv_imgcodecs opencv_imgproc opencv_core rovdepth_command_line)
   set_target_properties(rovdepth-bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
   target_compile_definitions(rovdepth-bench PRIVATE
     ROVDEPTH_BENCH_ARTIFACT_DIR="${CMAKE_BINARY_DIR}/artifacts/bench")

@@ -9,7 +9,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -28,6 +27,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "app/command_line.h"
 #include "stereo/elas_params.h"
 #include "stereo/matcher.h"
 #include "stereo/stereo_io.h"
@@ -68,46 +68,32 @@ struct Timing {
   double target = 0;  // 0 = no target
 };
 
-void PrintHelp() {
-  std::cout << "usage: rovdepth-bench [--quick] [--runs N] [--out DIR] [--match-tool PATH]\n"
-               "                      [--aloe-dir DIR]\n"
-               "Times ELAS (robotics 1 and 2 threads, subsampled) and OpenCV StereoSGBM at\n"
-               "1280x960 on opencv-doc's aloe pair (resized) and a synthetic-dive frame, and\n"
-               "measures the peak RSS of this process and of rovdepth-match. --quick: 640x480,\n"
-               "2 runs (smoke test). Writes bench.csv and bench_rss.csv to --out.\n";
-}
-
-std::optional<std::string> ParseArguments(int argc, char** argv, BenchOptions& options,
-                                          bool& help) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    const auto value = [&]() -> std::optional<std::string> {
-      if (i + 1 >= argc) return std::nullopt;
-      return std::string(argv[++i]);
-    };
-    if (arg == "--help") {
-      help = true;
-    } else if (arg == "--quick") {
-      options.quick = true;
-    } else if (arg == "--runs") {
-      const auto text = value();
-      int runs = 0;
-      if (!text ||
-          std::from_chars(text->data(), text->data() + text->size(), runs).ec != std::errc() ||
-          runs < 1 || runs > 1000) {
-        return "--runs expects an integer in 1 .. 1000";
-      }
-      options.runs = runs;
-    } else if (arg == "--out" || arg == "--match-tool" || arg == "--aloe-dir") {
-      const auto text = value();
-      if (!text) return arg + " needs a value";
-      (arg == "--out"          ? options.out_dir
-       : arg == "--match-tool" ? options.match_tool
-                               : options.aloe_dir) = *text;
-    } else {
-      return "unknown argument '" + arg + "'";
-    }
-  }
+// Parses the command line into `options`; nullopt: run, otherwise the exit status.
+std::optional<int> ParseArguments(int argc, char** argv, BenchOptions& options) {
+  rovdepth::app::CommandLine command_line(
+      "rovdepth-bench", "[--quick] [--runs N] [--out DIR] [--match-tool PATH] [--aloe-dir DIR]",
+      "Times ELAS (robotics 1 and 2 threads, subsampled) and OpenCV StereoSGBM at 1280x960 on\n"
+      "opencv-doc's aloe pair (resized) and a synthetic-dive frame, and measures the peak RSS of\n"
+      "this process and of rovdepth-match. Writes bench.csv and bench_rss.csv to --out.",
+      "Exit status: 0 done (targets are reported as PASS/MISS, not enforced); 1 the output\n"
+      "folder cannot be created or rovdepth-match failed; 2 bad command line.");
+  CLI::App& app = command_line.app();
+  app.add_flag("--quick", options.quick, "640x480 and at most 2 runs: a smoke test");
+  app.add_option("--runs", options.runs, "timed runs per matcher, 1 .. 1000 (default 11)")
+      ->type_name("N")
+      ->check(rovdepth::app::IntegerIn(1, 1000));
+  app.add_option("--out", options.out_dir,
+                 "folder for the CSV files and the pairs\n(default: " + options.out_dir + ")")
+      ->type_name("DIR")
+      ->check(rovdepth::app::NotEmpty("a folder"));
+  app.add_option("--match-tool", options.match_tool,
+                 "the rovdepth-match whose peak RSS is measured\n(default: the one built with "
+                 "this bench)")
+      ->type_name("PATH");
+  app.add_option("--aloe-dir", options.aloe_dir,
+                 "folder of opencv-doc's aloe pair\n(default: " + options.aloe_dir + ")")
+      ->type_name("DIR");
+  if (auto exit_code = command_line.Parse(argc, argv)) return exit_code;
   if (options.quick) {
     options.size = cv::Size(640, 480);
     options.runs = std::min(options.runs, 2);
@@ -360,15 +346,7 @@ int main(int argc, char** argv) {
   // First, while this process holds nothing but its libraries (see Spawner).
   Spawner spawner;
   BenchOptions options;
-  bool help = false;
-  if (auto why = ParseArguments(argc, argv, options, help)) {
-    std::cerr << "rovdepth-bench: " << *why << " (see --help)\n";
-    return 2;
-  }
-  if (help) {
-    PrintHelp();
-    return 0;
-  }
+  if (auto exit_code = ParseArguments(argc, argv, options)) return *exit_code;
   std::error_code ec;
   fs::create_directories(options.out_dir, ec);
   if (ec) {

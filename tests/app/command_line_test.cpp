@@ -1,0 +1,245 @@
+// Every program's command line (app/command_line.h), each built binary run as a user would:
+// --help and --version exit 0; an unknown flag, a flag without its value, a value out of range,
+// a repeated flag and missing or extra positional arguments exit 2 with one line naming the
+// problem and the usage line on stderr, before the program does anything. A run that does not
+// end within a few seconds is killed and fails: it went on (e.g. the server serving) instead.
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+extern char** environ;
+
+namespace {
+
+namespace fs = std::filesystem;
+using Arguments = std::vector<std::string>;
+
+// Refusing a command line takes milliseconds; even the sanitizer build starts in well under this.
+constexpr auto kTimeout = std::chrono::seconds(20);
+
+struct Tool {
+  const char* name;
+  const char* path;         // empty: not built in this configuration (ROVDEPTH_ONLY)
+  Arguments positionals;    // the positional arguments it needs, so that only flags are wrong
+  Arguments out_of_range;   // a flag and a value outside its range
+  const char* expected;     // what the message says was expected instead
+  Arguments repeated;       // a flag given twice, each time with a valid value
+  const char* needs_value;  // a flag that takes a value
+  std::vector<Arguments> wrong_positionals;  // missing or extra ones
+};
+
+// ROVDEPTH_*_TOOL are set by tests/app/CMakeLists.txt once every folder is configured.
+const Tool kTools[] = {
+    {"rovdepth",
+     ROVDEPTH_SERVER_TOOL,
+     {},
+     {"--port", "99999"},
+     "0 .. 65535",
+     {"--port", "0", "--port", "0"},
+     "--bind",
+     {{"serve"}}},
+    {"rovdepth-evaluate",
+     ROVDEPTH_EVALUATE_TOOL,
+     {},
+     {"--frames", "0"},
+     "1 .. 1000",
+     {"--frames", "1", "--frames", "2"},
+     "--frames",
+     {{"extra"}}},
+    {"rovdepth-match",
+     ROVDEPTH_MATCH_TOOL,
+     {"left.png", "right.png", "out.pfm"},
+     {"--disp-max", "1024"},
+     "1 .. 1023",
+     {"--threads", "1", "--threads", "2"},
+     "--threads",
+     {{}, {"left.png", "right.png"}, {"left.png", "right.png", "out.pfm", "more.pfm"}}},
+    {"rovdepth-camera-chain",
+     ROVDEPTH_CAMERA_CHAIN_TOOL,
+     {"measurements.json"},
+     {"--tolerance", "0.5"},
+     "(0, 0.1]",
+     {"--out", "a.json", "--out", "b.json"},
+     "--out",
+     {{}, {"measurements.json", "more.json"}}},
+    {"rovdepth-bench",
+     ROVDEPTH_BENCH_TOOL,
+     {},
+     {"--runs", "0"},
+     "1 .. 1000",
+     {"--quick", "--quick"},
+     "--runs",
+     {{"extra"}}},
+};
+
+struct Run {
+  int exit_status = -1;  // -1: killed or crashed
+  bool timed_out = false;
+  std::string out, err;
+};
+
+std::string Slurp(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+std::string Quoted(const Arguments& args) {
+  std::string text;
+  for (const std::string& arg : args) text += " '" + arg + "'";
+  return text;
+}
+
+class CommandLine : public ::testing::TestWithParam<Tool> {
+ protected:
+  void SetUp() override {
+    if (*GetParam().path == '\0') GTEST_SKIP() << GetParam().name << " is not built here";
+    std::string test_name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    for (char& c : test_name)
+      if (c == '/') c = '_';
+    folder_ = fs::temp_directory_path() /
+              ("rovdepth-command-line-" + std::to_string(getpid()) + "-" + test_name);
+    fs::remove_all(folder_);
+    fs::create_directories(folder_);
+  }
+  void TearDown() override {
+    if (!folder_.empty()) fs::remove_all(folder_);
+  }
+
+  // The tool with `args` in the test's folder (relative file names land there), stdout and
+  // stderr captured in files; killed after kTimeout.
+  Run RunTool(Arguments args) {
+    args.insert(args.begin(), GetParam().path);
+    std::vector<char*> argv;
+    for (std::string& arg : args) argv.push_back(arg.data());
+    argv.push_back(nullptr);
+    const fs::path out = folder_ / "out.txt", err = folder_ / "err.txt";
+    posix_spawn_file_actions_t files;
+    posix_spawn_file_actions_init(&files);
+    posix_spawn_file_actions_addopen(&files, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+    posix_spawn_file_actions_addopen(&files, STDOUT_FILENO, out.c_str(),
+                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_addopen(&files, STDERR_FILENO, err.c_str(),
+                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_addchdir_np(&files, folder_.c_str());
+    pid_t pid = 0;
+    Run run;
+    const int spawned = posix_spawn(&pid, argv[0], &files, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&files);
+    if (spawned != 0) {
+      ADD_FAILURE() << "cannot start " << argv[0];
+      return run;
+    }
+    int status = 0;
+    const auto deadline = std::chrono::steady_clock::now() + kTimeout;
+    while (waitpid(pid, &status, WNOHANG) == 0) {
+      if (std::chrono::steady_clock::now() > deadline) {
+        kill(pid, SIGKILL);
+        waitpid(pid, &status, 0);
+        run.timed_out = true;
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    if (!run.timed_out && WIFEXITED(status)) run.exit_status = WEXITSTATUS(status);
+    run.out = Slurp(out);
+    run.err = Slurp(err);
+    return run;
+  }
+
+  // Runs `args` and expects the refusal: exit 2, nothing on stdout, on stderr a line that starts
+  // with the tool's name and contains every one of `named`, then the usage line.
+  void ExpectRefused(const Arguments& args, const std::vector<std::string>& named) {
+    const Tool& tool = GetParam();
+    const Run run = RunTool(args);
+    const std::string command = tool.name + Quoted(args);
+    EXPECT_FALSE(run.timed_out) << command << ": still running after " << kTimeout.count()
+                                << " s instead of refusing the command line\n"
+                                << run.err;
+    EXPECT_EQ(run.exit_status, 2) << command << "\n" << run.err;
+    EXPECT_EQ(run.out, "") << command;
+    const std::string prefix = std::string(tool.name) + ": ";
+    EXPECT_EQ(run.err.rfind(prefix, 0), 0u) << command << "\n" << run.err;
+    const std::string first_line = run.err.substr(0, run.err.find('\n'));
+    for (const std::string& word : named)
+      EXPECT_NE(first_line.find(word), std::string::npos) << command << ": no " << word << "\n"
+                                                          << run.err;
+    EXPECT_NE(run.err.find("\nusage: " + std::string(tool.name) + " "), std::string::npos)
+        << command << "\n"
+        << run.err;
+  }
+
+  Arguments With(Arguments args) const {
+    Arguments all = GetParam().positionals;
+    all.insert(all.end(), args.begin(), args.end());
+    return all;
+  }
+
+  fs::path folder_;
+};
+
+TEST_P(CommandLine, HelpPrintsTheUsageAndExits0) {
+  const Tool& tool = GetParam();
+  for (const char* flag : {"--help", "-h"}) {
+    const Run run = RunTool({flag});
+    EXPECT_EQ(run.exit_status, 0) << flag << "\n" << run.err;
+    EXPECT_EQ(run.out.rfind("usage: " + std::string(tool.name) + " ", 0), 0u) << run.out;
+    for (const char* word : {"--help", "--version", tool.needs_value})
+      EXPECT_NE(run.out.find(word), std::string::npos) << word << "\n" << run.out;
+    EXPECT_EQ(run.err, "") << flag;
+  }
+}
+
+TEST_P(CommandLine, VersionPrintsNameAndVersionAndExits0) {
+  const Run run = RunTool({"--version"});
+  EXPECT_EQ(run.exit_status, 0) << run.err;
+  EXPECT_EQ(run.out, std::string(GetParam().name) + " " + ROVDEPTH_VERSION + "\n");
+  EXPECT_EQ(run.err, "");
+}
+
+TEST_P(CommandLine, UnknownFlagExits2) {
+  ExpectRefused(With({"--frobnicate"}), {"--frobnicate"});
+  ExpectRefused(With({"-z"}), {"-z"});
+}
+
+TEST_P(CommandLine, FlagWithoutItsValueExits2) {
+  ExpectRefused(With({GetParam().needs_value}), {GetParam().needs_value});
+}
+
+TEST_P(CommandLine, ValueOutOfRangeExits2NamingFlagValueAndRange) {
+  const Tool& tool = GetParam();
+  ExpectRefused(With(tool.out_of_range),
+                {tool.out_of_range[0], tool.out_of_range[1], tool.expected});
+}
+
+TEST_P(CommandLine, RepeatedFlagExits2) {
+  ExpectRefused(With(GetParam().repeated), {GetParam().repeated[0]});
+}
+
+TEST_P(CommandLine, MissingOrExtraPositionalExits2) {
+  for (const Arguments& args : GetParam().wrong_positionals) ExpectRefused(args, {});
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryProgram, CommandLine, ::testing::ValuesIn(kTools),
+                         [](const ::testing::TestParamInfo<Tool>& info) {
+                           std::string name = info.param.name;
+                           for (char& c : name)
+                             if (c == '-') c = '_';
+                           return name;
+                         });
+
+}  // namespace
