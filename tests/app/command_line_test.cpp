@@ -13,6 +13,7 @@
 #include <csignal>
 #include <filesystem>
 #include <fstream>
+#include <ostream>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -85,7 +86,7 @@ const Tool kTools[] = {
      {{"extra"}}},
 };
 
-struct Run {
+struct ToolRun {
   int exit_status = -1;  // -1: killed or crashed
   bool timed_out = false;
   std::string out, err;
@@ -122,7 +123,7 @@ class CommandLine : public ::testing::TestWithParam<Tool> {
 
   // The tool with `args` in the test's folder (relative file names land there), stdout and
   // stderr captured in files; killed after kTimeout.
-  Run RunTool(Arguments args) {
+  ToolRun RunTool(Arguments args) {
     args.insert(args.begin(), GetParam().path);
     std::vector<char*> argv;
     for (std::string& arg : args) argv.push_back(arg.data());
@@ -137,7 +138,7 @@ class CommandLine : public ::testing::TestWithParam<Tool> {
                                      O_WRONLY | O_CREAT | O_TRUNC, 0644);
     posix_spawn_file_actions_addchdir_np(&files, folder_.c_str());
     pid_t pid = 0;
-    Run run;
+    ToolRun run;
     const int spawned = posix_spawn(&pid, argv[0], &files, nullptr, argv.data(), environ);
     posix_spawn_file_actions_destroy(&files);
     if (spawned != 0) {
@@ -165,7 +166,7 @@ class CommandLine : public ::testing::TestWithParam<Tool> {
   // with the tool's name and contains every one of `named`, then the usage line.
   void ExpectRefused(const Arguments& args, const std::vector<std::string>& named) {
     const Tool& tool = GetParam();
-    const Run run = RunTool(args);
+    const ToolRun run = RunTool(args);
     const std::string command = tool.name + Quoted(args);
     EXPECT_FALSE(run.timed_out) << command << ": still running after " << kTimeout.count()
                                 << " s instead of refusing the command line\n"
@@ -195,7 +196,7 @@ class CommandLine : public ::testing::TestWithParam<Tool> {
 TEST_P(CommandLine, HelpPrintsTheUsageAndExits0) {
   const Tool& tool = GetParam();
   for (const char* flag : {"--help", "-h"}) {
-    const Run run = RunTool({flag});
+    const ToolRun run = RunTool({flag});
     EXPECT_EQ(run.exit_status, 0) << flag << "\n" << run.err;
     EXPECT_EQ(run.out.rfind("usage: " + std::string(tool.name) + " ", 0), 0u) << run.out;
     for (const char* word : {"--help", "--version", tool.needs_value})
@@ -205,7 +206,7 @@ TEST_P(CommandLine, HelpPrintsTheUsageAndExits0) {
 }
 
 TEST_P(CommandLine, VersionPrintsNameAndVersionAndExits0) {
-  const Run run = RunTool({"--version"});
+  const ToolRun run = RunTool({"--version"});
   EXPECT_EQ(run.exit_status, 0) << run.err;
   EXPECT_EQ(run.out, std::string(GetParam().name) + " " + ROVDEPTH_VERSION + "\n");
   EXPECT_EQ(run.err, "");
@@ -234,12 +235,9 @@ TEST_P(CommandLine, MissingOrExtraPositionalExits2) {
   for (const Arguments& args : GetParam().wrong_positionals) ExpectRefused(args, {});
 }
 
-INSTANTIATE_TEST_SUITE_P(EveryProgram, CommandLine, ::testing::ValuesIn(kTools),
-                         [](const ::testing::TestParamInfo<Tool>& info) {
-                           std::string name = info.param.name;
-                           for (char& c : name)
-                             if (c == '-') c = '_';
-                           return name;
-                         });
+// CTest names each case by what this prints: app/EveryProgram/CommandLine.<Case>/<program>.
+void PrintTo(const Tool& tool, std::ostream* out) { *out << tool.name; }
+
+INSTANTIATE_TEST_SUITE_P(EveryProgram, CommandLine, ::testing::ValuesIn(kTools));
 
 }  // namespace
