@@ -41,13 +41,12 @@ class CommandLine {
   }
 
   CLI::App& app() { return app_; }
-  const std::string& usage() const { return usage_; }
 
   // Parses argv. nullopt: the program should run; otherwise the exit status, after --help or
   // --version printed on stdout (0) or a refused command line on stderr (2).
   std::optional<int> Parse(int argc, char** argv) {
-    // CLI11 lets a repeated flag count again or a repeated option take the last value; a
-    // repeated flag is more likely a mistake (an edited command line) than meant, so refuse it.
+    // CLI11 2.1 refuses a repeated option but takes a repeated flag (--quick --quick) as given
+    // once; either is more likely a mistake (an edited command line) than meant: refuse both.
     for (CLI::Option* option : app_.get_options()) {
       if (option != app_.get_help_ptr() && option != app_.get_version_ptr())
         option->multi_option_policy(CLI::MultiOptionPolicy::Throw);
