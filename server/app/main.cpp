@@ -28,13 +28,14 @@ struct Arguments {
   std::optional<int> port;
   std::optional<std::string> bind;
   std::filesystem::path web_root = std::filesystem::path(ROVDEPTH_SOURCE_DIR) / "web";
+  rovdepth::log::Level log_level = rovdepth::log::Level::kInfo;
 };
 
 // Parses the command line into `args`; nullopt: serve, otherwise the exit status (--help,
 // --version, or a refused command line, which must never fall through to serving).
 std::optional<int> ParseArguments(int argc, char** argv, Arguments& args) {
   rovdepth::app::CommandLine command_line(
-      "rovdepth", "[--config FILE] [--port N] [--bind ADDR] [--web-root DIR]",
+      "rovdepth", "[--config FILE] [--port N] [--bind ADDR] [--web-root DIR] [--log-level LEVEL]",
       "Serves the distance overlay of a stereo camera and a robot arm to browsers.",
       "When ready it prints one line with its URL, http://HOST:PORT/. Ctrl-C or SIGTERM stops "
       "it.\nExit status: 0 stopped cleanly; 1 cannot listen; 2 bad command line, or a config\n"
@@ -58,7 +59,14 @@ std::optional<int> ParseArguments(int argc, char** argv, Arguments& args) {
   app.add_option("--web-root", args.web_root,
                  "folder of the page (default: the source tree's web/)")
       ->type_name("DIR");
+  std::string log_level = "info";
+  app.add_option("--log-level", log_level,
+                 "debug, info, warning or error: the log on stderr shows this level and above\n"
+                 "(default: info)")
+      ->type_name("LEVEL")
+      ->check(rovdepth::app::OneOf({"debug", "info", "warning", "error"}));
   if (auto exit_code = command_line.Parse(argc, argv)) return exit_code;
+  rovdepth::log::ParseLevel(log_level, args.log_level);  // the validator admitted only names
   if (port_option->count() > 0) args.port = port;
   if (bind_option->count() > 0) args.bind = bind;
   return std::nullopt;
@@ -70,6 +78,7 @@ int main(int argc, char** argv) {
   using namespace rovdepth;
   Arguments args;
   if (auto exit_code = ParseArguments(argc, argv, args)) return *exit_code;
+  log::SetLevel(args.log_level);
 
   // Signals go to one thread that turns them into a clean stop; block them everywhere else.
   sigset_t stop_signals;

@@ -248,4 +248,20 @@ std::vector<Tool> BuiltTools() {
 
 INSTANTIATE_TEST_SUITE_P(EveryProgram, CommandLine, ::testing::ValuesIn(BuiltTools()));
 
+// The server's own flags beyond the shared cases.
+class ServerCommandLine : public CommandLine {};
+
+TEST_P(ServerCommandLine, AnUnknownLogLevelIsRefused) {
+  ExpectRefused({"--log-level", "loud"}, {"--log-level", "debug, info, warning or error", "loud"});
+}
+
+std::vector<Tool> ServerIfBuilt() {
+  std::vector<Tool> server;
+  for (const Tool& tool : BuiltTools())
+    if (std::string_view(tool.name) == "rovdepth") server.push_back(tool);
+  return server;
+}
+
+INSTANTIATE_TEST_SUITE_P(Server, ServerCommandLine, ::testing::ValuesIn(ServerIfBuilt()));
+
 }  // namespace
