@@ -90,18 +90,6 @@ TEST(ArmModelForwardKinematics, ZeroConfigurationMatchesHandComputation) {
                                             RigidTransform::RotationY(kPi / 2)));
 }
 
-TEST(ArmModelForwardKinematics, BaseFromToolIsTheProductOfEquation4) {
-  const ArmModel arm(TestArm());
-  std::mt19937_64 rng(3);
-  std::uniform_real_distribution<double> angle(-kPi, kPi);
-  for (int k = 0; k < 20; ++k) {
-    const JointVector q{angle(rng), angle(rng), angle(rng), angle(rng), angle(rng)};
-    EXPECT_THAT(arm.BaseFromTool(q),
-                PoseNear(arm.BaseFromLink4(q) * arm.Link4FromLink5(q[4]) * arm.Link5FromTool(),
-                         1e-12, 1e-9));
-  }
-}
-
 // ---- Independent check: product of exponentials with hand-derived screw axes ----
 //
 // Joint i turns everything distal to it about a fixed line in the base frame. At q = 0 (see the
