@@ -73,49 +73,46 @@ class ConfigFiles : public testing::Test {
   json arm_;
 };
 
+// What is checked here is what the paper fixes and what loading does with it: the arm file is
+// found beside the config, Table 1 (CoMAS arm DH parameters) and the joint limits arrive in
+// radians, eq. (5) composes base_from_camera, and a value's "status" note is kept. The dive's own
+// choices (rig, matcher, port, the plausible four-bar and tool values) are the config's to
+// change and are not pinned here.
 TEST(ShippedConfig, SyntheticDiveLoadsWithTheArmOfThePaper) {
   const LoadResult result = LoadConfig(kShippedConfig);
   ASSERT_TRUE(result.ok()) << result.error;
   const RovdepthConfig& config = *result.config;
-  EXPECT_EQ(config.name, "synthetic dive");
   EXPECT_EQ(config.file, kShippedConfig);
   EXPECT_EQ(config.arm_reference, "comas-arm.json");
   EXPECT_EQ(config.arm.file, kShippedConfig.parent_path() / "comas-arm.json");
 
   // Table 1, converted to radians once.
   const geometry::ArmParameters& arm = config.arm.parameters;
+  EXPECT_DOUBLE_EQ(arm.dh[0].theta_offset_rad, 0);
   EXPECT_DOUBLE_EQ(arm.dh[0].d_mm, 229);
+  EXPECT_DOUBLE_EQ(arm.dh[0].a_mm, 0);
   EXPECT_DOUBLE_EQ(arm.dh[0].alpha_rad, kPi / 2);
+  EXPECT_DOUBLE_EQ(arm.dh[1].theta_offset_rad, 0);
+  EXPECT_DOUBLE_EQ(arm.dh[1].d_mm, 0);
   EXPECT_DOUBLE_EQ(arm.dh[1].a_mm, 450);
   EXPECT_DOUBLE_EQ(arm.dh[1].alpha_rad, kPi);
   EXPECT_DOUBLE_EQ(arm.dh[2].theta_offset_rad, kPi / 2);
+  EXPECT_DOUBLE_EQ(arm.dh[2].d_mm, 0);
+  EXPECT_DOUBLE_EQ(arm.dh[2].a_mm, 0);
   EXPECT_DOUBLE_EQ(arm.dh[2].alpha_rad, -kPi / 2);
+  EXPECT_DOUBLE_EQ(arm.dh[3].theta_offset_rad, 0);
   EXPECT_DOUBLE_EQ(arm.dh[3].d_mm, 225);
+  EXPECT_DOUBLE_EQ(arm.dh[3].a_mm, 0);
+  EXPECT_DOUBLE_EQ(arm.dh[3].alpha_rad, 0);
+  // The paper's joint limits, degrees in the file.
   EXPECT_DOUBLE_EQ(arm.limits[0].min_rad, -kPi / 2);
   EXPECT_DOUBLE_EQ(arm.limits[0].max_rad, 20 * kPi / 180);
   EXPECT_DOUBLE_EQ(arm.limits[3].max_rad, kPi);
   EXPECT_DOUBLE_EQ(arm.limits[4].max_rad, kPi / 2);
-  EXPECT_DOUBLE_EQ(arm.four_bar.b_mm, 60);
-  EXPECT_DOUBLE_EQ(arm.four_bar.delta_rad, 20 * kPi / 180);
-  EXPECT_DOUBLE_EQ(arm.tool.d_e_mm, 150);
 
-  EXPECT_EQ(config.rig.image_size, cv::Size(1280, 960));
-  EXPECT_NEAR(config.rig.baseline_mm(), 100, 1);
-  EXPECT_LT(config.rig.right_from_left.translation_mm().x(), 0);  // right camera at +x of {C}
-  EXPECT_GT(config.rig.left.fx_px, 0);
-  EXPECT_NE(config.rig.left.fx_px, config.rig.right.fx_px);
-  const double rotation_deg =
-      Eigen::AngleAxisd(config.rig.right_from_left.rotation()).angle() * 180 / kPi;
-  EXPECT_GT(rotation_deg, 0.1);  // enough that rectification matters
-  EXPECT_LT(rotation_deg, 1.0);
-
-  EXPECT_EQ(config.source_type, SourceType::kSynthetic);
-  EXPECT_EQ(config.joints_type, JointsType::kSimulated);
-  EXPECT_EQ(config.elas.disp_max, 127) << "the dive searches 0..127 (surfaces from 0.48 m)";
-  EXPECT_EQ(config.matcher_type, MatcherType::kElas);
-  EXPECT_EQ(config.elas_preset, ElasPreset::kRobotics);
-  EXPECT_EQ(config.server.bind, "0.0.0.0");
-  EXPECT_EQ(config.server.port, 8080);
+  // Sign convention of right_from_left (points of the left camera's frame into the right's):
+  // the right camera sits at +x of {C}, so the translation points to -x.
+  EXPECT_LT(config.rig.right_from_left.translation_mm().x(), 0);
 
   // Paper eq. (5).
   EXPECT_TRUE(config.base_from_camera().IsApprox(
@@ -237,7 +234,8 @@ TEST_F(ConfigFiles, OmittedOptionalSectionsAndFieldsTakeTheStructDefaults) {
   EXPECT_EQ(config.sgbm.block_size, stereo::SgbmParams{}.block_size);
   EXPECT_EQ(config.matcher_type, MatcherType::kElas);
   EXPECT_EQ(config.elas.gamma, stereo::ElasParams::Robotics().gamma);
-  EXPECT_EQ(config.server.port, 8080);
+  EXPECT_EQ(config.server.port, ServerEndpoint{}.port);
+  EXPECT_EQ(config.server.bind, ServerEndpoint{}.bind);
 }
 
 TEST_F(ConfigFiles, ElasPresetThenOverrides) {
