@@ -4,8 +4,10 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cstdio>
 #include <cstdlib>
 #include <map>
+#include <mutex>
 #include <thread>
 #include <vector>
 
@@ -90,57 +92,114 @@ TEST_F(ServerTest, MjpegPartsAreDecodableJpegsWithIncreasingTimestamps) {
   }
 }
 
-TEST_F(ServerTest, NothingIsEncodedWithoutViewers) {
+// The backend encodes only for viewers because the server tells it how many there are: one call
+// per stream that opens or closes, with the new count, and none for requests that are not a
+// stream (status, a static file, HEAD of the stream).
+TEST_F(ServerTest, TellsTheBackendHowManyViewersThereAreAsTheyComeAndGo) {
   StartServer();
-  for (int i = 0; i < 5; ++i) backend_.Publish();
-  EXPECT_EQ(backend_.encodes(), 0);
-  {
-    auto stream = OpenStream(port());
-    ASSERT_TRUE(WaitFor([&] { return backend_.viewers() == 1; }));
-    backend_.Publish();
-    ASSERT_TRUE(stream->ReadPart());
-  }
-  ASSERT_TRUE(WaitFor([&] { return backend_.viewers() == 0; }));
-  const int encodes = backend_.encodes();
-  for (int i = 0; i < 5; ++i) backend_.Publish();
-  EXPECT_EQ(backend_.encodes(), encodes);
+  EXPECT_EQ(Get(port(), "/api/v1/status")->status, 200);
+  EXPECT_EQ(Request(port(), "HEAD", "/stream/overlay.mjpg")->status, 200);
+  EXPECT_EQ(Get(port(), "/index.html")->status, 200);
+  EXPECT_EQ(backend_.viewer_calls(), std::vector<int>{});
+
+  auto first = OpenStream(port());
+  ASSERT_TRUE(first);
+  ASSERT_TRUE(WaitFor([&] { return backend_.viewer_calls().size() == 1; }));
+  auto second = OpenStream(port());
+  ASSERT_TRUE(second);
+  ASSERT_TRUE(WaitFor([&] { return backend_.viewer_calls().size() == 2; }));
+  EXPECT_EQ(backend_.viewer_calls(), (std::vector<int>{1, 2}));
+  // Both get the frame the backend made for them.
+  backend_.Publish();
+  ASSERT_TRUE(first->ReadPart());
+  ASSERT_TRUE(second->ReadPart());
+
+  first.reset();  // the viewer goes away
+  ASSERT_TRUE(WaitFor([&] { return backend_.viewer_calls().size() == 3; }));
+  EXPECT_EQ(backend_.viewer_calls(), (std::vector<int>{1, 2, 1}));
+  second.reset();
+  ASSERT_TRUE(WaitFor([&] { return backend_.viewer_calls().size() == 4; }));
+  EXPECT_EQ(backend_.viewer_calls(), (std::vector<int>{1, 2, 1, 0}));
+  // Nothing else follows while nobody watches.
+  for (int i = 0; i < 3; ++i) backend_.Publish();
+  EXPECT_EQ(Get(port(), "/api/v1/status")->status, 200);
+  EXPECT_EQ(backend_.viewer_calls(), (std::vector<int>{1, 2, 1, 0}));
 }
 
-TEST_F(ServerTest, TwoViewersShareOneEncodePerFrame) {
+// Reads `count` parts in a thread (fewer if the stream ends or stalls for the read timeout).
+class PartCollector {
+ public:
+  PartCollector(HttpConnection& connection, size_t count)
+      : thread_([this, &connection, count] {
+          for (size_t i = 0; i < count; ++i) {
+            auto part = connection.ReadPart();
+            if (!part) return;
+            std::lock_guard lock(mutex_);
+            parts_.push_back(std::move(*part));
+          }
+        }) {}
+  ~PartCollector() { thread_.join(); }
+  std::vector<MultipartPart> parts() {
+    std::lock_guard lock(mutex_);
+    return parts_;
+  }
+  size_t count() {
+    std::lock_guard lock(mutex_);
+    return parts_.size();
+  }
+
+ private:
+  std::mutex mutex_;
+  std::vector<MultipartPart> parts_;
+  std::thread thread_;
+};
+
+// The server sends the backend's own bytes, each frame once to each viewer: not a re-encode,
+// not a copy of an older frame, not twice for extra wake-ups without a new frame.
+TEST_F(ServerTest, EveryViewerGetsEachFrameOnceAsTheBackendsBytes) {
   StartServer();
   auto first = OpenStream(port());
   auto second = OpenStream(port());
   ASSERT_TRUE(first && second);
   ASSERT_TRUE(WaitFor([&] { return backend_.viewers() == 2; }));
-  constexpr int kFrames = 8;
-  std::map<uint64_t, std::string> seen_by_first, seen_by_second;
-  std::thread reader([&] {
-    while (seen_by_second.empty() || seen_by_second.rbegin()->first < kFrames) {
-      const auto part = second->ReadPart();
-      if (!part) return;
-      seen_by_second[SequenceOf(*part)] = part->payload;
+  // Frame kFrames + 1 comes last: a duplicate of an earlier frame, sent at any time before it,
+  // would take its place among the parts read.
+  constexpr size_t kFrames = 8, kParts = kFrames + 1;
+  std::vector<MultipartPart> received[2];
+  {
+    PartCollector first_parts(*first, kParts), second_parts(*second, kParts);
+    for (size_t frame = 1; frame <= kParts; ++frame) {
+      backend_.Publish();
+      // Wake-ups without a new frame (a banner refresh, a spurious wake) send nothing new.
+      if (frame < kParts)
+        for (int i = 0; i < 3; ++i) backend_.Wake();
+      // Both read fast: wait until both have this frame before making the next, so none is
+      // skipped.
+      ASSERT_TRUE(WaitFor([&] {
+        return first_parts.count() >= frame && second_parts.count() >= frame;
+      })) << "frame "
+          << frame;
+      if (frame < kParts) std::this_thread::sleep_for(milliseconds(10));  // time for a duplicate
     }
-  });
-  for (int frame = 1; frame <= kFrames; ++frame) {
-    backend_.Publish();
-    // Wait until the first viewer has it, so that frames are not skipped (both read fast).
-    while (seen_by_first.empty() || seen_by_first.rbegin()->first < static_cast<uint64_t>(frame)) {
-      const auto part = first->ReadPart();
-      ASSERT_TRUE(part);
-      seen_by_first[SequenceOf(*part)] = part->payload;
+    received[0] = first_parts.parts();
+    received[1] = second_parts.parts();
+  }
+  for (const std::vector<MultipartPart>& parts : received) {
+    ASSERT_EQ(parts.size(), kParts);
+    for (size_t i = 0; i < parts.size(); ++i) {
+      SCOPED_TRACE(::testing::Message() << "part " << i);
+      EXPECT_EQ(SequenceOf(parts[i]), i + 1);
+      const auto published = backend_.PublishedOverlay(i + 1);
+      ASSERT_NE(published, nullptr);
+      EXPECT_TRUE(parts[i].payload == std::string(published->bytes.begin(), published->bytes.end()))
+          << "the part is not the backend's JPEG of that frame";
+      char stamp[32];
+      std::snprintf(stamp, sizeof stamp, "%lld.%06lld",
+                    static_cast<long long>(published->capture_unix_us / 1000000),
+                    static_cast<long long>(published->capture_unix_us % 1000000));
+      EXPECT_EQ(parts[i].Header("x-timestamp"), stamp);
     }
   }
-  reader.join();
-  EXPECT_EQ(backend_.encodes(), kFrames);
-  int common = 0;
-  for (const auto& [sequence, payload] : seen_by_first) {
-    auto it = seen_by_second.find(sequence);
-    if (it == seen_by_second.end()) continue;
-    ++common;
-    EXPECT_EQ(it->second, payload) << "frame " << sequence;
-  }
-  EXPECT_GE(common, kFrames / 2);
-  EXPECT_EQ(seen_by_first.size(), static_cast<size_t>(kFrames));
 }
 
 TEST_F(ServerTest, SlowViewerGetsFewerFresherFramesAndDoesNotSlowTheFastOne) {

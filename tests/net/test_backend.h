@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <vector>
@@ -49,7 +50,6 @@ class TestBackend : public Backend {
     overlay->sequence = sequence;
     overlay->capture_unix_us = UnixMicrosecondsNow();
     cv::imencode(".jpg", image, overlay->bytes, {cv::IMWRITE_JPEG_QUALITY, 90});
-    ++encodes_;
     std::shared_ptr<EncodedImage> distance;
     if (snapshot) {
       // Millimetres rising to the right; the left quarter has no data (0).
@@ -65,6 +65,8 @@ class TestBackend : public Backend {
     std::function<void()> wake;
     {
       std::lock_guard lock(mutex_);
+      published_[sequence] = overlay;
+      if (published_.size() > 64) published_.erase(published_.begin());  // the newest 64
       overlay_ = std::move(overlay);
       if (distance) distance_ = std::move(distance);
       wake = wake_;
@@ -72,8 +74,29 @@ class TestBackend : public Backend {
     if (wake) wake();
   }
 
+  // Wakes the server without a new frame (as a banner refresh or a spurious wake-up would).
+  void Wake() {
+    std::function<void()> wake;
+    {
+      std::lock_guard lock(mutex_);
+      wake = wake_;
+    }
+    if (wake) wake();
+  }
+
+  // The overlay JPEG published as frame `sequence`, or nullptr if it was never encoded.
+  std::shared_ptr<const EncodedImage> PublishedOverlay(uint64_t sequence) {
+    std::lock_guard lock(mutex_);
+    auto it = published_.find(sequence);
+    return it == published_.end() ? nullptr : it->second;
+  }
+  // Every count the server passed to SetOverlayViewers, in order.
+  std::vector<int> viewer_calls() {
+    std::lock_guard lock(mutex_);
+    return viewer_calls_;
+  }
+
   uint64_t sequence() const { return sequence_.load(); }
-  int encodes() const { return encodes_.load(); }
   int viewers() const { return viewers_.load(); }
   int snapshot_requests() const { return snapshot_requests_.load(); }
   bool snapshot_wanted() const { return snapshot_wanted_.load(); }
@@ -94,7 +117,13 @@ class TestBackend : public Backend {
     std::lock_guard lock(mutex_);
     return status_;
   }
-  void SetOverlayViewers(int count) override { viewers_.store(count); }
+  void SetOverlayViewers(int count) override {
+    {
+      std::lock_guard lock(mutex_);
+      viewer_calls_.push_back(count);
+    }
+    viewers_.store(count);
+  }
   void RequestSnapshot() override {
     ++snapshot_requests_;
     snapshot_wanted_.store(true);
@@ -108,10 +137,12 @@ class TestBackend : public Backend {
   const int width_, height_;
   std::mutex mutex_;
   std::shared_ptr<const EncodedImage> overlay_, distance_;
+  std::map<uint64_t, std::shared_ptr<const EncodedImage>> published_;
+  std::vector<int> viewer_calls_;
   nlohmann::json status_ = {{"source", "test"}};
   std::function<void()> wake_;
   std::atomic<uint64_t> sequence_{0};
-  std::atomic<int> encodes_{0}, viewers_{0}, snapshot_requests_{0};
+  std::atomic<int> viewers_{0}, snapshot_requests_{0};
   std::atomic<bool> snapshot_wanted_{false};
 };
 
