@@ -60,15 +60,26 @@ if(ROVDEPTH_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
-  # rovdepth_test(MODULE NAME SOURCES ... DEPS ...): a GoogleTest binary whose cases appear
-  # in CTest one by one as MODULE/Suite.Case.
+  # rovdepth_test(MODULE NAME [TIMING] SOURCES ... DEPS ...): a GoogleTest binary whose cases
+  # appear in CTest one by one as MODULE/Suite.Case, labelled "unit". TIMING: its cases assert
+  # wall-clock or CPU-time bounds, so they are labelled "unit;timing" and run alone (RUN_SERIAL:
+  # under `ctest -j` another test sharing the cores would make them flake). The labels are set
+  # by a script CTest includes after the discovered tests (gtest_discover_tests of CMake 3.25
+  # splits a list given in PROPERTIES).
   function(rovdepth_test module name)
-    cmake_parse_arguments(T "" "" "SOURCES;DEPS" ${ARGN})
-    add_executable(${module}_${name} ${T_SOURCES})
-    target_link_libraries(${module}_${name} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main)
-    target_include_directories(${module}_${name} PRIVATE ${ROVDEPTH_SOURCE_ROOT}/tests)
-    gtest_discover_tests(${module}_${name} TEST_PREFIX "${module}/" DISCOVERY_TIMEOUT 60
+    cmake_parse_arguments(T "TIMING" "" "SOURCES;DEPS" ${ARGN})
+    set(target ${module}_${name})
+    add_executable(${target} ${T_SOURCES})
+    target_link_libraries(${target} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main)
+    target_include_directories(${target} PRIVATE ${ROVDEPTH_SOURCE_ROOT}/tests)
+    gtest_discover_tests(${target} TEST_PREFIX "${module}/" DISCOVERY_TIMEOUT 60
       PROPERTIES ENVIRONMENT "ROVDEPTH_SOURCE_DIR=${ROVDEPTH_SOURCE_ROOT}" LABELS unit)
+    if(T_TIMING)
+      set(script ${CMAKE_CURRENT_BINARY_DIR}/${target}_timing.cmake)
+      file(WRITE ${script}
+        "set_tests_properties(\${${target}_TESTS} PROPERTIES LABELS \"unit;timing\" RUN_SERIAL TRUE)\n")
+      set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${script})
+    endif()
   endfunction()
   add_subdirectory(tests)
 endif()

@@ -7,3 +7,7 @@ foreach(name routes_test stream_test server_lifecycle_test static_files_test)
       DEPS rovdepth_net opencv_core opencv_imgcodecs Threads::Threads)
   endif()
 endforeach()
+# Wall-clock bounds: labelled "timing", run alone (see rovdepth_test()).
+rovdepth_test(net server_lifecycle_timing_test TIMING
+  SOURCES server_lifecycle_timing_test.cpp
+  DEPS rovdepth_net opencv_core opencv_imgcodecs Threads::Threads)
