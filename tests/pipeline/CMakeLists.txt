@@ -1,2 +1,4 @@
 rovdepth_test(pipeline latest_slot_test SOURCES latest_slot_test.cpp DEPS rovdepth_pipeline)
 rovdepth_test(pipeline pipeline_test SOURCES pipeline_test.cpp DEPS rovdepth_pipeline)
+rovdepth_test(pipeline pipeline_timing_test TIMING SOURCES pipeline_timing_test.cpp
+  DEPS rovdepth_pipeline)

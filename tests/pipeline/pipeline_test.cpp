@@ -11,130 +11,35 @@
 #include <opencv2/imgproc.hpp>
 
 #include "pipeline/pipeline.h"
-#include "stereo/sgbm_matcher.h"
+#include "pipeline/pipeline_harness.h"
 
 namespace rovdepth::pipeline {
 namespace {
 using namespace std::chrono_literals;
-using Clock = std::chrono::steady_clock;
+using testing::Clock;
+using testing::Harness;
 
-camera::StereoRig SmallRig() {
-  camera::StereoRig rig;
-  rig.image_size = {320, 240};
-  rig.left.fx_px = rig.left.fy_px = 300;
-  rig.left.cx_px = 159.5;
-  rig.left.cy_px = 119.5;
-  rig.right = rig.left;
-  rig.right_from_left = geometry::RigidTransform::Translation({-100, 0, 0});
-  return rig;
-}
-
-// A textured fronto-parallel plane 1 m away, shifted by its disparity in the right view.
-class PlaneSource final : public sources::StereoSource {
- public:
-  explicit PlaneSource(const camera::StereoRig& rig) : rig_(rig) {
-    cv::Mat wide(rig.image_size.height, rig.image_size.width + 64, CV_8UC1);
-    cv::randu(wide, 0, 255);
-    cv::GaussianBlur(wide, wide, {3, 3}, 0.8);
-    const int disparity = 30;  // f * B / z = 300 * 100 / 1000
-    // right(u - d) = left(u)
-    left_ = wide(cv::Rect(0, 0, rig.image_size.width, rig.image_size.height)).clone();
-    right_ = wide(cv::Rect(disparity, 0, rig.image_size.width, rig.image_size.height)).clone();
-  }
-  std::string name() const override { return "plane"; }
-  const camera::StereoRig& rig() const override { return rig_; }
-  bool Grab(sources::StereoFrame& frame, sources::SteadyTime deadline) override {
-    const auto next = last_ + 20ms;
-    if (next > deadline) {
-      std::this_thread::sleep_until(deadline);
-      return false;
-    }
-    std::this_thread::sleep_until(next);
-    last_ = Clock::now();
-    if (paused) return false;
-    if (wrong_size) {
-      frame.left = cv::Mat(100, 100, CV_8UC1, cv::Scalar(0));
-      frame.right = frame.left;
-    } else {
-      left_.copyTo(frame.left);
-      right_.copyTo(frame.right);
-    }
-    frame.sequence = ++sequence_;
-    frame.capture_time = last_;
-    frame.capture_unix_us = 1'700'000'000'000'000 + static_cast<int64_t>(sequence_);
-    return true;
-  }
-  std::atomic<bool> paused{false}, wrong_size{false};
-
- private:
-  camera::StereoRig rig_;
-  cv::Mat left_, right_;
-  uint64_t sequence_ = 0;
-  sources::SteadyTime last_ = Clock::now();
-};
-
-// Joint samples at 50 Hz from a thread, which the test can stop (a silent CAN bus).
-class TestArm final : public sources::JointSource {
- public:
-  TestArm()
-      : thread_([this] {
-          uint64_t sequence = 0;
-          while (!stop_) {
-            if (!silent)
-              history_.Push(
-                  {geometry::JointVector{0, 0.5, 0.2, 1.0, 0.5}, Clock::now(), ++sequence});
-            std::this_thread::sleep_for(20ms);
-          }
-        }) {}
-  ~TestArm() override {
-    stop_ = true;
-    thread_.join();
-  }
-  std::string name() const override { return "test arm"; }
-  const sources::JointHistory& history() const override { return history_; }
-  std::atomic<bool> silent{false};
-
- private:
-  sources::JointHistory history_;
-  std::atomic<bool> stop_{false};
-  std::thread thread_;
-};
-
-geometry::ArmParameters TestArmParameters() {
-  geometry::ArmParameters p;
-  const double pi = 3.14159265358979323846;
-  p.dh = {{{0, 229, 0, pi / 2}, {0, 0, 450, pi}, {pi / 2, 0, 0, -pi / 2}, {0, 225, 0, 0}}};
-  p.four_bar = {60, 0.35, 80, 0.17};
-  p.tool = {150, 0};
-  p.limits = {{{-pi / 2, 0.35}, {-0.17, 1.4}, {0, 0.79}, {0, pi}, {0, pi / 2}}};
-  return p;
-}
-
-struct Harness {
-  PlaneSource source{SmallRig()};
-  TestArm arm;
-  Pipeline pipeline;
-  explicit Harness(const StalenessOptions& staleness = {})
-      : pipeline(source, arm, MakeProcessor(), {depth::OverlayOptions{}, {200, 100}, staleness}) {}
-  static std::unique_ptr<FrameProcessor> MakeProcessor() {
-    stereo::SgbmParams sgbm;
-    sgbm.disp_max = 63;
-    return std::make_unique<FrameProcessor>(SmallRig(), std::make_unique<stereo::SgbmMatcher>(sgbm),
-                                            geometry::ArmModel(TestArmParameters()),
-                                            geometry::RigidTransform::Identity());
-  }
-  // Waits until `condition` holds for a snapshot, or the timeout.
-  template <typename Condition>
-  PipelineSnapshot WaitFor(Condition condition, std::chrono::seconds timeout = 20s) {
-    const auto end = Clock::now() + timeout;
-    PipelineSnapshot s = pipeline.Snapshot();
-    while (!condition(s) && Clock::now() < end) {
-      std::this_thread::sleep_for(20ms);
-      s = pipeline.Snapshot();
-    }
-    return s;
-  }
-};
+// The nearest-surface reading of the Harness, by hand. base_from_camera is the identity, so the
+// plane is z = 1000 mm in the base frame. Tool tip of TestArmParameters() at the TestArm's
+// q = (0, 0.5, 0.2, 1.0, 0.5) rad (standard DH as in geometry/arm_model.h), with s = q2 - q3:
+//   x3 = (sin s, 0, -cos s), y3 = (0, -1, 0), z3 = z4 = (-cos s, 0, -sin s)
+//   o4 = (450 cos q2 - 225 cos s, 0, 229 + 450 sin q2 - 225 sin s)
+//   x4 = cos q4 x3 + sin q4 y3
+//   tip in link 4 = (c/2 sin delta + d_E sin psi, 0, b + c/2 cos delta + d_E cos psi),
+//     psi = q5 - phi = 0.33: (62.32, 0, 239.48)
+//   tip z in base = 229 + 450 sin q2 - 225 sin s - 62.32 cos q4 cos s - 239.48 sin s = 275.31 mm
+// (x, y = -38.87, -52.44 mm: its foot on the plane is pixel (148, 104), inside the image and
+// clear of SGBM's invalid band of disp_max = 63 columns at the left). So the plane is
+// h = 724.69 mm from the tip. The reading is the 200th-smallest distance: the pixels nearest
+// the foot, 200 of them covering a disc of 200 * (1000 / 300)^2 mm^2, radius r = 26.6 mm, at
+// sqrt(h^2 + r^2) = 725.18 mm.
+// Tolerance: the pair is noise-free and the plane's disparity exactly 30 px, so SGBM's sub-pixel
+// fit is all but exact (measured 725.175 mm); 1 mm allows for the disc approximation of the
+// 200-pixel rank on the pixel grid and 0.03 px of disparity error (dZ = Z^2 dd / (f B) =
+// 33 mm per px at 1 m). A distance from the camera instead of the tool reads 1000 mm; the
+// plane one disparity step off, 33 mm away.
+constexpr double kNearestPlaneMm = 725.18;
+constexpr double kNearestPlaneToleranceMm = 1.0;
 
 TEST(Pipeline, FramesFlowAndAreEncodedOnlyWhenWatched) {
   Harness h;
@@ -144,6 +49,7 @@ TEST(Pipeline, FramesFlowAndAreEncodedOnlyWhenWatched) {
   EXPECT_TRUE(s.stereo_fresh);
   EXPECT_TRUE(s.arm_fresh);
   ASSERT_TRUE(s.nearest_surface_mm.has_value());
+  EXPECT_NEAR(*s.nearest_surface_mm, kNearestPlaneMm, kNearestPlaneToleranceMm);
   EXPECT_GT(s.valid_pixel_fraction, 0.5);
   EXPECT_GT(s.fps, 0);
   EXPECT_EQ(h.pipeline.LatestOverlayJpeg(), nullptr) << "encoded although nobody watches";
@@ -240,15 +146,6 @@ TEST(Pipeline, WrongSizedFramesAreRefusedWithAReason) {
   EXPECT_FALSE(s.has_frame);
   h.source.wrong_size = false;
   EXPECT_TRUE(h.WaitFor([](const PipelineSnapshot& s) { return s.has_frame; }).has_frame);
-}
-
-TEST(Pipeline, StopsPromptly) {
-  Harness h;
-  h.pipeline.Start();
-  h.WaitFor([](const PipelineSnapshot& s) { return s.has_frame; });
-  const auto start = Clock::now();
-  h.pipeline.Stop();
-  EXPECT_LT(Clock::now() - start, 1s);
 }
 
 }  // namespace

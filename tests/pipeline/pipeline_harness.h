@@ -1,0 +1,137 @@
+#pragma once
+// The pipeline tests' sources and harness: a textured fronto-parallel plane 1 m in front of a
+// small 320x240 rig, a joint source at 50 Hz that the test can silence, the pipeline with SGBM.
+
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <thread>
+
+#include <opencv2/imgproc.hpp>
+
+#include "pipeline/pipeline.h"
+#include "stereo/sgbm_matcher.h"
+
+namespace rovdepth::pipeline::testing {
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+
+inline camera::StereoRig SmallRig() {
+  camera::StereoRig rig;
+  rig.image_size = {320, 240};
+  rig.left.fx_px = rig.left.fy_px = 300;
+  rig.left.cx_px = 159.5;
+  rig.left.cy_px = 119.5;
+  rig.right = rig.left;
+  rig.right_from_left = geometry::RigidTransform::Translation({-100, 0, 0});
+  return rig;
+}
+
+// A textured fronto-parallel plane 1 m away, shifted by its disparity in the right view.
+class PlaneSource final : public sources::StereoSource {
+ public:
+  explicit PlaneSource(const camera::StereoRig& rig) : rig_(rig) {
+    cv::Mat wide(rig.image_size.height, rig.image_size.width + 64, CV_8UC1);
+    cv::randu(wide, 0, 255);
+    cv::GaussianBlur(wide, wide, {3, 3}, 0.8);
+    const int disparity = 30;  // f * B / z = 300 * 100 / 1000
+    // right(u - d) = left(u)
+    left_ = wide(cv::Rect(0, 0, rig.image_size.width, rig.image_size.height)).clone();
+    right_ = wide(cv::Rect(disparity, 0, rig.image_size.width, rig.image_size.height)).clone();
+  }
+  std::string name() const override { return "plane"; }
+  const camera::StereoRig& rig() const override { return rig_; }
+  bool Grab(sources::StereoFrame& frame, sources::SteadyTime deadline) override {
+    const auto next = last_ + 20ms;
+    if (next > deadline) {
+      std::this_thread::sleep_until(deadline);
+      return false;
+    }
+    std::this_thread::sleep_until(next);
+    last_ = Clock::now();
+    if (paused) return false;
+    if (wrong_size) {
+      frame.left = cv::Mat(100, 100, CV_8UC1, cv::Scalar(0));
+      frame.right = frame.left;
+    } else {
+      left_.copyTo(frame.left);
+      right_.copyTo(frame.right);
+    }
+    frame.sequence = ++sequence_;
+    frame.capture_time = last_;
+    frame.capture_unix_us = 1'700'000'000'000'000 + static_cast<int64_t>(sequence_);
+    return true;
+  }
+  std::atomic<bool> paused{false}, wrong_size{false};
+
+ private:
+  camera::StereoRig rig_;
+  cv::Mat left_, right_;
+  uint64_t sequence_ = 0;
+  sources::SteadyTime last_ = Clock::now();
+};
+
+// Joint samples at 50 Hz from a thread, which the test can stop (a silent CAN bus).
+class TestArm final : public sources::JointSource {
+ public:
+  TestArm()
+      : thread_([this] {
+          uint64_t sequence = 0;
+          while (!stop_) {
+            if (!silent)
+              history_.Push(
+                  {geometry::JointVector{0, 0.5, 0.2, 1.0, 0.5}, Clock::now(), ++sequence});
+            std::this_thread::sleep_for(20ms);
+          }
+        }) {}
+  ~TestArm() override {
+    stop_ = true;
+    thread_.join();
+  }
+  std::string name() const override { return "test arm"; }
+  const sources::JointHistory& history() const override { return history_; }
+  std::atomic<bool> silent{false};
+
+ private:
+  sources::JointHistory history_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+inline geometry::ArmParameters TestArmParameters() {
+  geometry::ArmParameters p;
+  const double pi = 3.14159265358979323846;
+  p.dh = {{{0, 229, 0, pi / 2}, {0, 0, 450, pi}, {pi / 2, 0, 0, -pi / 2}, {0, 225, 0, 0}}};
+  p.four_bar = {60, 0.35, 80, 0.17};
+  p.tool = {150, 0};
+  p.limits = {{{-pi / 2, 0.35}, {-0.17, 1.4}, {0, 0.79}, {0, pi}, {0, pi / 2}}};
+  return p;
+}
+
+struct Harness {
+  PlaneSource source{SmallRig()};
+  TestArm arm;
+  Pipeline pipeline;
+  explicit Harness(const StalenessOptions& staleness = {})
+      : pipeline(source, arm, MakeProcessor(), {depth::OverlayOptions{}, {200, 100}, staleness}) {}
+  static std::unique_ptr<FrameProcessor> MakeProcessor() {
+    stereo::SgbmParams sgbm;
+    sgbm.disp_max = 63;
+    return std::make_unique<FrameProcessor>(SmallRig(), std::make_unique<stereo::SgbmMatcher>(sgbm),
+                                            geometry::ArmModel(TestArmParameters()),
+                                            geometry::RigidTransform::Identity());
+  }
+  // Waits until `condition` holds for a snapshot, or the timeout.
+  template <typename Condition>
+  PipelineSnapshot WaitFor(Condition condition, std::chrono::seconds timeout = 20s) {
+    const auto end = Clock::now() + timeout;
+    PipelineSnapshot s = pipeline.Snapshot();
+    while (!condition(s) && Clock::now() < end) {
+      std::this_thread::sleep_for(20ms);
+      s = pipeline.Snapshot();
+    }
+    return s;
+  }
+};
+
+}  // namespace rovdepth::pipeline::testing
