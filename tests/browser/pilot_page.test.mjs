@@ -127,16 +127,35 @@ test('the page shows the live video, the legend range, the distance, fps and lat
   assert.equal(
       await text('.legend-tick[data-role="max"] .legend-mm'), mm(status.overlay.max_distance_mm));
 
-  // The nearest distance changes from frame to frame, and may come and go: check its form, and
-  // that a dash is shown only when the server has no reading either.
-  const distance = (await page.locator('#distance').textContent()).trim();
-  if (distance === '—') {
-    const again = await fetchStatus();
-    assert.ok(
-        status.nearest_surface_mm === null || again.nearest_surface_mm === null,
-        'the page shows no distance although the server has one');
-  } else {
-    assert.match(distance, /^\d+ mm$/);
+  // The readout is the server's nearest_surface_mm of the status the page last received (the
+  // same frame), rounded to whole millimetres. The value changes from frame to frame, so record
+  // the statuses the page gets (passed through unchanged) and wait until the readout shows the
+  // latest one's value; a page that shows another number, or none, never gets there.
+  let delivered = null;
+  await page.route('**/api/v1/status', async (route) => {
+    const response = await route.fetch();
+    const body = await response.json();
+    delivered = body;
+    await route.fulfill({response, json: body});
+  });
+  let shown;
+  try {
+    const deadline = Date.now() + 5000;
+    let agreed = false;
+    while (!agreed && Date.now() < deadline) {
+      const before = delivered;
+      shown = (await page.locator('#distance').textContent()).trim();
+      // Compare only when no new status arrived while reading the page.
+      if (before && before === delivered) {
+        assert.equal(typeof before.nearest_surface_mm, 'number', 'the dive always has a reading');
+        agreed = shown === mm(before.nearest_surface_mm);
+      }
+      if (!agreed) await page.waitForTimeout(50);
+    }
+    assert.ok(agreed, `readout "${shown}" never matched the status the page received ` +
+                      `(${delivered?.nearest_surface_mm} mm, frame ${delivered?.frame?.sequence})`);
+  } finally {
+    await page.unrouteAll({behavior: 'wait'});
   }
   assert.match(await text('#fps'), /^\d+\.\d$/);
   assert.match(await text('#latency'), /^\d+ ms$/);
@@ -270,6 +289,8 @@ test('stopping the server shows CONNECTION LOST within 2 s', async () => {
       await page.evaluate(() => document.getElementById('readout').classList.contains('untrusted')),
       true);
   await screenshot('pilot_connection_lost.png');
+  // SIGTERM is a clean stop (README): exit code 0, not death by the signal.
   const {code, signal} = await server.exited;
-  assert.ok(code === 0 || signal === 'SIGTERM', `server ended with code ${code}, signal ${signal}`);
+  assert.equal(signal, null, `server died of ${signal}\n${server.stderr.join('\n')}`);
+  assert.equal(code, 0, `server exited with ${code}\n${server.stderr.join('\n')}`);
 });
