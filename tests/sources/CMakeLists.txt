@@ -9,3 +9,10 @@ add_executable(sources_dive_preview dive_preview.cpp)
 target_link_libraries(sources_dive_preview PRIVATE rovdepth_sources nlohmann_json::nlohmann_json
   opencv_imgcodecs opencv_imgproc)
 target_include_directories(sources_dive_preview PRIVATE ${ROVDEPTH_SOURCE_ROOT}/tests)
+# Wall-clock and CPU-time bounds: labelled "timing", run alone (see rovdepth_test()).
+rovdepth_test(sources synthetic_dive_timing_test TIMING
+  SOURCES synthetic_dive_timing_test.cpp
+  DEPS rovdepth_sources nlohmann_json::nlohmann_json)
+rovdepth_test(sources simulated_arm_timing_test TIMING
+  SOURCES simulated_arm_timing_test.cpp
+  DEPS rovdepth_sources nlohmann_json::nlohmann_json)

@@ -13,68 +13,22 @@
 #include <thread>
 #include <vector>
 
-#include <time.h>
-
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "sources/dive_testing.h"
+#include "sources/shared_dive.h"
 
 namespace rovdepth::sources {
 namespace {
 
 namespace dt = rovdepth::sources::testing;
+using dt::kFullSize;
+using dt::kSanitized;
+using dt::ScaledRig;
+using dt::Shared;
+using dt::TestOptions;
 using ::testing::HasSubstr;
-using Clock = std::chrono::steady_clock;
-
-#if defined(__SANITIZE_ADDRESS__)
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
-
-// CTest runs every case in its own process, so each case renders (once) at the smallest scale
-// that tests what it tests: the shipped rig at full size (1) where the look and timing matter,
-// the same rig scaled down (1/2, 1/4) where geometry and Grab() behaviour are resolution-
-// independent. Under the sanitizers (about 3x slower) the texture is not supersampled.
-struct SharedDive {
-  dt::ShippedDive shipped;
-  camera::StereoRig rig;  // the shipped rig, scaled
-  std::unique_ptr<SyntheticDive> dive;
-};
-
-SyntheticDiveOptions TestOptions() {
-  SyntheticDiveOptions options;
-  options.texture_samples_per_axis = kSanitized ? 1 : 2;
-  return options;
-}
-
-// The rig imaged at 1/divisor of its size: focal lengths and principal point scale (pixel
-// centres stay pixel centres), distortion and extrinsics do not.
-camera::StereoRig ScaledRig(const camera::StereoRig& rig, int divisor) {
-  camera::StereoRig scaled = rig;
-  scaled.image_size = cv::Size(rig.image_size.width / divisor, rig.image_size.height / divisor);
-  for (camera::CameraIntrinsics* c : {&scaled.left, &scaled.right}) {
-    c->fx_px /= divisor;
-    c->fy_px /= divisor;
-    c->cx_px = (c->cx_px + 0.5) / divisor - 0.5;
-    c->cy_px = (c->cy_px + 0.5) / divisor - 0.5;
-  }
-  return scaled;
-}
-
-SharedDive& Shared(int divisor) {
-  static std::map<int, SharedDive> renders;
-  auto found = renders.find(divisor);
-  if (found == renders.end()) {
-    SharedDive s;
-    s.shipped = dt::LoadShippedDive();
-    s.rig = ScaledRig(s.shipped.rig, divisor);
-    s.dive = std::make_unique<SyntheticDive>(s.rig, TestOptions(), dt::ShippedWorkspace(s.shipped));
-    found = renders.emplace(divisor, std::move(s)).first;
-  }
-  return found->second;
-}
 
 // Unit ray of a left pixel, independently of the renderer: OpenCV's iterative undistortion run
 // to convergence.
@@ -138,13 +92,8 @@ TEST(DiveWorkspace, CheckRefusesWhatCannotPlaceAScene) {
 
 // --------------------------------------------------------------------------------- render
 
-// Full size but under the sanitizers, where timing means nothing and the render is slow.
-constexpr int kFullSize = kSanitized ? 2 : 1;
-
 TEST(SyntheticDive, RendersTheShippedRigOnceAsAnUnderwaterScene) {
   const SyntheticDive& dive = *Shared(kFullSize).dive;
-  // Generous: about 2-3 s on two idle cores; the bound only catches a broken renderer.
-  EXPECT_LT(dive.render_seconds(), kSanitized ? 400 : 120);
   RecordProperty("render_seconds", std::to_string(dive.render_seconds()));
 
   const cv::Size size = Shared(kFullSize).rig.image_size;
@@ -396,87 +345,17 @@ TEST(SyntheticDive, GrabAddsFreshGaussianNoiseEveryFrame) {
   EXPECT_LT(std::abs(cv::mean(correlation, mask)[0]), 0.05 * sigma * sigma);
 }
 
-TEST(SyntheticDive, GrabPacesAtTheFrameRateWithMonotonicTimestamps) {
+TEST(SyntheticDive, GrabReusesTheBuffers) {
   SyntheticDive& dive = *Shared(4).dive;
-  StereoFrame frame;
-  ASSERT_TRUE(dive.Grab(frame, SteadyTime::max()));  // wherever the schedule was
-  std::vector<SteadyTime> times;
-  std::vector<int64_t> unix_us;
-  std::vector<uint64_t> sequences;
-  for (int i = 0; i < 5; ++i) {
-    ASSERT_TRUE(dive.Grab(frame, SteadyTime::max()));
-    times.push_back(frame.capture_time);
-    unix_us.push_back(frame.capture_unix_us);
-    sequences.push_back(frame.sequence);
-  }
-  // Frames follow a fixed schedule (a late wake-up does not delay the ones after it), so the
-  // span of 4 gaps is 4 periods to within one wake-up delay, whatever the machine's load.
-  const double period_ms = 1000 / dive.options().fps;
-  const double span_ms =
-      std::chrono::duration<double, std::milli>(times.back() - times.front()).count();
-  EXPECT_NEAR(span_ms, 4 * period_ms, 0.25 * period_ms);
-  for (size_t i = 1; i < times.size(); ++i) {
-    const double gap_ms =
-        std::chrono::duration<double, std::milli>(times[i] - times[i - 1]).count();
-    EXPECT_GT(gap_ms, 0.3 * period_ms) << "frame " << i;
-    EXPECT_LT(gap_ms, 1.7 * period_ms) << "frame " << i;
-    EXPECT_GT(unix_us[i], unix_us[i - 1]);
-    EXPECT_EQ(sequences[i], sequences[i - 1] + 1);
-  }
-  const int64_t now_us = std::chrono::duration_cast<std::chrono::microseconds>(
-                             std::chrono::system_clock::now().time_since_epoch())
-                             .count();
-  EXPECT_NEAR(static_cast<double>(now_us - unix_us.back()), 0, 1e6);
-}
-
-TEST(SyntheticDive, GrabHonoursTheDeadline) {
-  SyntheticDive& dive = *Shared(4).dive;
-  StereoFrame frame;
-  ASSERT_TRUE(dive.Grab(frame, SteadyTime::max()));
-  const uint64_t sequence = frame.sequence;
-  // The next frame is a whole period away: a deadline before it gives no frame, on time.
-  const auto start = Clock::now();
-  EXPECT_FALSE(dive.Grab(frame, start + std::chrono::milliseconds(20)));
-  const double waited_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-  EXPECT_GE(waited_ms, 19);
-  EXPECT_LT(waited_ms, 80);  // well before the frame, 100 ms away
-  EXPECT_EQ(frame.sequence, sequence);
-  // A deadline in the past returns at once.
-  const auto again = Clock::now();
-  EXPECT_FALSE(dive.Grab(frame, again - std::chrono::milliseconds(1)));
-  const double returned_ms =
-      std::chrono::duration<double, std::milli>(Clock::now() - again).count();
-  EXPECT_LT(returned_ms, 5);
-  // A later deadline gets the frame.
-  EXPECT_TRUE(dive.Grab(frame, Clock::now() + std::chrono::seconds(1)));
-  EXPECT_EQ(frame.sequence, sequence + 1);
-}
-
-// CPU time of the calling thread: Grab's own work, whatever else the machine is doing.
-double ThreadCpuMs() {
-  timespec now{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &now);
-  return 1e3 * static_cast<double>(now.tv_sec) + 1e-6 * static_cast<double>(now.tv_nsec);
-}
-
-TEST(SyntheticDive, GrabIsFastAndReusesTheBuffers) {
-  SyntheticDive& dive = *Shared(kFullSize).dive;  // the real cost
   StereoFrame frame;
   ASSERT_TRUE(dive.Grab(frame, SteadyTime::max()));
   const uint8_t* left_data = frame.left.data;
   const uint8_t* right_data = frame.right.data;
-  std::vector<double> work_ms;
-  for (int i = 0; i < 5; ++i) {
-    const double start = ThreadCpuMs();  // sleeping until the frame is due costs no CPU
+  for (int i = 0; i < 3; ++i) {
     ASSERT_TRUE(dive.Grab(frame, SteadyTime::max()));
-    work_ms.push_back(ThreadCpuMs() - start);
     EXPECT_EQ(frame.left.data, left_data);
     EXPECT_EQ(frame.right.data, right_data);
   }
-  std::sort(work_ms.begin(), work_ms.end());
-  // About 5 ms (two 3.7 MB images with noise, plus marine snow).
-  EXPECT_LT(work_ms[2], kSanitized ? 100 : 12);
-  RecordProperty("grab_cpu_ms", std::to_string(work_ms[2]));
 }
 
 TEST(SyntheticDive, MarineSnowAppearsInBothViewsAtItsPositionsAndDrifts) {
