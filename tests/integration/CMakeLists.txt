@@ -2,10 +2,13 @@
 # jpeg-js and pngjs from tests/node_modules; `cd tests && npm ci` installs them). The binary
 # is started on 127.0.0.1 port 0 by server.mjs; ROVDEPTH_CONFIG, if set, is passed on.
 if(TARGET rovdepth)
+  # The dive's exact nearest-surface distance at the poses the server reports (see the file).
+  add_executable(integration_dive_truth dive_truth_main.cpp)
+  target_link_libraries(integration_dive_truth PRIVATE rovdepth_app)
   find_program(NODE_EXECUTABLE node REQUIRED)
   add_test(NAME integration/http
     COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties(integration/http PROPERTIES
-    ENVIRONMENT "ROVDEPTH_BIN=$<TARGET_FILE:rovdepth>"
+    ENVIRONMENT "ROVDEPTH_BIN=$<TARGET_FILE:rovdepth>;DIVE_TRUTH_BIN=$<TARGET_FILE:integration_dive_truth>"
     TIMEOUT 300)
 endif()

@@ -1,5 +1,6 @@
 // The real rovdepth binary over HTTP: status, overlay MJPEG, snapshots, errors, path traversal,
-// and the glass-to-browser latency of the stream (printed, loosely bounded).
+// the glass-to-browser latency of the stream, and the nearest-surface distance against the
+// synthetic dive's exact geometry at the pose the server reports.
 
 import { after, before, describe, it } from 'node:test';
 import assert from 'node:assert/strict';
@@ -7,6 +8,7 @@ import jpeg from 'jpeg-js';
 import { PNG } from 'pngjs';
 
 import Ajv2020 from 'ajv/dist/2020.js';
+import { spawn } from 'node:child_process';
 import { readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
 
@@ -15,6 +17,10 @@ import { percentile, rawGet, readMjpegParts, unixNowMs } from './http_client.mjs
 
 const WIDTH = 1280;
 const HEIGHT = 960;
+// The configuration the server runs (server.mjs passes ROVDEPTH_CONFIG on, else the default).
+const CONFIG_PATH = process.env.ROVDEPTH_CONFIG ??
+    fileURLToPath(new URL('../../config/synthetic-dive.json', import.meta.url));
+const CONFIG = JSON.parse(readFileSync(CONFIG_PATH, 'utf8'));
 
 let server;
 before(async () => { server = await startServer(); });
@@ -56,7 +62,9 @@ describe('status', () => {
     assert.equal(status.frame.width, WIDTH);
     assert.equal(status.frame.height, HEIGHT);
     assert.equal(typeof status.fps, 'number');
-    assert.ok(status.fps >= 0);
+    // Frames are made, and no faster than the camera delivers them (the dive's source.fps).
+    assert.ok(status.fps > 0.5 && status.fps <= CONFIG.source.fps * 1.05,
+              `fps ${status.fps} with a ${CONFIG.source.fps} fps camera`);
     for (const key of ['last', 'p50', 'p95']) assert.equal(typeof status.latency_ms[key], 'number');
     assert.ok(Object.keys(status.drops).length > 0, 'drops per stage');
     for (const [stage, count] of Object.entries(status.drops)) {
@@ -67,7 +75,9 @@ describe('status', () => {
     assert.equal(status.tool_in_base.position_mm.length, 3);
     assert.equal(status.tool_in_base.rotation.length, 3);
     for (const row of status.tool_in_base.rotation) assert.equal(row.length, 3);
-    assert.ok(status.nearest_surface_mm === null || typeof status.nearest_surface_mm === 'number');
+    // The dive has surfaces in view everywhere below the horizon: there is always a reading
+    // (its value is checked against the ground truth below).
+    assert.equal(typeof status.nearest_surface_mm, 'number');
     assert.equal(typeof status.fresh.stereo, 'boolean');
     assert.equal(typeof status.fresh.arm, 'boolean');
   });
@@ -122,7 +132,10 @@ describe('overlay stream', () => {
                  `p50 ${p50.toFixed(1)} ms, p95 ${p95.toFixed(1)} ms`;
     t.diagnostic(note);
     console.log(note);
-    assert.ok(p50 > 0 && p95 < 10000, note);
+    // The README measures p95 232 ms on two cores (12 fps camera, ~150 ms of work per frame).
+    // 1 s leaves room for a loaded CI machine (ctest -j2 beside another suite) but not for
+    // frames queuing anywhere: latest-value hand-offs keep it at a few frame times.
+    assert.ok(p50 > 0 && p95 < 1000, note);
   });
 
   it('answers HEAD with the stream headers only', async () => {
@@ -131,6 +144,71 @@ describe('overlay stream', () => {
     assert.equal(response.status, 200);
     assert.match(response.headers['content-type'], /^multipart\/x-mixed-replace/);
     assert.equal(response.body.length, 0);
+  });
+});
+
+// Runs tests/integration/dive_truth_main.cpp on the poses: resolves one result per pose.
+function diveTruth(jointsDeg) {
+  const binary = process.env.DIVE_TRUTH_BIN;
+  assert.ok(binary, 'DIVE_TRUTH_BIN must name the integration_dive_truth binary');
+  return new Promise((resolve, reject) => {
+    const child = spawn(binary, [CONFIG_PATH], { stdio: ['pipe', 'pipe', 'pipe'] });
+    let stdout = '';
+    let stderr = '';
+    child.stdout.on('data', (chunk) => { stdout += chunk; });
+    child.stderr.on('data', (chunk) => { stderr += chunk; });
+    child.on('error', reject);
+    child.on('exit', (code) => {
+      if (code !== 0) reject(new Error(`integration_dive_truth exited ${code}\n${stderr}`));
+      else resolve(stdout.trim().split('\n').map((line) => JSON.parse(line)));
+    });
+    child.stdin.end(jointsDeg.map((q) => q.join(' ')).join('\n') + '\n');
+  });
+}
+
+describe('nearest surface', () => {
+  it('is the dive\'s exact nearest distance at the reported pose, to a fraction of a pixel',
+     async (t) => {
+    // Statuses of distinct frames with current inputs; each carries the joint values used for
+    // its frame and that frame's reading (one snapshot of the pipeline).
+    const samples = [];
+    let lastSequence = -1;
+    const deadline = Date.now() + 60000;
+    while (samples.length < 6 && Date.now() < deadline) {
+      const status = await statusAfterFrames();
+      if (status.frame.sequence !== lastSequence && status.fresh.stereo && status.fresh.arm &&
+          Array.isArray(status.joints_deg)) {
+        lastSequence = status.frame.sequence;
+        samples.push(status);
+      }
+      await new Promise((resolve) => setTimeout(resolve, 400));
+    }
+    assert.equal(samples.length, 6, 'six frames with current inputs within 60 s');
+    const truths = await diveTruth(samples.map((status) => status.joints_deg));
+    assert.equal(truths.length, samples.length);
+    // The reading is an order statistic (the closest_pixels-th smallest distance), so it is off
+    // by no more than the distance errors of the pixels around that rank; those lie within
+    // truth of the tip, at camera depth <= deepest_mm, where a disparity error dd moves a
+    // distance by at most Z^2 dd / (f B). ELAS's per-pixel depth RMSE on this dive is ~0.26 px
+    // at 0.75-1 m (4.1 mm, server/stereo/README.md), and the rank averages over many pixels:
+    // allowed 0.3 px, plus 1 mm for the status's rounding and the encoder quantisation of the
+    // joints; ~5.6 mm with the tool near the amphora, 1 m from the camera (measured: within
+    // 2.3 mm). A distance from the camera or the base frame instead of the tool tip is off by
+    // hundreds of millimetres; one computed with the wrong arm pose, by what the tip moved.
+    const errors = [];
+    samples.forEach((status, i) => {
+      const { truth_mm: truth, deepest_mm: deepest, focal_px: f, baseline_mm: b } = truths[i];
+      assert.equal(typeof truth, 'number', `no ground-truth reading at ${status.joints_deg}`);
+      const tolerance = (deepest * deepest * 0.3) / (f * b) + 1;
+      const error = status.nearest_surface_mm - truth;
+      errors.push(`${error.toFixed(1)} (of ${truth.toFixed(1)}, allowed ${tolerance.toFixed(1)})`);
+      assert.ok(Math.abs(error) <= tolerance,
+                `frame ${status.frame.sequence} at joints ${status.joints_deg} deg: server ` +
+                `${status.nearest_surface_mm} mm, ground truth ${truth.toFixed(1)} mm, ` +
+                `allowed +-${tolerance.toFixed(1)} mm`);
+    });
+    t.diagnostic(`nearest-surface error [mm]: ${errors.join(', ')}`);
+    console.log(`nearest-surface error [mm]: ${errors.join(', ')}`);
   });
 });
 
