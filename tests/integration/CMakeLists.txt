@@ -10,5 +10,9 @@ if(TARGET rovdepth)
     COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties(integration/http PROPERTIES
     ENVIRONMENT "ROVDEPTH_BIN=$<TARGET_FILE:rovdepth>;DIVE_TRUTH_BIN=$<TARGET_FILE:integration_dive_truth>"
-    TIMEOUT 300)
+    TIMEOUT 300
+    # It bounds the glass-to-browser latency (p95 < 1 s): run alone, like the unit "timing"
+    # cases, since a full-size dive render beside it on two cores doubles the latency.
+    LABELS "integration;timing"
+    RUN_SERIAL TRUE)
 endif()

@@ -95,7 +95,9 @@ describe('status document', () => {
 
 describe('overlay stream', () => {
   it('sends decodable 1280x960 JPEG parts with increasing timestamps; prints latency', async (t) => {
-    const count = 10;
+    // 22 parts: the p95 of the 20 live ones is the second largest, so one scheduler hiccup of a
+    // loaded machine is not the figure; two slow parts in 20 are.
+    const count = 22;
     const { responseHeaders, parts } = await readMjpegParts(
         server.host, server.port, '/stream/overlay.mjpg', count, { timeoutMs: 90000 });
     assert.match(responseHeaders['content-type'], /^multipart\/x-mixed-replace;\s*boundary=/);
