@@ -12,7 +12,7 @@
 #include "app/pipeline_backend.h"
 #include "net/http_client.h"
 #include "net/http_server.h"
-#include "pipeline/failing_parts.h"
+#include "pipeline/pipeline_harness.h"
 
 namespace rovdepth::app {
 namespace {
@@ -38,14 +38,14 @@ json WaitForStatus(int port, Condition condition) {
 }
 
 TEST(ServingThroughFailures, StatusAndOverlayReportAFailingMatcherAndTheServerGoesOn) {
-  pipeline::testing::FailablePipeline rig;
-  PipelineBackend backend(*rig.pipeline);
+  pipeline::testing::Harness rig;
+  PipelineBackend backend(rig.pipeline);
   net::ServerOptions options;
   options.port = 0;
   net::HttpServer server(options, backend);
   ASSERT_EQ(server.Start(), std::nullopt);
   std::thread serving([&] { server.Run(); });
-  rig.pipeline->Start();
+  rig.pipeline.Start();
   const int port = server.port();
 
   json status = WaitForStatus(port, [](const json& s) { return s["frame"]["sequence"] >= 3; });
@@ -81,7 +81,7 @@ TEST(ServingThroughFailures, StatusAndOverlayReportAFailingMatcherAndTheServerGo
   ASSERT_EQ(status["stage_failures"].size(), 1u) << status.dump();
   EXPECT_EQ(status["stage_failures"][0]["state"], "recovered") << status.dump();
 
-  rig.pipeline->Stop();
+  rig.pipeline.Stop();
   server.RequestStop();
   serving.join();
 }

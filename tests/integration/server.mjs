@@ -5,7 +5,9 @@ import { spawn } from 'node:child_process';
 import assert from 'node:assert/strict';
 
 const START_TIMEOUT_MS = 30_000;
-const STOP_TIMEOUT_MS = 1_000;
+// A stop waits for the frame being matched (SGBM at 1280x960: ~0.2 s alone, several times that
+// while the two cores are shared with a parallel test) before the threads are joined.
+const STOP_TIMEOUT_MS = 2_500;
 
 // Resolves to { baseUrl, host, port, stop, output } once the server printed its URL line.
 export async function startServer({ extraArgs = [] } = {}) {

@@ -8,13 +8,13 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
-#include "pipeline/failing_parts.h"
 #include "pipeline/pipeline.h"
+#include "pipeline/pipeline_harness.h"
 
 namespace rovdepth::pipeline {
 namespace {
 using namespace std::chrono_literals;
-using testing::FailablePipeline;
+using testing::Harness;
 using testing::HasRedBanner;
 
 const StageHealth& Health(const PipelineSnapshot& s, Stage stage) {
@@ -27,13 +27,13 @@ cv::Mat LatestOverlay(const Pipeline& pipeline) {
 }
 
 TEST(StageFailures, AThrowingMatcherIsCountedShownOnTheVideoAndRecoveredFrom) {
-  FailablePipeline h;
-  h.pipeline->SetOverlayViewers(1);
-  h.pipeline->Start();
+  Harness h;
+  h.pipeline.SetOverlayViewers(1);
+  h.pipeline.Start();
   PipelineSnapshot s = h.WaitFor([](const auto& s) { return s.frame_sequence >= 3; });
   ASSERT_GE(s.frame_sequence, 3u);
   EXPECT_EQ(Health(s, Stage::kMatch).errors, 0u);
-  EXPECT_FALSE(HasRedBanner(LatestOverlay(*h.pipeline))) << "a banner while all is well";
+  EXPECT_FALSE(HasRedBanner(LatestOverlay(h.pipeline))) << "a banner while all is well";
 
   h.matcher->fail = true;
   s = h.WaitFor([](const auto& s) { return Health(s, Stage::kMatch).consecutive >= 3; });
@@ -48,10 +48,10 @@ TEST(StageFailures, AThrowingMatcherIsCountedShownOnTheVideoAndRecoveredFrom) {
 
   // The picture the pilot sees says so (re-sent with a banner while no frame comes).
   const uint64_t frozen_at = s.frame_sequence;
-  ASSERT_TRUE(h.WaitFor([&](const auto&) { return HasRedBanner(LatestOverlay(*h.pipeline)); }, 3s)
+  ASSERT_TRUE(h.WaitFor([&](const auto&) { return HasRedBanner(LatestOverlay(h.pipeline)); }, 3s)
                   .has_frame);
-  EXPECT_TRUE(HasRedBanner(LatestOverlay(*h.pipeline))) << "no banner on the video";
-  EXPECT_LE(h.pipeline->Snapshot().frame_sequence, frozen_at + 1) << "frames while failing";
+  EXPECT_TRUE(HasRedBanner(LatestOverlay(h.pipeline))) << "no banner on the video";
+  EXPECT_LE(h.pipeline.Snapshot().frame_sequence, frozen_at + 1) << "frames while failing";
 
   h.matcher->fail = false;
   s = h.WaitFor([&](const auto& s) { return s.frame_sequence >= frozen_at + 5; });
@@ -59,21 +59,21 @@ TEST(StageFailures, AThrowingMatcherIsCountedShownOnTheVideoAndRecoveredFrom) {
   EXPECT_EQ(Health(s, Stage::kMatch).consecutive, 0u);
   EXPECT_FALSE(Health(s, Stage::kMatch).down);
   EXPECT_GE(Health(s, Stage::kMatch).errors, failing.errors) << "the count is a history";
-  h.pipeline->Stop();
+  h.pipeline.Stop();
 }
 
 TEST(StageFailures, AStageThatKeepsFailingIsDownAndRetriedOnceASecond) {
-  FailablePipeline h;
+  Harness h;
   h.matcher->fail = true;  // from the first frame on: nothing was ever measured
-  h.pipeline->SetOverlayViewers(1);
-  h.pipeline->Start();
+  h.pipeline.SetOverlayViewers(1);
+  h.pipeline.Start();
   PipelineSnapshot s = h.WaitFor([](const auto& s) { return Health(s, Stage::kMatch).down; });
   ASSERT_TRUE(Health(s, Stage::kMatch).down);
   EXPECT_GE(Health(s, Stage::kMatch).consecutive, kStageDownAfterFailures);
   EXPECT_FALSE(s.has_frame);
 
   // Viewers are not left with nothing: a dark picture that says why.
-  const auto jpeg = h.pipeline->LatestOverlayJpeg();
+  const auto jpeg = h.pipeline.LatestOverlayJpeg();
   ASSERT_NE(jpeg, nullptr) << "nothing published for the viewers of a pipeline that failed";
   EXPECT_EQ(jpeg->frame_sequence, 0u) << "a placeholder must not claim a stereo frame";
   const cv::Mat picture = cv::imdecode(jpeg->bytes, cv::IMREAD_COLOR);
@@ -91,12 +91,12 @@ TEST(StageFailures, AStageThatKeepsFailingIsDownAndRetriedOnceASecond) {
   s = h.WaitFor([](const auto& s) { return s.has_frame && !Health(s, Stage::kMatch).down; });
   EXPECT_TRUE(s.has_frame) << "never recovered";
   EXPECT_FALSE(Health(s, Stage::kMatch).down);
-  h.pipeline->Stop();
+  h.pipeline.Stop();
 }
 
 TEST(StageFailures, AThrowingCameraIsCountedAndTheCaptureThreadGoesOn) {
-  FailablePipeline h;
-  h.pipeline->Start();
+  Harness h;
+  h.pipeline.Start();
   PipelineSnapshot s = h.WaitFor([](const auto& s) { return s.frame_sequence >= 2; });
   ASSERT_GE(s.frame_sequence, 2u);
   h.source.fail = true;
@@ -108,7 +108,7 @@ TEST(StageFailures, AThrowingCameraIsCountedAndTheCaptureThreadGoesOn) {
   s = h.WaitFor([&](const auto& s) { return s.frame_sequence >= before + 3; });
   EXPECT_GE(s.frame_sequence, before + 3) << "the capture thread did not go on";
   EXPECT_EQ(Health(s, Stage::kCapture).consecutive, 0u);
-  h.pipeline->Stop();
+  h.pipeline.Stop();
 }
 
 }  // namespace
