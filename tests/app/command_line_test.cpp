@@ -4,28 +4,19 @@
 // problem and the usage line on stderr, before the program does anything. A run that does not
 // end within a few seconds is killed and fails: it went on (e.g. the server serving) instead.
 
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <chrono>
-#include <csignal>
-#include <filesystem>
-#include <fstream>
+#include <memory>
 #include <ostream>
-#include <sstream>
 #include <string>
-#include <thread>
+#include <string_view>
 #include <vector>
 
 #include <gtest/gtest.h>
 
-extern char** environ;
+#include "support/run_program.h"
 
 namespace {
 
-namespace fs = std::filesystem;
 using Arguments = std::vector<std::string>;
 
 // Refusing a command line takes milliseconds; even the sanitizer build starts in well under this.
@@ -86,18 +77,7 @@ const Tool kTools[] = {
      {{"extra"}}},
 };
 
-struct ToolRun {
-  int exit_status = -1;  // -1: killed or crashed
-  bool timed_out = false;
-  std::string out, err;
-};
-
-std::string Slurp(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
+using rovdepth::test_support::ProgramRun;
 
 std::string Quoted(const Arguments& args) {
   std::string text;
@@ -108,64 +88,18 @@ std::string Quoted(const Arguments& args) {
 class CommandLine : public ::testing::TestWithParam<Tool> {
  protected:
   void SetUp() override {
-    std::string test_name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    for (char& c : test_name)
-      if (c == '/') c = '_';
-    folder_ = fs::temp_directory_path() /
-              ("rovdepth-command-line-" + std::to_string(getpid()) + "-" + test_name);
-    fs::remove_all(folder_);
-    fs::create_directories(folder_);
-  }
-  void TearDown() override {
-    if (!folder_.empty()) fs::remove_all(folder_);
+    folder_ = std::make_unique<rovdepth::test_support::TestFolder>("rovdepth-command-line");
   }
 
-  // The tool with `args` in the test's folder (relative file names land there), stdout and
-  // stderr captured in files; killed after kTimeout.
-  ToolRun RunTool(Arguments args) {
-    args.insert(args.begin(), GetParam().path);
-    std::vector<char*> argv;
-    for (std::string& arg : args) argv.push_back(arg.data());
-    argv.push_back(nullptr);
-    const fs::path out = folder_ / "out.txt", err = folder_ / "err.txt";
-    posix_spawn_file_actions_t files;
-    posix_spawn_file_actions_init(&files);
-    posix_spawn_file_actions_addopen(&files, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-    posix_spawn_file_actions_addopen(&files, STDOUT_FILENO, out.c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addopen(&files, STDERR_FILENO, err.c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addchdir_np(&files, folder_.c_str());
-    pid_t pid = 0;
-    ToolRun run;
-    const int spawned = posix_spawn(&pid, argv[0], &files, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&files);
-    if (spawned != 0) {
-      ADD_FAILURE() << "cannot start " << argv[0];
-      return run;
-    }
-    int status = 0;
-    const auto deadline = std::chrono::steady_clock::now() + kTimeout;
-    while (waitpid(pid, &status, WNOHANG) == 0) {
-      if (std::chrono::steady_clock::now() > deadline) {
-        kill(pid, SIGKILL);
-        waitpid(pid, &status, 0);
-        run.timed_out = true;
-        break;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    if (!run.timed_out && WIFEXITED(status)) run.exit_status = WEXITSTATUS(status);
-    run.out = Slurp(out);
-    run.err = Slurp(err);
-    return run;
+  ProgramRun RunTool(const Arguments& args) {
+    return rovdepth::test_support::RunProgram(GetParam().path, args, folder_->path(), kTimeout);
   }
 
   // Runs `args` and expects the refusal: exit 2, nothing on stdout, on stderr a line that starts
   // with the tool's name and contains every one of `named`, then the usage line.
   void ExpectRefused(const Arguments& args, const std::vector<std::string>& named) {
     const Tool& tool = GetParam();
-    const ToolRun run = RunTool(args);
+    const ProgramRun run = RunTool(args);
     const std::string command = tool.name + Quoted(args);
     EXPECT_FALSE(run.timed_out) << command << ": still running after " << kTimeout.count()
                                 << " s instead of refusing the command line\n"
@@ -189,13 +123,13 @@ class CommandLine : public ::testing::TestWithParam<Tool> {
     return all;
   }
 
-  fs::path folder_;
+  std::unique_ptr<rovdepth::test_support::TestFolder> folder_;
 };
 
 TEST_P(CommandLine, HelpPrintsTheUsageAndExits0) {
   const Tool& tool = GetParam();
   for (const char* flag : {"--help", "-h"}) {
-    const ToolRun run = RunTool({flag});
+    const ProgramRun run = RunTool({flag});
     EXPECT_EQ(run.exit_status, 0) << flag << "\n" << run.err;
     EXPECT_EQ(run.out.rfind("usage: " + std::string(tool.name) + " ", 0), 0u) << run.out;
     for (const char* word : {"--help", "--version", tool.needs_value})
@@ -205,7 +139,7 @@ TEST_P(CommandLine, HelpPrintsTheUsageAndExits0) {
 }
 
 TEST_P(CommandLine, VersionPrintsNameAndVersionAndExits0) {
-  const ToolRun run = RunTool({"--version"});
+  const ProgramRun run = RunTool({"--version"});
   EXPECT_EQ(run.exit_status, 0) << run.err;
   EXPECT_EQ(run.out, std::string(GetParam().name) + " " + ROVDEPTH_VERSION + "\n");
   EXPECT_EQ(run.err, "");

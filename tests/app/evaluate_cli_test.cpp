@@ -2,78 +2,29 @@
 // exits 2 with a message naming it, before anything is rendered. (A full run is the CTest test
 // app/evaluate_tool_one_frame.)
 
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
-extern char** environ;
+#include "support/run_program.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-struct ToolRun {
-  int exit_status = -1;  // -1: did not exit normally
-  std::string out, err;
-};
-
-std::string Slurp(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
+using ToolRun = rovdepth::test_support::ProgramRun;
 
 class EvaluateTool : public ::testing::Test {
  protected:
-  void SetUp() override {
-    folder_ = fs::temp_directory_path() /
-              ("rovdepth-evaluate-cli-" + std::to_string(getpid()) + "-" +
-               ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(folder_);
-    fs::create_directories(folder_);
-  }
-  void TearDown() override { fs::remove_all(folder_); }
-
-  // The tool with `args`; stdout and stderr go to files in the test's folder.
-  ToolRun Run(std::vector<std::string> args) {
-    args.insert(args.begin(), ROVDEPTH_EVALUATE_TOOL);
-    std::vector<char*> argv;
-    for (std::string& arg : args) argv.push_back(arg.data());
-    argv.push_back(nullptr);
-    const fs::path out = folder_ / "out.txt", err = folder_ / "err.txt";
-    posix_spawn_file_actions_t files;
-    posix_spawn_file_actions_init(&files);
-    posix_spawn_file_actions_addopen(&files, STDOUT_FILENO, out.c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addopen(&files, STDERR_FILENO, err.c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    pid_t pid = 0;
-    ToolRun run;
-    const int spawned = posix_spawn(&pid, argv[0], &files, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&files);
-    if (spawned != 0) {
-      ADD_FAILURE() << "cannot start " << argv[0];
-      return run;
-    }
-    int status = 0;
-    waitpid(pid, &status, 0);
-    if (WIFEXITED(status)) run.exit_status = WEXITSTATUS(status);
-    run.out = Slurp(out);
-    run.err = Slurp(err);
-    return run;
+  ToolRun Run(const std::vector<std::string>& args) {
+    return rovdepth::test_support::RunProgram(ROVDEPTH_EVALUATE_TOOL, args, folder_);
   }
 
-  fs::path folder_;
+  rovdepth::test_support::TestFolder test_folder_{"rovdepth-evaluate-cli"};
+  const fs::path& folder_ = test_folder_.path();
 };
 
 TEST_F(EvaluateTool, HelpDescribesTheFlags) {

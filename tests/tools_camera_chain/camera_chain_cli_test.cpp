@@ -1,12 +1,8 @@
 // Runs the real rovdepth-camera-chain binary on measurement files written here: a synthetic
 // survey with a known answer, and the bad inputs it must refuse with exit status 2.
 
-#include <fcntl.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <cstring>
@@ -21,8 +17,7 @@
 
 #include "geometry/pose_testing.h"
 #include "geometry/rigid_transform.h"
-
-extern char** environ;
+#include "support/run_program.h"
 
 namespace rovdepth::geometry {
 namespace {
@@ -34,17 +29,8 @@ using ::rovdepth::geometry::testing::RandomPose;
 using ::testing::HasSubstr;
 using ::testing::IsEmpty;
 
-struct RunResult {
-  int exit_status = -1;  // -1: did not exit normally (crashed)
-  std::string out, err;
-};
-
-std::string ReadFile(const fs::path& path) {
-  std::ifstream file(path, std::ios::binary);
-  std::ostringstream text;
-  text << file.rdbuf();
-  return text.str();
-}
+using RunResult = ::rovdepth::test_support::ProgramRun;
+using ::rovdepth::test_support::ReadWholeFile;
 
 void WriteFile(const fs::path& path, const std::string& text) {
   std::ofstream file(path, std::ios::binary);
@@ -65,36 +51,7 @@ class CameraChainTool : public ::testing::Test {
 
   // Runs the tool with `args`, stdout and stderr captured in files (no shell involved).
   RunResult Run(const std::vector<std::string>& args) {
-    const std::string tool = ROVDEPTH_CAMERA_CHAIN_TOOL;
-    std::vector<std::string> argv_strings = {tool};
-    argv_strings.insert(argv_strings.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (std::string& arg : argv_strings) argv.push_back(arg.data());
-    argv.push_back(nullptr);
-    const fs::path out_path = folder_ / "stdout.txt", err_path = folder_ / "stderr.txt";
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out_path.c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err_path.c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    pid_t pid = 0;
-    const int spawn_error =
-        posix_spawn(&pid, tool.c_str(), &actions, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    RunResult result;
-    if (spawn_error != 0) {
-      ADD_FAILURE() << "cannot start " << tool << ": " << strerror(spawn_error);
-      return result;
-    }
-    int status = 0;
-    waitpid(pid, &status, 0);
-    if (WIFEXITED(status)) result.exit_status = WEXITSTATUS(status);
-    result.out = ReadFile(out_path);
-    result.err = ReadFile(err_path);
-    fs::remove(out_path);
-    fs::remove(err_path);
-    return result;
+    return ::rovdepth::test_support::RunProgram(ROVDEPTH_CAMERA_CHAIN_TOOL, args, folder_);
   }
 
   fs::path Write(const std::string& name, const std::string& text) {
@@ -184,7 +141,7 @@ TEST_F(CameraChainTool, OutWritesTheSameJsonAtomically) {
   const fs::path in = Write("measurements.json", RandomSurvey(3).Measurements().dump());
   const RunResult run = Run({in.string(), "--out", out.string()});
   ASSERT_EQ(run.exit_status, 0) << run.err;
-  EXPECT_EQ(ReadFile(out), run.out);
+  EXPECT_EQ(ReadWholeFile(out), run.out);
   // Only the input and the output are left: the temporary file was renamed, not leaked.
   std::vector<std::string> names;
   for (const auto& entry : fs::directory_iterator(folder_)) {
