@@ -110,6 +110,8 @@ export class StatusWatch {
       assessArm(fresh, add);
     }
 
+    assessStages(s.stage_failures, add);
+
     const outside = Array.isArray(s.joints_outside_limits) ? s.joints_outside_limits : [];
     if (outside.length > 0) {
       const names = outside.map((j) => (Number.isInteger(j) ? `J${j + 1}` : String(j)));
@@ -163,6 +165,27 @@ function assessArm(fresh, add) {
         Number.isFinite(ageMs) ? `arm pose ${formatAge(ageMs)} old` : 'no current arm pose');
   } else if (!Number.isFinite(offsetMs) && !Number.isFinite(ageMs)) {
     add(Level.STALE, 'STALE', 'arm pose age not reported');
+  }
+}
+
+/** What the pilot calls each pipeline stage in a banner. */
+const STAGE_TITLES = Object.freeze({
+  capture: 'CAMERA ERROR', match: 'MATCHER ERROR', depth: 'DEPTH ERROR', encode: 'ENCODER ERROR',
+});
+
+function assessStages(failures, add) {
+  // A stage whose last attempt failed: the frames behind the numbers stop coming (the stereo
+  // check turns that into NO SIGNAL once the limit passes); until then say why, so the pilot
+  // does not wait for a picture that is not coming. Recovered stages are history.
+  if (!Array.isArray(failures)) return;
+  for (const failure of failures) {
+    if (failure?.state !== 'failing' && failure?.state !== 'down') continue;
+    const title = STAGE_TITLES[failure.stage] ?? `${String(failure.stage).toUpperCase()} ERROR`;
+    const retry = failure.state === 'down' ?
+        `; down after ${failure.consecutive} failures in a row, retried once a second` :
+        '';
+    add(Level.WARNING, title, `${failure.last_error}${retry}`,
+        failure.state === 'down' ? `${failure.stage} down` : `${failure.stage} failing`);
   }
 }
 

@@ -37,6 +37,25 @@ function liveWatch(patch = {}, seconds = 2) {
   return {watch, now: now - 250};
 }
 
+test('a failing or down stage is named with its error; a recovered one is not', () => {
+  const failure = (stage, state, consecutive = 3) => ({
+    stage, state, consecutive, last_error: 'matcher broke', last_error_age_ms: 120,
+  });
+  let {watch, now} = liveWatch({stage_failures: [failure('match', 'failing')]});
+  let verdict = watch.assess(now);
+  assert.deepEqual(verdict.banners.map((b) => b.title), ['MATCHER ERROR']);
+  assert.equal(verdict.banners[0].detail, 'matcher broke');
+  assert.equal(verdict.banners[0].short, 'match failing');
+
+  ({watch, now} = liveWatch({stage_failures: [failure('capture', 'down', 12)]}));
+  verdict = watch.assess(now);
+  assert.deepEqual(verdict.banners.map((b) => b.title), ['CAMERA ERROR']);
+  assert.match(verdict.banners[0].detail, /down after 12 failures in a row, retried once a second/);
+
+  ({watch, now} = liveWatch({stage_failures: [failure('match', 'recovered', 0)]}));
+  assert.deepEqual(watch.assess(now).banners, []);
+});
+
 test('a fresh status is trusted and raises no banner', () => {
   const {watch, now} = liveWatch();
   const verdict = watch.assess(now + 100);
