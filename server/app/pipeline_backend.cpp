@@ -34,7 +34,13 @@ nlohmann::json PipelineBackend::Status() {
 
 void PipelineBackend::SetOverlayViewers(int count) { pipeline_.SetOverlayViewers(count); }
 
-void PipelineBackend::RequestSnapshot() { pipeline_.RequestSnapshot(); }
+void PipelineBackend::RequestSnapshot(net::SnapshotKind kind) {
+  if (kind == net::SnapshotKind::kOverlay) {
+    pipeline_.RequestOverlaySnapshot();
+  } else {
+    pipeline_.RequestDistanceSnapshot();
+  }
+}
 
 void PipelineBackend::SetWakeCallback(std::function<void()> wake) {
   pipeline_.SetPublishCallback(std::move(wake));

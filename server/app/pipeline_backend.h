@@ -20,7 +20,7 @@ class PipelineBackend final : public net::Backend {
   std::shared_ptr<const net::EncodedImage> LatestDistancePng() override;
   nlohmann::json Status() override;
   void SetOverlayViewers(int count) override;
-  void RequestSnapshot() override;
+  void RequestSnapshot(net::SnapshotKind kind) override;
   void SetWakeCallback(std::function<void()> wake) override;
 
  private:

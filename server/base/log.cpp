@@ -10,13 +10,15 @@ namespace {
 struct Logger {
   std::mutex mutex;  // the sink, and whole lines
   std::function<void(std::string_view)> sink;
-  const std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
 };
 
 Logger& TheLogger() {
-  static Logger logger;  // built on first use, before any thread could race on it in main
+  static Logger logger;  // built on first use; thread-safe since C++11
   return logger;
 }
+
+// Read during static initialisation, before main: the timestamps count from the process's start.
+const std::chrono::steady_clock::time_point g_started = std::chrono::steady_clock::now();
 
 std::atomic<Level> g_level{Level::kInfo};
 
@@ -69,29 +71,38 @@ void SetSink(std::function<void(std::string_view line)> sink) {
   logger.sink = std::move(sink);
 }
 
-void Write(Level level, std::string_view component, std::string_view message) {
+void Write(Level level, std::string_view component, std::string_view message) noexcept {
   if (level < g_level) return;
-  Logger& logger = TheLogger();
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - logger.started).count();
-  char stamp[32];
-  std::snprintf(stamp, sizeof stamp, "[%10.3f] %c ", seconds, LevelLetter(level));
-  std::string line = stamp;
-  line.append(component).append(": ").append(message);
-  // A message that ends in a newline (lws's do) must not leave an empty line behind.
-  while (!line.empty() && (line.back() == '\n' || line.back() == '\r')) line.pop_back();
-  line.push_back('\n');
-  std::lock_guard lock(logger.mutex);
-  if (logger.sink) {
-    logger.sink(line);
-  } else {
-    std::fwrite(line.data(), 1, line.size(), stderr);
-    std::fflush(stderr);
+  // Logging runs inside catch handlers and lws callbacks: it must never throw itself.
+  try {
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - g_started).count();
+    char stamp[32];
+    std::snprintf(stamp, sizeof stamp, "[%10.3f] %c ", seconds, LevelLetter(level));
+    std::string line = stamp;
+    line.append(component).append(": ");
+    // A message that ends in a newline (lws's do) leaves no empty line behind; one inside it
+    // (an exception's text, a request's) cannot start a line that looks like another message.
+    while (!message.empty() && (message.back() == '\n' || message.back() == '\r'))
+      message.remove_suffix(1);
+    for (char c : message) line.push_back(static_cast<unsigned char>(c) < 0x20 ? ' ' : c);
+    line.push_back('\n');
+    Logger& logger = TheLogger();
+    std::lock_guard lock(logger.mutex);
+    if (logger.sink) {
+      logger.sink(line);
+    } else {
+      std::fwrite(line.data(), 1, line.size(), stderr);
+      std::fflush(stderr);
+    }
+  } catch (...) {
+    // Out of memory, or a test's sink that threw: the line is lost, the caller goes on.
   }
 }
 
 bool Throttle::Write(Level level, std::string_view component, std::string_view message,
                      Clock::time_point now) {
+  if (level < CurrentLevel()) return false;  // a dropped line must not use up the interval
   uint64_t held_back;
   {
     std::lock_guard lock(mutex_);

@@ -2,8 +2,9 @@
 // The server's one logger: lines on stderr with a level, a monotonic timestamp (seconds since the
 // process started, so lines of one run compare at a glance) and the component that speaks:
 //
-//   [   12.345] W pipeline: matcher failed: ...
+//   [    12.345] E pipeline: match failed (1 in a row): ...
 //
+// Control characters in a message become spaces, so that one message is always one line.
 // Thread-safe; a line is written whole. Repeated messages (a failing stage, a flood of bad
 // requests) go through a Throttle so that they cannot fill the disk or hide everything else.
 
@@ -26,10 +27,11 @@ std::string_view LevelName(Level level);
 // Lines below `level` are dropped (default kInfo).
 void SetLevel(Level level);
 Level CurrentLevel();
-// Where whole lines go (default: stderr). For tests; pass {} to restore stderr.
+// Where whole lines go (default: stderr). For tests; pass {} to restore stderr. The sink is
+// called under the logger's lock: it must not log itself.
 void SetSink(std::function<void(std::string_view line)> sink);
 
-void Write(Level level, std::string_view component, std::string_view message);
+void Write(Level level, std::string_view component, std::string_view message) noexcept;
 
 template <typename... Parts>
 std::string Concat(const Parts&... parts) {

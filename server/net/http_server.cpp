@@ -118,8 +118,6 @@ struct WakeTarget {
   }
 };
 
-enum class SnapshotKind { kOverlay, kDistance };
-
 // A view of bytes a response body is gathered from.
 struct Segment {
   const unsigned char* data;
@@ -503,7 +501,7 @@ void HttpServer::Impl::ServeSnapshot(Session& session, SnapshotKind kind) {
       lws_now_usecs() + static_cast<lws_usec_t>(options_.snapshot_timeout_ms) * 1000;
   lws_set_timer_usecs(session.wsi,
                       std::min(kPeerCheckPeriodUs, session.snapshot_deadline_us - lws_now_usecs()));
-  backend_.RequestSnapshot();
+  backend_.RequestSnapshot(kind);
 }
 
 int HttpServer::Impl::OnTimer(Session& session) {

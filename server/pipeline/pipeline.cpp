@@ -105,9 +105,14 @@ void Pipeline::SetOverlayViewers(int viewers) {
   overlay_viewers_ = viewers;
 }
 
-void Pipeline::RequestSnapshot() {
+void Pipeline::RequestOverlaySnapshot() {
   std::lock_guard lock(mutex_);
   snapshot_wanted_until_ = Clock::now() + kSnapshotInterest;
+}
+
+void Pipeline::RequestDistanceSnapshot() {
+  std::lock_guard lock(mutex_);
+  distance_png_wanted_ = true;
 }
 
 std::shared_ptr<const EncodedImage> Pipeline::LatestOverlayJpeg() const {
@@ -161,8 +166,9 @@ PipelineSnapshot Pipeline::Snapshot() const {
     health.consecutive = failures.consecutive;
     health.down = failures.consecutive >= kStageDownAfterFailures;
     health.last_error = failures.last_error;
+    // A failure recorded after `now` was read is a moment old, not from the future.
     health.last_error_age_ms =
-        failures.last_error_time ? MsBetween(*failures.last_error_time, now) : -1;
+        failures.last_error_time ? std::max(0.0, MsBetween(*failures.last_error_time, now)) : -1;
   }
   snapshot.arm_fresh = snapshot.joints.has_value() && snapshot.arm_offset_ms >= 0 &&
                        snapshot.arm_offset_ms <= settings_.staleness.arm_limit_ms;
@@ -203,7 +209,9 @@ bool Pipeline::Guarded(Stage stage, Work&& work) {
   } catch (...) {
     RecordFailure(stage, "unknown exception");
   }
-  BackOff(stage);
+  // An encode is retried with the next frame, at the frame rate: waiting here would hold up the
+  // depth thread, and with it the distances and the status for everyone.
+  if (stage != Stage::kEncode) BackOff(stage);
   return false;
 }
 
@@ -335,7 +343,7 @@ std::string Pipeline::StalenessBanner(const MatchedFrame& frame, sources::Steady
 }
 
 bool Pipeline::PublishOverlay(const cv::Mat& overlay_bgr, const MatchedFrame& frame,
-                              const std::string& banner) {
+                              const std::string& banner, bool placeholder) {
   int quality;
   {
     std::lock_guard lock(mutex_);
@@ -353,6 +361,7 @@ bool Pipeline::PublishOverlay(const cv::Mat& overlay_bgr, const MatchedFrame& fr
   });
   if (!encoded_ok) return false;
   encoded->frame_sequence = frame.sequence;
+  encoded->placeholder = placeholder;
   encoded->capture_steady_ns = SteadyNanoseconds(frame.capture_time);
   encoded->capture_unix_us = frame.capture_unix_us;
   std::function<void()> notify;
@@ -368,15 +377,15 @@ bool Pipeline::PublishOverlay(const cv::Mat& overlay_bgr, const MatchedFrame& fr
 
 void Pipeline::PublishNoFrame(const std::string& banner) {
   if (no_frame_bgr_.empty()) {
-    no_frame_bgr_.create(stats_.height, stats_.width, CV_8UC3);
+    no_frame_bgr_.create(source_.rig().image_size, CV_8UC3);
     no_frame_bgr_.setTo(cv::Scalar(40, 40, 40));
   }
-  MatchedFrame none;  // sequence 0: no stereo frame behind it
+  MatchedFrame none;  // no stereo frame behind it: stamped with the time it was made
   none.capture_time = Clock::now();
   none.capture_unix_us = std::chrono::duration_cast<std::chrono::microseconds>(
                              std::chrono::system_clock::now().time_since_epoch())
                              .count();
-  PublishOverlay(no_frame_bgr_, none, banner);
+  PublishOverlay(no_frame_bgr_, none, banner, /*placeholder=*/true);
 }
 
 void Pipeline::PublishDistancePng(const DistanceImage& distance) {
@@ -393,54 +402,93 @@ void Pipeline::PublishDistancePng(const DistanceImage& distance) {
   {
     std::lock_guard lock(mutex_);
     spare_distance_png_ = std::exchange(latest_distance_png_, std::move(encoded));
+    distance_png_wanted_ = false;
     notify = on_publish_;
   }
   if (notify) notify();
 }
 
-void Pipeline::DepthLoop() {
-  MatchedFrame current;
-  DepthFrame depth;
-  bool have_frame = false;
-  auto last_refresh = Clock::now();
-  while (!stopping_) DepthIteration(current, depth, have_frame, last_refresh);
+std::string Pipeline::BannerFor(const MatchedFrame& frame,
+                                const std::vector<int>& joints_outside_limits,
+                                sources::SteadyTime now) const {
+  std::string banner = StalenessBanner(frame, now);
+  if (banner.empty()) banner = StageErrorBanner(now);
+  if (banner.empty() && !joints_outside_limits.empty()) {
+    banner = "JOINT OUTSIDE LIMITS:";
+    for (int joint : joints_outside_limits) banner += " q" + std::to_string(joint + 1);
+  }
+  return banner;
 }
 
-void Pipeline::DepthIteration(MatchedFrame& current, DepthFrame& depth, bool& have_frame,
-                              sources::SteadyTime& last_refresh) {
-  const bool got = matched_.Take(current, Clock::now() + kPollInterval);
-  if (stopping_) return;
-  const PipelineSettings settings_now = settings();
-  bool encode_wanted, snapshot_wanted;
+void Pipeline::DepthLoop() {
+  DepthState state;
+  state.last_refresh = Clock::now();
+  while (!stopping_) DepthIteration(state);
+}
+
+void Pipeline::PublishUnmeasured(const MatchedFrame& frame) {
+  std::string banner = StalenessBanner(frame, Clock::now());
+  if (banner.empty()) banner = StageErrorBanner(Clock::now());
+  PublishOverlay(frame.left_rectified_bgr, frame, banner);
+}
+
+void Pipeline::RefreshWhileWaiting(DepthState& state, bool encode_wanted,
+                                   const depth::OverlayOptions& overlay) {
+  std::shared_ptr<const DistanceImage> newest_distance;
   {
     std::lock_guard lock(mutex_);
-    snapshot_wanted = Clock::now() < snapshot_wanted_until_;
-    encode_wanted = overlay_viewers_ > 0 || snapshot_wanted;
+    const bool png_behind =
+        latest_distance_ && (!latest_distance_png_ || latest_distance_png_->frame_sequence !=
+                                                          latest_distance_->frame_sequence);
+    if (distance_png_wanted_ && png_behind) newest_distance = latest_distance_;
   }
-  if (!got) {
-    // No new frame: keep telling viewers, so a frozen picture is never mistaken for live, and a
-    // failing stage is seen on the video and not only in the status.
-    const auto now = Clock::now();
-    if (encode_wanted && now - last_refresh >= kBannerRefresh) {
-      std::string banner = StageErrorBanner(now);
-      if (!have_frame) {
-        if (!banner.empty()) PublishNoFrame(banner);
-      } else {
-        if (banner.empty()) banner = StalenessBanner(current, now);
-        if (!banner.empty()) {
-          // A viewer may have come since the frame was measured unwatched.
-          const bool rendered = depth.has_overlay || Guarded(Stage::kDepth, [&] {
-                                  processor_->RenderOverlay(current, settings_now.overlay, depth);
-                                });
-          if (rendered) PublishOverlay(depth.overlay_bgr, current, banner);
-        }
-      }
-      last_refresh = now;
-    }
+  // A PNG asked for while no frame comes: the newest measurement is the answer.
+  if (newest_distance) PublishDistancePng(*newest_distance);
+
+  const auto now = Clock::now();
+  if (!encode_wanted || now - state.last_refresh < kBannerRefresh) return;
+  state.last_refresh = now;
+  if (!state.have_frame) {
+    // Nothing was ever matched: a failing stage says why on a dark picture.
+    const std::string banner = StageErrorBanner(now);
+    if (!banner.empty()) PublishNoFrame(banner);
     return;
   }
+  DepthFrame& depth = state.depth;
+  const std::vector<int> no_joints;
+  const std::string banner =
+      BannerFor(state.current, state.measured ? depth.joints_outside_limits : no_joints, now);
+  if (banner.empty()) return;  // the picture last sent is current and needs no word
+  // A viewer may have come since the frame was measured unwatched.
+  const bool have_overlay =
+      state.measured && (depth.has_overlay || Guarded(Stage::kDepth, [&] {
+                           processor_->RenderOverlay(state.current, overlay, depth);
+                         }));
+  PublishOverlay(have_overlay ? depth.overlay_bgr : state.current.left_rectified_bgr, state.current,
+                 banner);
+}
+
+void Pipeline::DepthIteration(DepthState& state) {
+  const bool got = matched_.Take(state.current, Clock::now() + kPollInterval);
+  if (stopping_) return;
+  const PipelineSettings settings_now = settings();
+  bool encode_wanted, distance_png_wanted;
+  {
+    std::lock_guard lock(mutex_);
+    encode_wanted = overlay_viewers_ > 0 || Clock::now() < snapshot_wanted_until_;
+    distance_png_wanted = distance_png_wanted_;
+  }
+  if (!got) {
+    // Keep telling viewers, so a frozen picture is never mistaken for live, and a failing stage
+    // is seen on the video and not only in the status.
+    RefreshWhileWaiting(state, encode_wanted, settings_now.overlay);
+    return;
+  }
+  MatchedFrame& current = state.current;
+  DepthFrame& depth = state.depth;
+  state.have_frame = true;
   std::shared_ptr<DistanceImage> distance;
-  const bool measured = Guarded(Stage::kDepth, [&] {
+  state.measured = Guarded(Stage::kDepth, [&] {
     // The overlay is rendered only for viewers or a snapshot; the distances always.
     processor_->ComputeDepth(current, settings_now.overlay, settings_now.nearest_surface, depth,
                              encode_wanted);
@@ -450,23 +498,18 @@ void Pipeline::DepthIteration(MatchedFrame& current, DepthFrame& depth, bool& ha
     distance->capture_unix_us = current.capture_unix_us;
     distance->capture_time = current.capture_time;
   });
-  if (!measured) {
-    have_frame = false;  // `depth` holds no consistent measurement of any frame now
+  if (!state.measured) {
+    if (encode_wanted) PublishUnmeasured(current);
+    state.last_refresh = Clock::now();
     return;
   }
-  have_frame = true;
 
   const auto encode_start = Clock::now();
-  std::string banner = StageErrorBanner(encode_start);
-  if (banner.empty()) banner = StalenessBanner(current, encode_start);
-  if (banner.empty() && !depth.joints_outside_limits.empty()) {
-    banner = "JOINT OUTSIDE LIMITS:";
-    for (int joint : depth.joints_outside_limits) banner += " q" + std::to_string(joint + 1);
-  }
-  if (snapshot_wanted) PublishDistancePng(*distance);
+  const std::string banner = BannerFor(current, depth.joints_outside_limits, encode_start);
+  if (distance_png_wanted) PublishDistancePng(*distance);
   if (encode_wanted) PublishOverlay(depth.overlay_bgr, current, banner);
   const auto done = Clock::now();
-  last_refresh = done;
+  state.last_refresh = done;
 
   std::lock_guard lock(mutex_);
   spare_distance_ = std::exchange(latest_distance_, std::move(distance));
@@ -477,7 +520,7 @@ void Pipeline::DepthIteration(MatchedFrame& current, DepthFrame& depth, bool& ha
   stats_.stage_times = current.stage_times;
   stats_.stage_times.insert(stats_.stage_times.end(), depth.stage_times.begin(),
                             depth.stage_times.end());
-  if (encode_wanted || snapshot_wanted)
+  if (encode_wanted || distance_png_wanted)
     stats_.stage_times.push_back({"encode", MsBetween(encode_start, done)});
   stats_.joints = current.joints;
   stats_.arm_offset_ms =

@@ -114,9 +114,11 @@ class Pipeline {
   // Number of clients watching the overlay: JPEGs are encoded only while it is > 0 or a
   // snapshot is wanted.
   void SetOverlayViewers(int viewers);
-  // Encode the overlay JPEG and the distance PNG of the next frames (for a few seconds) even
-  // without viewers.
-  void RequestSnapshot();
+  // Encode the overlay JPEG of the next frames (for a few seconds) even without viewers.
+  void RequestOverlaySnapshot();
+  // Encode the distance map as a PNG once: of the newest frame measured, or of the next one if
+  // the newest already has its PNG.
+  void RequestDistanceSnapshot();
 
   std::shared_ptr<const EncodedImage> LatestOverlayJpeg() const;
   // The distance map as a 16-bit PNG in millimetres, encoded on the depth thread for frames
@@ -139,11 +141,28 @@ class Pipeline {
   void CaptureLoop();
   void MatchLoop();
   void DepthLoop();
-  void DepthIteration(MatchedFrame& current, DepthFrame& depth, bool& have_frame,
-                      sources::SteadyTime& last_refresh);
+  // The depth thread's state between iterations.
+  struct DepthState {
+    MatchedFrame current;
+    DepthFrame depth;
+    bool have_frame = false;  // `current` holds a matched frame
+    bool measured = false;    // `depth` holds the measurement of `current` (its stage did not fail)
+    sources::SteadyTime last_refresh;
+  };
+  void DepthIteration(DepthState& state);
+  // A new frame could not be measured: viewers see its plain image with the reason.
+  void PublishUnmeasured(const MatchedFrame& frame);
+  // No new frame came: re-send the newest picture with its banner, and a distance PNG that was
+  // asked for of the newest measurement.
+  void RefreshWhileWaiting(DepthState& state, bool encode_wanted,
+                           const depth::OverlayOptions& overlay);
+  // The banner for a picture of `frame` at `now`: staleness first (what the pilot must not
+  // miss), then a failing stage, then joints outside their limits.
+  std::string BannerFor(const MatchedFrame& frame, const std::vector<int>& joints_outside_limits,
+                        sources::SteadyTime now) const;
   // Encodes and publishes; false if encoding threw (counted as an encode failure).
   bool PublishOverlay(const cv::Mat& overlay_bgr, const MatchedFrame& frame,
-                      const std::string& banner);
+                      const std::string& banner, bool placeholder = false);
   void PublishNoFrame(const std::string& banner);  // a dark frame with `banner`, no frame yet
   void PublishDistancePng(const DistanceImage& distance);
   std::string StalenessBanner(const MatchedFrame& frame, sources::SteadyTime now) const;
@@ -176,6 +195,7 @@ class Pipeline {
   std::function<void()> on_publish_;
   int overlay_viewers_ = 0;
   sources::SteadyTime snapshot_wanted_until_{};
+  bool distance_png_wanted_ = false;
   // Written only by the encode thread before publishing; everyone else gets them as const.
   std::shared_ptr<EncodedImage> latest_jpeg_;
   std::shared_ptr<EncodedImage> latest_distance_png_;

@@ -45,6 +45,17 @@ TEST(ServingThroughFailures, StatusAndOverlayReportAFailingMatcherAndTheServerGo
   net::HttpServer server(options, backend);
   ASSERT_EQ(server.Start(), std::nullopt);
   std::thread serving([&] { server.Run(); });
+  // However the test ends (a failed ASSERT returns early), the threads are stopped and joined.
+  struct StopAll {
+    pipeline::Pipeline& pipeline;
+    net::HttpServer& server;
+    std::thread& serving;
+    ~StopAll() {
+      pipeline.Stop();
+      server.RequestStop();
+      if (serving.joinable()) serving.join();
+    }
+  } stop_all{rig.pipeline, server, serving};
   rig.pipeline.Start();
   const int port = server.port();
 
@@ -80,10 +91,6 @@ TEST(ServingThroughFailures, StatusAndOverlayReportAFailingMatcherAndTheServerGo
   EXPECT_GE(status["frame"]["sequence"].get<int>(), frozen_at + 3) << status.dump();
   ASSERT_EQ(status["stage_failures"].size(), 1u) << status.dump();
   EXPECT_EQ(status["stage_failures"][0]["state"], "recovered") << status.dump();
-
-  rig.pipeline.Stop();
-  server.RequestStop();
-  serving.join();
 }
 
 }  // namespace

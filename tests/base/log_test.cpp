@@ -39,6 +39,14 @@ TEST_F(LogTest, ALineCarriesTimeLevelComponentAndMessage) {
       << lines[1];
 }
 
+TEST_F(LogTest, AMessageIsAlwaysOneLine) {
+  Warning("net", "bad request: GET /x\n[    1.000] E forged: line\r\n");
+  ASSERT_EQ(lines.size(), 1u);
+  EXPECT_NE(lines[0].find("bad request: GET /x [    1.000] E forged: line\n"), std::string::npos)
+      << lines[0];
+  EXPECT_EQ(lines[0].find('\n'), lines[0].size() - 1);
+}
+
 TEST_F(LogTest, LinesBelowTheLevelAreDropped) {
   Debug("x", "hidden");
   SetLevel(Level::kWarning);

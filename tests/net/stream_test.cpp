@@ -320,7 +320,7 @@ TEST_F(ServerTest, SnapshotBeforeAnyFrameIs503AfterTheTimeout) {
 TEST_F(ServerTest, SnapshotFallsBackToTheLatestFrameWhenNoNewOneComes) {
   options_.snapshot_timeout_ms = 100;
   StartServer();
-  backend_.RequestSnapshot();
+  backend_.RequestSnapshot(SnapshotKind::kOverlay);
   backend_.Publish();  // frame 1, encoded for that request
   const auto response = Get(port(), "/api/v1/snapshot/overlay.jpg");
   ASSERT_TRUE(response);

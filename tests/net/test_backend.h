@@ -124,7 +124,7 @@ class TestBackend : public Backend {
     }
     viewers_.store(count);
   }
-  void RequestSnapshot() override {
+  void RequestSnapshot(SnapshotKind) override {
     ++snapshot_requests_;
     snapshot_wanted_.store(true);
   }

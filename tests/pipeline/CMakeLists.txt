@@ -1,6 +1,8 @@
 rovdepth_test(pipeline latest_slot_test SOURCES latest_slot_test.cpp DEPS rovdepth_pipeline)
 rovdepth_test(pipeline pipeline_test SOURCES pipeline_test.cpp DEPS rovdepth_pipeline)
-# Exception barriers, with a camera and a matcher that throw on demand (pipeline_harness.h).
-rovdepth_test(pipeline stage_failures_test SOURCES stage_failures_test.cpp DEPS rovdepth_pipeline)
+# Exception barriers, with a camera and a matcher that throw on demand (pipeline_harness.h);
+# timed: a down stage must be retried about once a second.
+rovdepth_test(pipeline stage_failures_test TIMING SOURCES stage_failures_test.cpp DEPS rovdepth_pipeline)
 rovdepth_test(pipeline pipeline_timing_test TIMING SOURCES pipeline_timing_test.cpp
   DEPS rovdepth_pipeline)
+rovdepth_test(pipeline snapshot_test SOURCES snapshot_test.cpp DEPS rovdepth_pipeline opencv_imgcodecs)

@@ -75,7 +75,7 @@ TEST(StageFailures, AStageThatKeepsFailingIsDownAndRetriedOnceASecond) {
   // Viewers are not left with nothing: a dark picture that says why.
   const auto jpeg = h.pipeline.LatestOverlayJpeg();
   ASSERT_NE(jpeg, nullptr) << "nothing published for the viewers of a pipeline that failed";
-  EXPECT_EQ(jpeg->frame_sequence, 0u) << "a placeholder must not claim a stereo frame";
+  EXPECT_TRUE(jpeg->placeholder) << "a placeholder must not pass for a stereo frame";
   const cv::Mat picture = cv::imdecode(jpeg->bytes, cv::IMREAD_COLOR);
   EXPECT_EQ(picture.size(), cv::Size(320, 240));
   EXPECT_TRUE(HasRedBanner(picture));

@@ -10,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cstring>
 #include <filesystem>
@@ -41,7 +42,9 @@ inline std::string ReadWholeFile(const std::filesystem::path& path) {
 inline ProgramRun RunProgram(const std::string& program, std::vector<std::string> args,
                              const std::filesystem::path& folder,
                              std::chrono::seconds timeout = std::chrono::seconds(120)) {
-  args.insert(args.begin(), program);
+  // Absolute: the child starts in `folder`, where a relative path would no longer lead.
+  const std::string executable = std::filesystem::absolute(program).string();
+  args.insert(args.begin(), executable);
   std::vector<char*> argv;
   for (std::string& arg : args) argv.push_back(arg.data());
   argv.push_back(nullptr);
@@ -56,7 +59,7 @@ inline ProgramRun RunProgram(const std::string& program, std::vector<std::string
   posix_spawn_file_actions_addchdir_np(&files, folder.c_str());
   pid_t pid = 0;
   ProgramRun run;
-  const int spawned = posix_spawn(&pid, program.c_str(), &files, nullptr, argv.data(), environ);
+  const int spawned = posix_spawn(&pid, executable.c_str(), &files, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&files);
   if (spawned != 0) {
     ADD_FAILURE() << "cannot start " << program << ": " << std::strerror(spawned);
@@ -64,7 +67,13 @@ inline ProgramRun RunProgram(const std::string& program, std::vector<std::string
   }
   int status = 0;
   const auto deadline = std::chrono::steady_clock::now() + timeout;
-  while (waitpid(pid, &status, WNOHANG) == 0) {
+  for (;;) {
+    const pid_t waited = waitpid(pid, &status, WNOHANG);
+    if (waited == pid) break;
+    if (waited < 0 && errno != EINTR) {
+      ADD_FAILURE() << "waitpid for " << program << ": " << std::strerror(errno);
+      return run;
+    }
     if (std::chrono::steady_clock::now() > deadline) {
       kill(pid, SIGKILL);
       waitpid(pid, &status, 0);
