@@ -2,8 +2,8 @@
 // lines below the level dropped; a throttle that lets one message through per interval and says
 // how many it held back.
 
+#include <cctype>
 #include <chrono>
-#include <regex>
 #include <string>
 #include <vector>
 
@@ -14,6 +14,21 @@
 namespace rovdepth::log {
 namespace {
 using namespace std::chrono_literals;
+
+// Whether `line` is "[  seconds.mmm] " + `rest` + newline. (Not std::regex: GCC 12 warns inside
+// it at -O1 under the sanitizers, which -Werror turns into a failed build.)
+bool IsLine(const std::string& line, const std::string& rest) {
+  const size_t close = line.find("] ");
+  if (line.empty() || line[0] != '[' || close == std::string::npos) return false;
+  const std::string stamp = line.substr(1, close - 1);
+  const size_t dot = stamp.find('.');
+  if (dot == std::string::npos || stamp.size() - dot - 1 != 3) return false;
+  for (size_t i = 0; i < stamp.size(); ++i) {
+    const char c = stamp[i];
+    if (!(std::isdigit(static_cast<unsigned char>(c)) || c == ' ' || i == dot)) return false;
+  }
+  return line.substr(close + 2) == rest + "\n";
+}
 
 class LogTest : public ::testing::Test {
  protected:
@@ -32,11 +47,9 @@ TEST_F(LogTest, ALineCarriesTimeLevelComponentAndMessage) {
   Info("pipeline", "matched ", 3, " frames");
   Error("net", "lws says hello\n");  // lws's lines end in a newline: no empty line follows
   ASSERT_EQ(lines.size(), 2u);
-  EXPECT_TRUE(
-      std::regex_match(lines[0], std::regex(R"(\[ *\d+\.\d{3}\] I pipeline: matched 3 frames\n)")))
-      << lines[0];
-  EXPECT_TRUE(std::regex_match(lines[1], std::regex(R"(\[ *\d+\.\d{3}\] E net: lws says hello\n)")))
-      << lines[1];
+  EXPECT_TRUE(IsLine(lines[0], "I pipeline: matched 3 frames")) << lines[0];
+  EXPECT_TRUE(IsLine(lines[1], "E net: lws says hello")) << lines[1];
+  EXPECT_FALSE(IsLine("[12.3] I x: y\n", "I x: y")) << "a stamp without milliseconds";
 }
 
 TEST_F(LogTest, AMessageIsAlwaysOneLine) {
