@@ -10,6 +10,7 @@
 
 #include <charconv>
 #include <cstddef>
+#include <filesystem>
 #include <iostream>
 #include <optional>
 #include <string>
@@ -154,6 +155,16 @@ inline CLI::Validator NotEmpty(std::string what) {
         return text.empty() ? "expected " + what + ", got an empty value" : std::string();
       },
       "");
+}
+
+// --config FILE of the programs that run a rig (the server, the evaluation): one wording and
+// one default, the built-in synthetic dive (`path` holds it on entry).
+inline CLI::Option* AddRigConfigOption(CLI::App& app, std::filesystem::path& path) {
+  return app
+      .add_option("--config", path,
+                  "rig configuration (JSON, see shared/config.schema.json);\n"
+                  "default: the built-in synthetic dive, config/synthetic-dive.json")
+      ->type_name("FILE");
 }
 
 }  // namespace rovdepth::app

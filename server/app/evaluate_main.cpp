@@ -43,10 +43,7 @@ std::optional<int> ParseArguments(int argc, char** argv, Arguments& args) {
       "Progress goes to stderr. Exit status: 0 done; 2 bad command line, or a config that cannot\n"
       "be evaluated; 1 when the output files cannot be written.");
   CLI::App& app = command_line.app();
-  app.add_option("--config", args.config,
-                 "rig configuration (JSON, see shared/config.schema.json);\n"
-                 "default: the built-in synthetic dive, config/synthetic-dive.json")
-      ->type_name("FILE");
+  rovdepth::app::AddRigConfigOption(app, args.config);
   app.add_option("--frames", args.frames, "frames to evaluate, 1 .. 1000 (default 5)")
       ->type_name("N")
       ->check(IntegerIn(1, 1000));

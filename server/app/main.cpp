@@ -41,10 +41,7 @@ std::optional<int> ParseArguments(int argc, char** argv, Arguments& args) {
       "it.\nExit status: 0 stopped cleanly; 1 cannot listen; 2 bad command line, or a config\n"
       "that cannot be loaded or built.");
   CLI::App& app = command_line.app();
-  app.add_option("--config", args.config,
-                 "rig configuration (JSON, see shared/config.schema.json);\n"
-                 "default: the built-in synthetic dive, config/synthetic-dive.json")
-      ->type_name("FILE");
+  rovdepth::app::AddRigConfigOption(app, args.config);
   int port = 0;
   CLI::Option* port_option =
       app.add_option("--port", port,
