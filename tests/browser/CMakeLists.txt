@@ -10,6 +10,11 @@ add_test(NAME browser/pilot_logic
   COMMAND ${ROVDEPTH_NODE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/pilot_logic.test.mjs)
 set_tests_properties(browser/pilot_logic PROPERTIES TIMEOUT 60)
 
+# web/vendor/ (committed, served as ES modules) is exactly what web/package-lock.json installs.
+add_test(NAME browser/vendor
+  COMMAND ${ROVDEPTH_NODE} ${PROJECT_SOURCE_DIR}/web/vendor.mjs --check)
+set_tests_properties(browser/vendor PROPERTIES TIMEOUT 30)
+
 if(TARGET rovdepth)
   add_test(NAME browser/pilot_page
     COMMAND ${ROVDEPTH_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/with_chromium.mjs

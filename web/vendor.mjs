@@ -1,0 +1,70 @@
+// Copies the third-party ES modules the page loads (through the import map in index.html) from
+// node_modules into web/vendor/, so the server serves them without a bundler and a clone runs
+// without npm. `node vendor.mjs --check` fails when web/vendor/ differs from what the lockfile
+// installs (tests/web/vendor.test.mjs runs it after `npm ci`).
+import {createHash} from 'node:crypto';
+import {copyFileSync, existsSync, mkdirSync, readdirSync, readFileSync, rmSync, writeFileSync} from 'node:fs';
+import path from 'node:path';
+import {fileURLToPath} from 'node:url';
+
+const WEB = path.dirname(fileURLToPath(import.meta.url));
+const MODULES = path.join(WEB, 'node_modules');
+const VENDOR = path.join(WEB, 'vendor');
+
+// [package, file inside the package, file inside web/vendor/]
+const FILES = [
+  ['three', 'build/three.module.js', 'three/three.module.js'],
+  ['three', 'build/three.core.js', 'three/three.core.js'],
+  ['three', 'examples/jsm/controls/OrbitControls.js', 'three/addons/controls/OrbitControls.js'],
+  ['three', 'LICENSE', 'three/LICENSE'],
+  ['dockview-core', 'dist/package/main.esm.min.mjs', 'dockview-core/dockview-core.esm.min.mjs'],
+  ['dockview-core', 'LICENCE.md', 'dockview-core/LICENCE.md'],
+];
+
+function sha256(file) {
+  return createHash('sha256').update(readFileSync(file)).digest('hex');
+}
+
+function manifest() {
+  const packages = {};
+  for (const [name] of FILES) {
+    const json = JSON.parse(readFileSync(path.join(MODULES, name, 'package.json'), 'utf8'));
+    packages[name] = json.version;
+  }
+  const files = {};
+  for (const [name, from, to] of FILES) files[to] = sha256(path.join(MODULES, name, from));
+  return {packages, files};
+}
+
+if (!existsSync(MODULES)) {
+  console.error('web/node_modules is missing: run "npm ci" in web/ first');
+  process.exit(2);
+}
+const wanted = manifest();
+const manifestFile = path.join(VENDOR, 'manifest.json');
+if (process.argv.includes('--check')) {
+  const problems = [];
+  for (const [to, hash] of Object.entries(wanted.files)) {
+    const file = path.join(VENDOR, to);
+    if (!existsSync(file))
+      problems.push(`${to} is missing`);
+    else if (sha256(file) !== hash)
+      problems.push(`${to} differs from the locked package's file`);
+  }
+  const recorded = existsSync(manifestFile) ? JSON.parse(readFileSync(manifestFile, 'utf8')) : {};
+  if (JSON.stringify(recorded) !== JSON.stringify(wanted))
+    problems.push('vendor/manifest.json does not match the locked packages');
+  if (problems.length) {
+    console.error(`web/vendor/ is out of date (run "npm run vendor" in web/):\n  ${problems.join('\n  ')}`);
+    process.exit(1);
+  }
+  console.log(`web/vendor/ matches ${Object.entries(wanted.packages).map(([n, v]) => `${n}@${v}`).join(', ')}`);
+} else {
+  rmSync(VENDOR, {recursive: true, force: true});
+  for (const [name, from, to] of FILES) {
+    mkdirSync(path.dirname(path.join(VENDOR, to)), {recursive: true});
+    copyFileSync(path.join(MODULES, name, from), path.join(VENDOR, to));
+  }
+  writeFileSync(manifestFile, JSON.stringify(wanted, null, 2) + '\n');
+  console.log(`vendored ${readdirSync(VENDOR).join(', ')} into web/vendor/`);
+}
