@@ -405,9 +405,16 @@ AccessDecision AccessControl::Check(const AccessRequest& request, Clock::time_po
     return decision;
   }
 
+  const bool identify = request.need == Need::kIdentify;
   if (!request.authorization.empty()) {
     const std::optional<std::string_view> token = BearerToken(request.authorization);
-    if (!token) return unauthorized("the Authorization header must be \"Bearer <token>\"");
+    if (!token) {
+      if (identify) {  // no token was tried: nobody, and nothing to count
+        decision.bearer_rejected = true;
+        return decision;
+      }
+      return unauthorized("the Authorization header must be \"Bearer <token>\"");
+    }
     if (const int wait_s = BlockedForSeconds(request.client_address, now)) {
       decision.refusal = TooManyFailures(wait_s);
       decision.retry_after_s = wait_s;
@@ -416,6 +423,10 @@ AccessDecision AccessControl::Check(const AccessRequest& request, Clock::time_po
     decision.role = RoleOfToken(*token);
     if (!decision.role) {
       RecordFailure(request.client_address, now);
+      if (identify) {
+        decision.bearer_rejected = true;
+        return decision;
+      }
       return unauthorized("the bearer token is neither the pilot's nor the observer's");
     }
     failures_.erase(std::string(request.client_address));
@@ -424,6 +435,7 @@ AccessDecision AccessControl::Check(const AccessRequest& request, Clock::time_po
     decision.by_cookie = decision.role.has_value();
   }
 
+  if (identify) return decision;
   if (request.need == Need::kRead || request.need == Need::kSocket) {
     if (!decision.role && !options_.open_reads)
       return unauthorized(

@@ -34,12 +34,14 @@ namespace rovdepth::net {
 
 // What a request needs, from the route table (request_route.h).
 enum class Need {
-  kNothing,  // the page, /shared/ files, the OpenAPI document
-  kRead,     // GET/HEAD of /api/v1/* data and the streams
-  kWrite,    // every other method of /api/v1/params* and /api/v1/presets*
-  kSession,  // POST/DELETE /api/v1/session: login and logout (Origin checked, logins limited)
-  kSocket,   // a WebSocket upgrade (/ws/v1/*): as kRead, and a page of another Origin is refused
-             // (browsers always send Origin there; a cookie-authenticated socket must carry it)
+  kNothing,   // the page, /shared/ files, the OpenAPI document
+  kRead,      // GET/HEAD of /api/v1/* data and the streams
+  kWrite,     // every other method of /api/v1/params* and /api/v1/presets*
+  kSession,   // POST/DELETE /api/v1/session: login and logout (Origin checked, logins limited)
+  kIdentify,  // GET/HEAD /api/v1/session: who the credentials are, never refused for lacking a
+              // role (a wrong bearer token is a failed login all the same, see Check)
+  kSocket,    // a WebSocket upgrade (/ws/v1/*): as kRead, and a page of another Origin is refused
+              // (browsers always send Origin there; a cookie-authenticated socket must carry it)
 };
 
 inline constexpr std::string_view kSessionCookieName = "rovdepth_session";
@@ -103,6 +105,7 @@ struct AccessDecision {
   std::optional<HttpError> refusal;  // 401, 403 or 429; nullopt: go ahead
   std::optional<Role> role;          // who it is; nullopt: nobody (an open read)
   bool by_cookie = false;            // the role came from the session cookie
+  bool bearer_rejected = false;      // kIdentify: a bearer token was sent and is no role's
   bool www_authenticate = false;     // a 401: send `WWW-Authenticate: Bearer realm="rovdepth"`
   int retry_after_s = 0;             // a 429: send `Retry-After`
 };
@@ -127,6 +130,9 @@ class AccessControl {
   // Decides `request` at `now`. Credentials are looked at only when the route needs something:
   // a bearer token first (a wrong one is a failed login: 401, or 429 once the address is over
   // its limit), else the session cookie (an unknown or ended session counts as none).
+  // Need::kIdentify only tells the role: a wrong bearer token gives no role and no 401, but it
+  // still counts as a failed login and an address over its limit still gets 429 — otherwise the
+  // question "whose token is this?" would be an unlimited token-guessing oracle.
   AccessDecision Check(const AccessRequest& request, Clock::time_point now);
 
   // Starts a cookie session for `token` (the JSON body of POST /api/v1/session).

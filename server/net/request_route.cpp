@@ -27,7 +27,7 @@ constexpr unsigned kWrites =
 // {name}: one path segment (checked by IsPresetName after the match).
 enum class Match { kExact, kPrefix, kNameSegment, kNameSegmentThenSuffix };
 // Who may use a route: nobody needs anything; data routes need a role to read and the pilot for
-// any other method; the session route logs in and out.
+// any other method; the session route tells who is asking (GET), logs in (POST) and out.
 enum class Guard { kPublic, kData, kSession };
 struct Route {
   std::string_view path = {};  // for kNameSegment*: the part before {name}
@@ -38,6 +38,7 @@ struct Route {
   unsigned body_methods = 0;        // the methods whose body is read ...
   std::string_view body_type = {};  // ... as this media type
   std::string_view suffix = {};     // kNameSegmentThenSuffix: what follows {name}
+  std::string_view noun = {};       // kNameSegment*: what {name} names, for the 404
 };
 constexpr std::string_view kJson = "application/json";
 constexpr std::string_view kMergePatch = "application/merge-patch+json";
@@ -91,16 +92,31 @@ constexpr Route kRoutes[] = {
      .handler = RouteHandler::kPreset,
      .guard = Guard::kData,
      .body_methods = Bit(Method::kPut),
-     .body_type = kJson},
+     .body_type = kJson,
+     .noun = "preset"},
     {.path = "/api/v1/presets/",
      .match = Match::kNameSegmentThenSuffix,
      .methods = Bit(Method::kPost),
      .handler = RouteHandler::kPresetApply,
      .guard = Guard::kData,
-     .suffix = "/apply"},
+     .suffix = "/apply",
+     .noun = "preset"},
+    {.path = "/api/v1/layouts",
+     .match = Match::kExact,
+     .methods = kGetOrHead,
+     .handler = RouteHandler::kLayouts,
+     .guard = Guard::kData},
+    {.path = "/api/v1/layouts/",
+     .match = Match::kNameSegment,
+     .methods = kGetOrHead | Bit(Method::kPut) | Bit(Method::kDelete),
+     .handler = RouteHandler::kLayout,
+     .guard = Guard::kData,
+     .body_methods = Bit(Method::kPut),
+     .body_type = kJson,
+     .noun = "layout"},
     {.path = "/api/v1/session",
      .match = Match::kExact,
-     .methods = Bit(Method::kPost) | Bit(Method::kDelete),
+     .methods = kGetOrHead | Bit(Method::kPost) | Bit(Method::kDelete),
      .handler = RouteHandler::kSession,
      .guard = Guard::kSession,
      .body_methods = Bit(Method::kPost),
@@ -266,9 +282,10 @@ RouteDecision DecideRoute(const RequestHead& head, size_t max_url_bytes) {
   }
   if ((route->match == Match::kNameSegment || route->match == Match::kNameSegmentThenSuffix) &&
       !IsPresetName(name)) {
+    const std::string noun(route->noun);
     decision.error = HttpError{404, "not_found",
-                               "no preset \"" + std::string(name.substr(0, 80)) +
-                                   "\": a preset name has 1-64 characters of A-Z a-z 0-9 . _ -"};
+                               "no " + noun + " \"" + std::string(name.substr(0, 80)) + "\": a " +
+                                   noun + " name has 1-64 characters of A-Z a-z 0-9 . _ -"};
     return decision;
   }
   decision.handler = *route->handler;
@@ -281,7 +298,9 @@ RouteDecision DecideRoute(const RequestHead& head, size_t max_url_bytes) {
       decision.need = (Bit(method) & kWrites) ? Need::kWrite : Need::kRead;
       break;
     case Guard::kSession:
-      decision.need = Need::kSession;
+      // Reading the session tells who the credentials are; it needs none.
+      decision.need =
+          (method == Method::kGet || method == Method::kHead) ? Need::kIdentify : Need::kSession;
       break;
   }
   if (route->body_methods & Bit(method)) {

@@ -36,8 +36,10 @@ enum class RouteHandler {
   kPresets,        // GET /api/v1/presets
   kPreset,         // GET, PUT, DELETE /api/v1/presets/{name}
   kPresetApply,    // POST /api/v1/presets/{name}/apply
-  kSession,        // POST, DELETE /api/v1/session
+  kSession,        // GET, POST, DELETE /api/v1/session
   kOpenApi,        // GET /api/v1/openapi.json (shared/openapi.json)
+  kLayouts,        // GET /api/v1/layouts
+  kLayout,         // GET, PUT, DELETE /api/v1/layouts/{name}
 };
 
 // Whether a query fragment ("name=value" as lws splits the query at '&') carries a credential:
@@ -45,7 +47,8 @@ enum class RouteHandler {
 // up in logs, proxies and browser history.
 bool IsCredentialQueryParameter(std::string_view fragment);
 
-// Preset names: 1-64 characters of [A-Za-z0-9._-] (anything else is no preset: 404).
+// Preset and layout names: 1-64 characters of [A-Za-z0-9._-] (anything else is no such preset
+// or layout: 404).
 bool IsPresetName(std::string_view name);
 
 // What the server knows of a request when lws hands it over.
@@ -64,7 +67,7 @@ struct RouteDecision {
   std::string allow;               // the Allow header of a 405
   RouteHandler handler = RouteHandler::kWebFile;
   std::string_view rest;       // the path after a prefix route's prefix (a view into head.path)
-  std::string_view name;       // the {name} of a preset route (a view into head.path)
+  std::string_view name;       // the {name} of a preset or layout route (a view into head.path)
   Need need = Need::kNothing;  // what access.h must grant first
   std::string_view body_type;  // non-empty: the body is read, and must be of this type
 };

@@ -32,7 +32,7 @@ const sharedResolver = {
 // file whose root it inlines; json-schema-ref-parser alone resolves them right.)
 async function withSharedSchemasInline(doc) {
   const inline = {};
-  for (const name of ['status.schema.json', 'config.schema.json'])
+  for (const name of ['status.schema.json', 'config.schema.json', 'layout.schema.json'])
     inline[`/shared/${name}`] = await $RefParser.dereference(`${sharedDir}${name}`, readJson(`${sharedDir}${name}`),
                                                                { resolve: { http: false } });
   let replaced = 0;
@@ -47,7 +47,7 @@ async function withSharedSchemasInline(doc) {
     return node;
   };
   const out = walk(structuredClone(doc));
-  assert.ok(replaced >= 2, 'the document refers to the shared schemas');
+  assert.ok(replaced >= 3, 'the document refers to the shared schemas');
   return out;
 }
 
@@ -87,6 +87,7 @@ test('every route of the server table is described', () => {
   assert.ok(exact.length >= 10, `found only ${exact.length} routes in request_route.cpp`);
   for (const path of exact) assert.ok(document.paths[path], `${path} is not in the document`);
   for (const path of ['/api/v1/presets/{name}', '/api/v1/presets/{name}/apply', '/shared/{file}', '/',
+                      '/api/v1/layouts/{name}',
                       // Answered by the point-cloud and video work of the same issue.
                       '/ws/v1/telemetry', '/ws/v1/cloud', '/api/v1/snapshot/cloud.ply',
                       '/stream/overlay.mjpg', '/stream/left.mjpg', '/stream/right.mjpg',
@@ -162,6 +163,14 @@ test('responseValidator accepts documented answers and refuses others', async ()
   ok({ method: 'POST', route: '/api/v1/session', status: 200, contentType: json, body: { role: 'pilot', expires_in_s: 43200 } });
   bad({ method: 'POST', route: '/api/v1/session', status: 200, contentType: json, body: { role: 'admin', expires_in_s: 1 } });
   ok({ method: 'DELETE', route: '/api/v1/session', status: 204, contentType: undefined, body: '' });
+  ok({ method: 'GET', route: '/api/v1/session', status: 200, contentType: json,
+       body: { role: 'observer', via: 'cookie', open_reads: false, can_write: false } });
+  ok({ method: 'GET', route: '/api/v1/session', status: 200, contentType: json,
+       body: { role: null, via: null, open_reads: true, can_write: false } });
+  bad({ method: 'GET', route: '/api/v1/session', status: 200, contentType: json,
+        body: { role: 'pilot', via: 'url', open_reads: true, can_write: true } });
+  bad({ method: 'GET', route: '/api/v1/session', status: 200, contentType: json,
+        body: { role: 'pilot', via: 'bearer', open_reads: true } }, /can_write/);
   bad({ method: 'DELETE', route: '/api/v1/presets/{name}', status: 204, contentType: json, body: '{}' }, /no body/);
   ok({ method: 'PUT', route: '/api/v1/presets/{name}', status: 201, contentType: json,
        body: { name: 'turbid', patch: { overlay: { max_distance_mm: 800 } } } });
@@ -172,4 +181,21 @@ test('responseValidator accepts documented answers and refuses others', async ()
   bad({ method: 'GET', route: '/api/v1/snapshot/overlay.jpg', status: 200, contentType: 'image/png',
         body: new Uint8Array([0x89]) }, /content type/);
   ok({ method: 'HEAD', route: '/api/v1/params', status: 200, contentType: json, body: '' });
+
+  const layout = { version: 1, dock: { grid: {}, panels: {} } };
+  ok({ method: 'GET', route: '/api/v1/layouts/{name}', status: 200, contentType: json, body: layout });
+  bad({ method: 'GET', route: '/api/v1/layouts/{name}', status: 200, contentType: json,
+        body: { version: 2, dock: {} } });
+  bad({ method: 'GET', route: '/api/v1/layouts/{name}', status: 200, contentType: json,
+        body: { version: 1, dock: [] } });
+  ok({ method: 'PUT', route: '/api/v1/layouts/{name}', status: 201, contentType: json,
+       body: { name: 'dive-1', saved_unix_s: 1797500000 } });
+  bad({ method: 'PUT', route: '/api/v1/layouts/{name}', status: 201, contentType: json,
+        body: { name: 'dive 1', saved_unix_s: 1797500000 } }, /pattern/);
+  ok({ method: 'PUT', route: '/api/v1/layouts/{name}', status: 409, contentType: json,
+       body: envelope('too_many_layouts', 409) });
+  ok({ method: 'GET', route: '/api/v1/layouts', status: 200, contentType: json,
+       body: { layouts: [{ name: 'a', saved_unix_s: 1 }] } });
+  bad({ method: 'GET', route: '/api/v1/layouts', status: 200, contentType: json, body: { layouts: [{ name: 'a' }] } });
+  ok({ method: 'DELETE', route: '/api/v1/layouts/{name}', status: 204, contentType: undefined, body: '' });
 });

@@ -309,6 +309,63 @@ TEST(AccessControl, FailedLoginsAreLimitedPerAddress) {
   EXPECT_EQ(access.Check(Bearer(Need::kRead, kPilot, "10.0.0.3"), start).refusal->status, 429);
 }
 
+// GET /api/v1/session: the role without a refusal, but a wrong token is still a failed login.
+TEST(AccessControl, IdentifyTellsTheRoleWithoutRefusing) {
+  AccessOptions options = Options();
+  options.login_failures_allowed = 3;
+  AccessControl access(options);
+  const Clock::time_point now = Clock::now();
+  AccessDecision decision = access.Check(Bearer(Need::kIdentify, kPilot), now);
+  EXPECT_FALSE(decision.refusal);
+  EXPECT_EQ(decision.role, Role::kPilot);
+  EXPECT_FALSE(decision.bearer_rejected);
+  decision = access.Check(Bearer(Need::kIdentify, kObserver), now);
+  EXPECT_EQ(decision.role, Role::kObserver);
+
+  AccessRequest nobody;
+  nobody.need = Need::kIdentify;
+  decision = access.Check(nobody, now);
+  EXPECT_FALSE(decision.refusal);  // closed reads: still no 401
+  EXPECT_FALSE(decision.role);
+  EXPECT_FALSE(decision.www_authenticate);
+
+  const LoginResult login = access.Login(kObserver, "10.0.0.9", now);
+  ASSERT_FALSE(login.refusal);
+  const std::string cookie = std::string(kSessionCookieName) + "=" + login.session_id;
+  nobody.cookie = cookie;
+  decision = access.Check(nobody, now);
+  EXPECT_EQ(decision.role, Role::kObserver);
+  EXPECT_TRUE(decision.by_cookie);
+  nobody.cookie = "rovdepth_session=0000";
+  EXPECT_FALSE(access.Check(nobody, now).role);
+
+  // Another scheme tries no token: nobody, nothing counted.
+  nobody.cookie = {};
+  nobody.authorization = "Basic dXNlcjpwYXNz";
+  nobody.client_address = "10.0.0.1";
+  for (int i = 0; i < 5; ++i) {
+    decision = access.Check(nobody, now);
+    EXPECT_FALSE(decision.refusal);
+    EXPECT_FALSE(decision.role);
+    EXPECT_TRUE(decision.bearer_rejected);
+  }
+  EXPECT_EQ(access.tracked_client_count(), 0u);
+
+  // Wrong tokens: nobody, no 401, but each one counts; past the limit even the right one waits.
+  for (int i = 0; i < 3; ++i) {
+    decision = access.Check(Bearer(Need::kIdentify, "wrong-token-0123456789"), now);
+    EXPECT_FALSE(decision.refusal) << i;
+    EXPECT_FALSE(decision.role) << i;
+    EXPECT_TRUE(decision.bearer_rejected) << i;
+  }
+  decision = access.Check(Bearer(Need::kIdentify, kPilot), now + seconds(1));
+  ASSERT_TRUE(decision.refusal);
+  EXPECT_EQ(decision.refusal->status, 429);
+  EXPECT_EQ(decision.retry_after_s, 9);
+  EXPECT_FALSE(decision.role);
+  EXPECT_EQ(access.Login(kPilot, "10.0.0.1", now + seconds(1)).refusal->status, 429);
+}
+
 TEST(AccessControl, FailureMemoryIsBounded) {
   AccessOptions options = Options();
   options.max_tracked_clients = 100;
@@ -629,6 +686,8 @@ TEST(DecideRoute, ParameterRoutesNeedReadOrWrite) {
       {Method::kPost, "/api/v1/session", RouteHandler::kSession, Need::kSession,
        "application/json"},
       {Method::kDelete, "/api/v1/session", RouteHandler::kSession, Need::kSession, ""},
+      {Method::kGet, "/api/v1/session", RouteHandler::kSession, Need::kIdentify, ""},
+      {Method::kHead, "/api/v1/session", RouteHandler::kSession, Need::kIdentify, ""},
       {Method::kGet, "/api/v1/openapi.json", RouteHandler::kOpenApi, Need::kNothing, ""},
       {Method::kGet, "/api/v1/status", RouteHandler::kStatus, Need::kRead, ""},
       {Method::kGet, "/stream/overlay.mjpg", RouteHandler::kOverlayStream, Need::kRead, ""},

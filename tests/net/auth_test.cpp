@@ -347,6 +347,84 @@ TEST_F(AuthTest, WrongBearerTokensGet429Too) {
   EXPECT_FALSE(blocked->Header("retry-after").empty());
 }
 
+// GET /api/v1/session over real sockets: who is asking, never 401.
+json SessionOf(const std::optional<HttpResponse>& response) {
+  EXPECT_TRUE(response);
+  if (!response) return nullptr;
+  EXPECT_EQ(response->status, 200) << response->body;
+  EXPECT_EQ(response->Header("access-control-allow-origin"), "");  // not for other sites
+  EXPECT_EQ(response->Header("cache-control"), "no-store");
+  return json::parse(response->body, nullptr, false);
+}
+
+TEST_F(AuthTest, SessionTellsTheRoleWithoutCredentialsToo) {
+  for (bool open_reads : {false, true}) {
+    SCOPED_TRACE(open_reads ? "open reads" : "closed reads");
+    options_.access.open_reads = open_reads;
+    StartServer();
+    EXPECT_EQ(SessionOf(Send("GET", "/api/v1/session", "")), json({{"role", nullptr},
+                                                                   {"via", nullptr},
+                                                                   {"open_reads", open_reads},
+                                                                   {"can_write", false}}));
+    EXPECT_EQ(SessionOf(Send("GET", "/api/v1/session", BearerHeader(kPilotToken))),
+              json({{"role", "pilot"},
+                    {"via", "bearer"},
+                    {"open_reads", open_reads},
+                    {"can_write", true}}));
+    EXPECT_EQ(SessionOf(Send("GET", "/api/v1/session", BearerHeader(kObserverToken))),
+              json({{"role", "observer"},
+                    {"via", "bearer"},
+                    {"open_reads", open_reads},
+                    {"can_write", false}}));
+    StopServer();
+  }
+}
+
+TEST_F(AuthTest, SessionTellsTheCookiesRole) {
+  StartServer();
+  const std::string pilot = Login(kPilotToken), observer = Login(kObserverToken);
+  ASSERT_FALSE(pilot.empty());
+  EXPECT_EQ(
+      SessionOf(Send("GET", "/api/v1/session", pilot)),
+      json({{"role", "pilot"}, {"via", "cookie"}, {"open_reads", false}, {"can_write", true}}));
+  EXPECT_EQ(
+      SessionOf(Send("GET", "/api/v1/session", observer)),
+      json({{"role", "observer"}, {"via", "cookie"}, {"open_reads", false}, {"can_write", false}}));
+  // The bearer token wins over the cookie, as on every route.
+  EXPECT_EQ(SessionOf(Send("GET", "/api/v1/session", pilot + BearerHeader(kObserverToken)))["via"],
+            "bearer");
+  // After logout the same cookie is nobody.
+  ASSERT_EQ(Send("DELETE", "/api/v1/session", pilot + Origin())->status, 204);
+  EXPECT_EQ(SessionOf(Send("GET", "/api/v1/session", pilot))["role"], nullptr);
+  const auto head = Send("HEAD", "/api/v1/session", observer);
+  ASSERT_TRUE(head);
+  EXPECT_EQ(head->status, 200);
+  EXPECT_EQ(head->body, "");
+}
+
+// A wrong bearer token asking who it is gets role null, not 401 (the page shows "not signed
+// in"), but it is a failed login all the same: otherwise this route would let anyone test
+// tokens without the limit that every other route imposes.
+TEST_F(AuthTest, SessionWithAWrongBearerTokenIsNobodyAndCountsAsAFailedLogin) {
+  StartServer();
+  for (int i = 0; i < 5; ++i) {
+    SCOPED_TRACE(i);
+    const auto response = Send("GET", "/api/v1/session", BearerHeader("wrong-token-0123456789abc"));
+    EXPECT_EQ(
+        SessionOf(response),
+        json({{"role", nullptr}, {"via", nullptr}, {"open_reads", false}, {"can_write", false}}));
+    EXPECT_EQ(response->Header("www-authenticate"), "");
+  }
+  const auto blocked = Send("GET", "/api/v1/session", BearerHeader(kPilotToken));
+  ASSERT_TRUE(blocked);
+  EXPECT_EQ(blocked->status, 429);
+  EXPECT_FALSE(blocked->Header("retry-after").empty());
+  EXPECT_EQ(json::parse(blocked->body)["error"]["code"], "too_many_failed_logins");
+  // Without a token the same address still learns that it is nobody.
+  EXPECT_EQ(SessionOf(Send("GET", "/api/v1/session", ""))["role"], nullptr);
+  EXPECT_EQ(Send("GET", "/api/v1/params", BearerHeader(kPilotToken))->status, 429);
+}
+
 TEST_F(AuthTest, TokensNeverReachTheLog) {
   StartServer();
   const std::string cookie = Login(kPilotToken);
@@ -354,6 +432,7 @@ TEST_F(AuthTest, TokensNeverReachTheLog) {
   Send("POST", "/api/v1/session", "Content-Type: application/json\r\n",
        R"({"token": "a-wrong-secret-0123456789"})", true);
   Send("GET", "/api/v1/params", BearerHeader("another-wrong-secret-0123"));
+  Send("GET", "/api/v1/session", BearerHeader("a-third-wrong-secret-0123"));
   Send("GET", "/api/v1/params?token=url-secret-0123456789", "");
   Send("PATCH", "/api/v1/params",
        BearerHeader(kPilotToken) + "Content-Type: application/merge-patch+json\r\n",
@@ -365,8 +444,8 @@ TEST_F(AuthTest, TokensNeverReachTheLog) {
   EXPECT_NE(log.find("failed login"), std::string::npos) << log;
   for (const std::string& secret :
        {std::string(kPilotToken), std::string(kObserverToken), std::string("a-wrong-secret"),
-        std::string("another-wrong-secret"), std::string("url-secret"),
-        cookie.substr(cookie.find('=') + 1, 64)})
+        std::string("another-wrong-secret"), std::string("a-third-wrong-secret"),
+        std::string("url-secret"), cookie.substr(cookie.find('=') + 1, 64)})
     EXPECT_EQ(log.find(secret), std::string::npos) << secret << " in\n" << log;
 }
 
