@@ -516,21 +516,27 @@ net::ApiAnswer ControlService::ApplyPreset(const std::string& name, net::Role ro
 // ---------------------------------------------------------------------------------------------
 // The state files.
 
-void ControlService::MoveAside(const fs::path& file, const std::string& why) const {
+MovedAside MoveStateFileAside(const fs::path& file, int64_t unix_s) {
   fs::path aside = file;
-  aside += ".corrupt-" + std::to_string(clock_());
+  aside += ".corrupt-" + std::to_string(unix_s);
   for (int n = 2; fs::exists(aside); ++n) {
     aside = file;
-    aside += ".corrupt-" + std::to_string(clock_()) + "-" + std::to_string(n);
+    aside += ".corrupt-" + std::to_string(unix_s) + "-" + std::to_string(n);
   }
   std::error_code error;
   fs::rename(file, aside, error);
-  if (error) {
-    log::Error("params", file.string(), " refused: ", why, "; cannot move it aside (",
-               error.message(), "); using the config's values");
+  if (error) return {std::nullopt, error.message()};
+  return {aside, {}};
+}
+
+void ControlService::MoveAside(const fs::path& file, const std::string& why) const {
+  const MovedAside moved = MoveStateFileAside(file, clock_());
+  if (!moved.to) {
+    log::Error("params", file.string(), " refused: ", why, "; cannot move it aside (", moved.error,
+               "); using the config's values");
     return;
   }
-  log::Warning("params", file.string(), " refused: ", why, "; moved aside to ", aside.string(),
+  log::Warning("params", file.string(), " refused: ", why, "; moved aside to ", moved.to->string(),
                ", using the config's values");
 }
 

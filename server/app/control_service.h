@@ -41,6 +41,15 @@ nlohmann::json MergePatch(nlohmann::json target, const nlohmann::json& patch);
 // one).
 nlohmann::json MergeDiff(const nlohmann::json& from, const nlohmann::json& to);
 
+// Moves a state file that cannot be used to FILE.corrupt-UNIXTIME (-2, -3 ... when taken), so
+// that it is kept for a person to look at and never read again. Returns where it went, or why
+// it could not be moved.
+struct MovedAside {
+  std::optional<std::filesystem::path> to;
+  std::string error;
+};
+MovedAside MoveStateFileAside(const std::filesystem::path& file, int64_t unix_s);
+
 class ControlService final : public net::ParameterApi {
  public:
   // Hands a validated configuration to the running rig; returns the sequence of the first frame

@@ -17,6 +17,7 @@
 #include "app/command_line.h"
 #include "app/composition.h"
 #include "app/control_service.h"
+#include "app/layout_store.h"
 #include "app/pipeline_backend.h"
 #include "base/log.h"
 #include "config/rovdepth_config.h"
@@ -158,7 +159,9 @@ int main(int argc, char** argv) {
     log::Error("rovdepth", *why);
     return 2;
   }
-  net::HttpServer server(server_options, backend, &control);
+  // The dashboard layouts the pilot saves, beside the parameters (layouts.json).
+  app::LayoutStore layouts(control.state_directory());
+  net::HttpServer server(server_options, backend, &control, &layouts);
   if (auto why = server.Start()) {
     log::Error("rovdepth", *why);
     return 1;

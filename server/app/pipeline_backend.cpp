@@ -12,6 +12,16 @@ double Round(double value, int decimals) {
   return std::round(value * scale) / scale;
 }
 
+// A transform as 16 numbers, row-major (rotation 1e-4, millimetres 1e-4 mm: plenty for
+// drawings, a fraction of the digits on the wire).
+nlohmann::json RowMajor(const geometry::RigidTransform& transform) {
+  const Eigen::Matrix4d m = transform.matrix();
+  nlohmann::json numbers = nlohmann::json::array();
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) numbers.push_back(Round(m(i, j), 4));
+  return numbers;
+}
+
 }  // namespace
 
 PipelineBackend::PipelineBackend(pipeline::Pipeline& pipeline)
@@ -145,6 +155,31 @@ nlohmann::json TelemetryFrameJson(const pipeline::PipelineSnapshot& s) {
       {"arm", s.arm_fresh},
       {"stereo_age_ms", s.stereo_age_ms >= 0 ? json(Round(s.stereo_age_ms, 1)) : json()},
       {"arm_offset_ms", s.arm_offset_ms >= 0 ? json(Round(s.arm_offset_ms, 1)) : json()}};
+  if (s.arm_chain) {
+    json frames = json::array();
+    for (const geometry::ArmChainFrame& frame : *s.arm_chain)
+      frames.push_back(
+          {{"name", frame.name}, {"base_from_frame", RowMajor(frame.base_from_frame)}});
+    message["arm"] = {{"frames", frames}};
+  } else {
+    message["arm"] = nullptr;
+  }
+  if (s.rectified) {
+    // The rectified image's rays are in the rectified frame: camera_from_rectified = R1^T.
+    json rotation = json::array();
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        rotation.push_back(Round(s.rectified->rectified_from_camera(j, i), 6));
+    message["camera"] = {{"base_from_camera", RowMajor(s.base_from_camera)},
+                         {"camera_from_rectified", rotation},
+                         {"f_px", Round(s.rectified->focal_px, 3)},
+                         {"cx_px", Round(s.rectified->cx_px, 3)},
+                         {"cy_px", Round(s.rectified->cy_px, 3)},
+                         {"width_px", s.rectified->image_size.width},
+                         {"height_px", s.rectified->image_size.height}};
+  } else {
+    message["camera"] = nullptr;
+  }
   return message;
 }
 

@@ -201,9 +201,10 @@ std::array<std::pair<const char*, pipeline::VideoStreamOptions*>, 4> VideoStream
            {"distance", &streams.distance}}};
 }
 
-constexpr std::array<Field<NearestSurfaceOptions>, 2> kNearestSurfaceFields = {{
+constexpr std::array<Field<NearestSurfaceOptions>, 3> kNearestSurfaceFields = {{
     {"closest_pixels", &NearestSurfaceOptions::closest_pixels},
     {"min_points", &NearestSurfaceOptions::min_points},
+    {"alarm_distance_mm", &NearestSurfaceOptions::alarm_distance_mm},
 }};
 static_assert(BindsEveryField(kNearestSurfaceFields),
               "NearestSurfaceOptions changed: bind every field here and in "

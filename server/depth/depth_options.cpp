@@ -40,6 +40,9 @@ std::optional<std::string> NearestSurfaceOptions::Check() const {
     why << "nearest_surface.closest_pixels = " << closest_pixels << " is outside 1 .. 1000000";
   else if (min_points < 1 || min_points > 10000000)
     why << "nearest_surface.min_points = " << min_points << " is outside 1 .. 10000000";
+  else if (!(alarm_distance_mm >= 0 && alarm_distance_mm <= 5000))
+    why << "nearest_surface.alarm_distance_mm = " << alarm_distance_mm
+        << " is outside 0 .. 5000 (0 = no alarm)";
   else
     return std::nullopt;
   return why.str();

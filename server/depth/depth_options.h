@@ -29,10 +29,12 @@ struct OverlayOptions {
 
 // The nearest-surface distance shown to the pilot (see depth/nearest_surface.h): the distance
 // that at least `closest_pixels` pixels reach, shown only when at least `min_points` pixels have
-// a distance at all.
+// a distance at all. Below `alarm_distance_mm` the dashboard sounds the proximity alarm (the
+// server only carries the threshold the pilot set; 0 turns the alarm off).
 struct NearestSurfaceOptions {
   int closest_pixels = 200;  // pixels a surface must cover to count (a 14x14 px patch)
   int min_points = 500;
+  double alarm_distance_mm = 50;  // 0 .. 5000, 0 = no alarm
   std::optional<std::string> Check() const;
   bool operator==(const NearestSurfaceOptions&) const = default;
 };

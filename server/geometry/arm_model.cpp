@@ -100,6 +100,21 @@ RigidTransform ArmModel::BaseFromTool(const JointVector& q) const {
   return BaseFromLink4(q) * Link4FromLink5(q[4]) * Link5FromTool();
 }
 
+// The partial products of eq. (1), (2) and (3), factor by factor as written there.
+ArmChain ArmModel::BaseFromChainFrames(const JointVector& q) const {
+  const FourBarParameters& bar = parameters_.four_bar;
+  std::array<RigidTransform, kArmChainFrameCount> t;
+  for (size_t i = 0; i < parameters_.dh.size(); ++i)
+    t[i + 1] = t[i] * parameters_.dh[i].Transform(q[i]);
+  t[5] = t[4] * TranslationZ(bar.b_mm) * RigidTransform::RotationY(bar.delta_rad);
+  t[6] = t[5] * TranslationZ(bar.c_mm / 2) * RigidTransform::RotationY(-bar.delta_rad);
+  t[7] = t[6] * RigidTransform::RotationY(-bar.phi_rad) * RigidTransform::RotationY(q[4]);
+  t[8] = t[7] * Link5FromTool();
+  ArmChain chain;
+  for (int i = 0; i < kArmChainFrameCount; ++i) chain[i] = {kArmChainFrameNames[i], t[i]};
+  return chain;
+}
+
 std::vector<int> ArmModel::JointsOutsideLimits(const JointVector& q) const {
   std::vector<int> outside;
   for (int i = 0; i < kArmJointCount; ++i) {

@@ -57,6 +57,23 @@ struct ArmParameters {
   std::optional<std::string> Check() const;
 };
 
+// The frames of the kinematic chain, base to tool, as the telemetry names them:
+//   base    {B} itself (identity)
+//   link1 .. link4   base_from_link{i} = prod_{k<=i} DH_k(q_k)                   eq. (1)
+//   tilt_b  base_from_link4 * Dz(b) Ry(delta): the four-bar's lower pivot            eq. (2)
+//   tilt_c  tilt_b * Dz(c/2) Ry(-delta): half way along the coupler, untilted       eq. (2)
+//   link5   tilt_c * Ry(-phi) Ry(q5) (= base_from_link4 * Link4FromLink5(q5))       eq. (2)
+//   tool    link5 * Link5FromTool() (= BaseFromTool(q))                            eq. (3), (4)
+// Consecutive origins are the segments a drawing of the arm joins.
+inline constexpr int kArmChainFrameCount = 9;
+inline constexpr std::array<const char*, kArmChainFrameCount> kArmChainFrameNames = {
+    "base", "link1", "link2", "link3", "link4", "tilt_b", "tilt_c", "link5", "tool"};
+struct ArmChainFrame {
+  const char* name;  // one of kArmChainFrameNames
+  RigidTransform base_from_frame;
+};
+using ArmChain = std::array<ArmChainFrame, kArmChainFrameCount>;  // base to tool
+
 class ArmModel {
  public:
   explicit ArmModel(const ArmParameters& parameters);  // precondition: parameters.Check() passed
@@ -67,6 +84,8 @@ class ArmModel {
   RigidTransform Link4FromLink5(double q5_rad) const;        // eq. (2)
   RigidTransform Link5FromTool() const;                      // eq. (3)
   RigidTransform BaseFromTool(const JointVector& q) const;   // eq. (4)
+  // base_from_frame of every frame of the chain at `q`, in kArmChainFrameNames order.
+  ArmChain BaseFromChainFrames(const JointVector& q) const;
 
   // Indices (0-based) of joints outside their limits; empty when all are inside.
   std::vector<int> JointsOutsideLimits(const JointVector& q) const;

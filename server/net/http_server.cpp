@@ -225,6 +225,7 @@ struct Session {
     handler = RouteHandler::kWebFile;
     name.clear();
     role.reset();
+    role_by_cookie = false;
     cookie.clear();
     client_address.clear();
     request_body.clear();
@@ -259,11 +260,12 @@ struct Session {
   bool is_api = false;
   Need need = Need::kNothing;
   RouteHandler handler = RouteHandler::kWebFile;
-  std::string name;            // a preset route's {name}
-  std::optional<Role> role;    // granted by the access check
-  std::string cookie;          // the Cookie header (for logout)
-  std::string client_address;  // the peer's IP address (for the login limit)
-  std::string request_body;    // kReadingBody: the bytes so far (at most kMaxRequestBodyBytes)
+  std::string name;             // a preset route's {name}
+  std::optional<Role> role;     // granted by the access check
+  bool role_by_cookie = false;  // ... from the session cookie (else the bearer token)
+  std::string cookie;           // the Cookie header (for logout)
+  std::string client_address;   // the peer's IP address (for the login limit)
+  std::string request_body;     // kReadingBody: the bytes so far (at most kMaxRequestBodyBytes)
   std::optional<ChunkedBodyDecoder> chunked;  // kReadingBody of a chunked body
 
   // The response.
@@ -284,7 +286,7 @@ struct Session {
   std::optional<double> stream_fps;
   lws_usec_t last_part_us = 0;
   bool part_in_progress = false;
-  char part_header[256] = {};
+  char part_header[kMjpegPartHeaderBytes] = {};
   size_t part_header_size = 0;
   size_t part_offset = 0;
   bool sent_any_part = false;
@@ -331,10 +333,11 @@ const char* NameOf(SnapshotKind kind) {
 
 class HttpServer::Impl {
  public:
-  Impl(const ServerOptions& options, Backend& backend, ParameterApi* parameters)
+  Impl(const ServerOptions& options, Backend& backend, ParameterApi* parameters, LayoutApi* layouts)
       : options_(options),
         backend_(backend),
         parameters_(parameters),
+        layouts_(layouts),
         access_(options.access),
         wake_target_(std::make_shared<WakeTarget>()),
         websockets_(backend, WebSocketOptions{static_cast<size_t>(options.write_chunk_bytes),
@@ -399,6 +402,7 @@ class HttpServer::Impl {
 
   void Dispatch(Session& session, std::string_view rest, const nlohmann::json* body);
   void ServeParameterRoute(Session& session, const nlohmann::json* body);
+  void ServeLayoutRoute(Session& session, const nlohmann::json* body);
   void ServeSession(Session& session, const nlohmann::json* body);
 
   // Responses.
@@ -438,6 +442,7 @@ class HttpServer::Impl {
   const ServerOptions options_;
   Backend& backend_;
   ParameterApi* const parameters_;  // may be nullptr
+  LayoutApi* const layouts_;        // may be nullptr
   AccessControl access_;
   std::shared_ptr<WakeTarget> wake_target_;
   std::atomic<bool> stop_requested_{false};
@@ -644,10 +649,21 @@ int HttpServer::Impl::OnRequest(lws* wsi, PerSessionData* data, std::string_view
     return 0;
   }
   session.role = access.role;
+  session.role_by_cookie = access.by_cookie;
+  if (access.bearer_rejected)
+    login_log_.Write(log::Level::kWarning, "access",
+                     "an Authorization header that is no role's asked who it is, from " +
+                         session.client_address);
 
   if (IsParameterRoute(decision.handler) && !parameters_) {
     session.close_after = session.close_after || body_unread;
     RespondError(session, 404, "not_found", "no parameter API on this server");
+    return 0;
+  }
+  if ((decision.handler == RouteHandler::kLayouts || decision.handler == RouteHandler::kLayout) &&
+      !layouts_) {
+    session.close_after = session.close_after || body_unread;
+    RespondError(session, 404, "not_found", "no layout store on this server");
     return 0;
   }
   if (decision.body_type.empty()) {
@@ -778,6 +794,10 @@ void HttpServer::Impl::Dispatch(Session& session, std::string_view rest,
     case RouteHandler::kPresetApply:
       ServeParameterRoute(session, body);
       break;
+    case RouteHandler::kLayouts:
+    case RouteHandler::kLayout:
+      ServeLayoutRoute(session, body);
+      break;
   }
 }
 
@@ -831,7 +851,45 @@ void HttpServer::Impl::ServeParameterRoute(Session& session, const nlohmann::jso
   RespondError(session, 500, "internal_error", "the parameter API failed (see the server log)");
 }
 
+void HttpServer::Impl::ServeLayoutRoute(Session& session, const nlohmann::json* body) {
+  LayoutApi& layouts = *layouts_;
+  const Role role = session.role.value_or(Role::kObserver);
+  static const nlohmann::json kNoBody = nlohmann::json::object();
+  const nlohmann::json& document = body ? *body : kNoBody;
+  // An exception from the implementation is its bug: a 500 for this request, the server goes on.
+  try {
+    if (session.handler == RouteHandler::kLayouts) {
+      RespondJson(session, 200, layouts.Layouts());
+    } else if (session.method == Method::kGet || session.method == Method::kHead) {
+      RespondAnswer(session, layouts.GetLayout(session.name));
+    } else if (session.method == Method::kPut) {
+      const ApiAnswer answer = layouts.PutLayout(session.name, document, role);
+      if (answer.status == 201) session.AddHeader("location:", "/api/v1/layouts/" + session.name);
+      RespondAnswer(session, answer);
+    } else {
+      RespondAnswer(session, layouts.DeleteLayout(session.name, role));
+    }
+    return;
+  } catch (const std::exception& error) {
+    error_log_.Write(log::Level::kError, "net",
+                     std::string("the layout store failed: ") + error.what());
+  }
+  RespondError(session, 500, "internal_error", "the layout store failed (see the server log)");
+}
+
 void HttpServer::Impl::ServeSession(Session& session, const nlohmann::json* body) {
+  if (session.method == Method::kGet || session.method == Method::kHead) {
+    // Who is asking, as the access check found it (Need::kIdentify never refuses for lack of a
+    // role): the page decides from this what to offer, the server still checks every write.
+    const bool by_cookie = session.role && session.role_by_cookie;
+    RespondJson(session, 200,
+                {{"role", session.role ? nlohmann::json(RoleName(*session.role)) : nullptr},
+                 {"via", !session.role ? nlohmann::json(nullptr)
+                                       : nlohmann::json(by_cookie ? "cookie" : "bearer")},
+                 {"open_reads", options_.access.open_reads},
+                 {"can_write", session.role == Role::kPilot}});
+    return;
+  }
   if (session.method == Method::kDelete) {
     const bool ended = access_.Logout(session.cookie);
     if (ended)
@@ -985,7 +1043,13 @@ void HttpServer::Impl::RespondImage(Session& session, SnapshotKind kind,
   session.content_length = static_cast<int64_t>(image->bytes.size());
   session.AddHeader("cache-control:", "no-store");
   session.AddHeader("x-timestamp:", timestamp);
-  session.AddHeader("x-frame-sequence:", std::to_string(image->sequence));
+  // The stereo frame shown, as in the stream parts and telemetry (not the image's own count).
+  session.AddHeader("x-frame-sequence:", std::to_string(image->frame_sequence));
+  if (kind != SnapshotKind::kCloudPly) {
+    const MeasurementHeaders measurement = FormatMeasurementHeaders(image->measurement);
+    for (size_t i = 0; i < measurement.count; ++i)
+      session.AddHeader(measurement.fields[i].lws_name, measurement.fields[i].value);
+  }
   session.image = std::move(image);
   session.body = Session::Body::kImage;
   BeginResponse(session);
@@ -1406,8 +1470,9 @@ std::optional<std::string> ServerOptions::Check() const {
   return why.str();
 }
 
-HttpServer::HttpServer(const ServerOptions& options, Backend& backend, ParameterApi* parameters)
-    : impl_(std::make_unique<Impl>(options, backend, parameters)) {}
+HttpServer::HttpServer(const ServerOptions& options, Backend& backend, ParameterApi* parameters,
+                       LayoutApi* layouts)
+    : impl_(std::make_unique<Impl>(options, backend, parameters, layouts)) {}
 HttpServer::~HttpServer() = default;
 std::optional<std::string> HttpServer::Start() { return impl_->Start(); }
 int HttpServer::port() const { return impl_->port(); }

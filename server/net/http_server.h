@@ -4,8 +4,8 @@
 // (request_route.cpp, kRoutes) and all guarded by one access check (access.h).
 //
 // Threads: Start, Run and the destructor belong to one thread (Run services lws there);
-// RequestStop may be called from any thread. The Backend and the ParameterApi are only called
-// from Run's thread.
+// RequestStop may be called from any thread. The Backend, the ParameterApi and the LayoutApi are
+// only called from Run's thread.
 
 #include <atomic>
 #include <filesystem>
@@ -15,6 +15,7 @@
 
 #include "net/access.h"
 #include "net/backend.h"
+#include "net/layout_api.h"
 #include "net/parameter_api.h"
 
 namespace rovdepth::net {
@@ -41,9 +42,10 @@ struct ServerOptions {
 
 class HttpServer {
  public:
-  // `parameters` (may be nullptr: /api/v1/params* and /api/v1/presets* then answer 404) must
-  // outlive the server.
-  HttpServer(const ServerOptions& options, Backend& backend, ParameterApi* parameters = nullptr);
+  // `parameters` (may be nullptr: /api/v1/params* and /api/v1/presets* then answer 404) and
+  // `layouts` (may be nullptr: /api/v1/layouts* answer 404) must outlive the server.
+  HttpServer(const ServerOptions& options, Backend& backend, ParameterApi* parameters = nullptr,
+             LayoutApi* layouts = nullptr);
   // Closes every connection (the backend sees SetOverlayViewers(0)); call after Run returned.
   ~HttpServer();
   HttpServer(const HttpServer&) = delete;

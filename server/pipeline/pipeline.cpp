@@ -56,6 +56,26 @@ int64_t SteadyNanoseconds(Clock::time_point t) {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
 }
 
+// What `frame` measured (depth: its measurement, or nullptr), for an image of it `image` large.
+// The nearest surface only with a pose, as the status and telemetry report it.
+FrameMeasurement MeasurementOf(const MatchedFrame& frame, const DepthFrame* depth, cv::Size image) {
+  FrameMeasurement m;
+  m.frame_width_px = frame.left_rectified_bgr.cols;
+  m.frame_height_px = frame.left_rectified_bgr.rows;
+  m.image_width_px = image.width;
+  m.image_height_px = image.height;
+  if (frame.joints) {
+    m.arm_offset_ms = std::abs(MsBetween(frame.joints->sample_time, frame.capture_time));
+    if (depth && depth->nearest.distance_mm) {
+      m.nearest_surface_mm = depth->nearest.distance_mm;
+      if (depth->nearest.pixel)
+        m.nearest_surface_pixel =
+            std::array<int, 2>{depth->nearest.pixel->x, depth->nearest.pixel->y};
+    }
+  }
+  return m;
+}
+
 const VideoStreamOptions& VideoOptionsOf(const StreamOptions& streams, ProductKind kind) {
   switch (kind) {
     case ProductKind::kLeftVideo:
@@ -443,7 +463,8 @@ std::string Pipeline::StalenessBanner(const MatchedFrame& frame, const Staleness
 }
 
 bool Pipeline::PublishOverlay(const cv::Mat& overlay_bgr, const MatchedFrame& frame,
-                              const std::string& banner, bool placeholder) {
+                              const DepthFrame* depth, const std::string& banner,
+                              bool placeholder) {
   int quality;
   {
     std::lock_guard lock(mutex_);
@@ -465,6 +486,7 @@ bool Pipeline::PublishOverlay(const cv::Mat& overlay_bgr, const MatchedFrame& fr
   encoded->placeholder = placeholder;
   encoded->capture_steady_ns = SteadyNanoseconds(frame.capture_time);
   encoded->capture_unix_us = frame.capture_unix_us;
+  encoded->measurement = MeasurementOf(frame, depth, overlay_bgr.size());
   std::function<void()> notify;
   {
     std::lock_guard lock(mutex_);
@@ -486,7 +508,7 @@ void Pipeline::PublishNoFrame(const std::string& banner) {
   none.capture_unix_us = std::chrono::duration_cast<std::chrono::microseconds>(
                              std::chrono::system_clock::now().time_since_epoch())
                              .count();
-  PublishOverlay(no_frame_bgr_, none, banner, /*placeholder=*/true);
+  PublishOverlay(no_frame_bgr_, none, nullptr, banner, /*placeholder=*/true);
 }
 
 void Pipeline::PublishDistancePng(const DistanceImage& distance) {
@@ -500,6 +522,7 @@ void Pipeline::PublishDistancePng(const DistanceImage& distance) {
   encoded->settings_revision = distance.settings_revision;
   encoded->capture_unix_us = distance.capture_unix_us;
   encoded->capture_steady_ns = SteadyNanoseconds(distance.capture_time);
+  encoded->measurement = distance.measurement;
   std::function<void()> notify;
   {
     std::lock_guard lock(mutex_);
@@ -574,6 +597,7 @@ void Pipeline::PublishVideoProducts(const MatchedFrame& frame, const DepthFrame*
     const VideoStreamOptions& options = VideoOptionsOf(settings.streams, key.kind);
     if (!DueForPublication(key, options.max_fps, now)) continue;
     auto encoded = std::make_shared<EncodedImage>();
+    cv::Size image_size;
     const bool encoded_ok = Guarded(Stage::kEncode, [&] {
       const cv::Mat* image = picture_of(key.kind);
       if (key.width_px > 0 && key.width_px < image->cols) {
@@ -590,9 +614,11 @@ void Pipeline::PublishVideoProducts(const MatchedFrame& frame, const DepthFrame*
         image = &product_banner_scratch_;
       }
       const int quality = key.jpeg_quality > 0 ? key.jpeg_quality : options.jpeg_quality;
+      image_size = image->size();
       cv::imencode(".jpg", *image, encoded->bytes, {cv::IMWRITE_JPEG_QUALITY, quality});
     });
     if (!encoded_ok) continue;
+    encoded->measurement = MeasurementOf(frame, depth, image_size);
     encoded->frame_sequence = frame.sequence;
     encoded->capture_unix_us = frame.capture_unix_us;
     encoded->capture_steady_ns = SteadyNanoseconds(frame.capture_time);
@@ -671,7 +697,7 @@ void Pipeline::DepthLoop() {
 void Pipeline::PublishUnmeasured(const MatchedFrame& frame) {
   std::string banner = StalenessBanner(frame, frame.parts->settings.staleness, Clock::now());
   if (banner.empty()) banner = StageErrorBanner(Clock::now());
-  PublishOverlay(frame.left_rectified_bgr, frame, banner);
+  PublishOverlay(frame.left_rectified_bgr, frame, nullptr, banner);
 }
 
 void Pipeline::RefreshWhileWaiting(DepthState& state, bool encode_wanted,
@@ -713,7 +739,7 @@ void Pipeline::RefreshWhileWaiting(DepthState& state, bool encode_wanted,
                          }));
   if (encode_wanted)
     PublishOverlay(have_overlay ? depth.overlay_bgr : state.current.left_rectified_bgr,
-                   state.current, banner);
+                   state.current, state.measured ? &depth : nullptr, banner);
   // The other videos say it too (a thin-link viewer must not take a frozen picture for live).
   PublishVideoProducts(state.current, state.measured ? &depth : nullptr, banner, settings);
 }
@@ -756,6 +782,7 @@ void Pipeline::DepthIteration(DepthState& state) {
     distance->settings_revision = current.parts->settings_revision;
     distance->capture_unix_us = current.capture_unix_us;
     distance->capture_time = current.capture_time;
+    distance->measurement = MeasurementOf(current, &depth, distance->millimetres.size());
   });
   if (!state.measured) {
     if (encode_wanted) PublishUnmeasured(current);
@@ -770,7 +797,8 @@ void Pipeline::DepthIteration(DepthState& state) {
   const std::string banner =
       BannerFor(current, depth.joints_outside_limits, frame_settings.staleness, encode_start);
   if (distance_png_wanted) PublishDistancePng(*distance);
-  if (encode_wanted && overlay_stream_due && PublishOverlay(depth.overlay_bgr, current, banner)) {
+  if (encode_wanted && overlay_stream_due &&
+      PublishOverlay(depth.overlay_bgr, current, &depth, banner)) {
     std::lock_guard lock(mutex_);
     last_overlay_time_ = Clock::now();
   }
@@ -805,6 +833,11 @@ void Pipeline::RecordFrame(const MatchedFrame& current, const DepthFrame& depth,
       current.joints ? std::abs(MsBetween(current.joints->sample_time, current.capture_time)) : -1;
   stats_.joints_outside_limits = depth.joints_outside_limits;
   stats_.base_from_tool = depth.base_from_tool;
+  stats_.arm_chain =
+      current.joints ? std::optional(processor_->arm().BaseFromChainFrames(current.joints->q_rad))
+                     : std::nullopt;
+  stats_.base_from_camera = processor_->base_from_camera();
+  stats_.rectified = current.parts->rectifier->geometry();
   stats_.nearest_surface_mm = current.joints ? depth.nearest.distance_mm : std::nullopt;
   stats_.nearest_surface_pixel = current.joints ? depth.nearest.pixel : std::nullopt;
   stats_.nearest_surface_in_camera_mm =

@@ -97,6 +97,12 @@ struct PipelineSnapshot {
   double arm_age_ms = -1;     // now - newest joint sample; -1 = none
   std::vector<int> joints_outside_limits;
   geometry::RigidTransform base_from_tool;
+  // The kinematic chain of that joint sample (ArmModel::BaseFromChainFrames); none without one.
+  std::optional<geometry::ArmChain> arm_chain;
+  // The camera of the newest frame: its pose on the base and its rectified geometry (none
+  // before a frame).
+  geometry::RigidTransform base_from_camera;
+  std::optional<camera::RectifiedGeometry> rectified;
   std::optional<double> nearest_surface_mm;
   std::optional<cv::Point> nearest_surface_pixel;               // rectified left image
   std::optional<Eigen::Vector3d> nearest_surface_in_camera_mm;  // that pixel's point in {C}
@@ -156,6 +162,7 @@ class Pipeline {
     uint64_t settings_revision = 0;  // of the FrameParts the frame was processed with
     int64_t capture_unix_us = 0;
     sources::SteadyTime capture_time;
+    FrameMeasurement measurement;  // of that frame, at full size (the PNG is never scaled)
   };
   std::shared_ptr<const DistanceImage> LatestDistance() const;
   PipelineSnapshot Snapshot() const;
@@ -206,8 +213,9 @@ class Pipeline {
                    std::shared_ptr<DistanceImage> distance, sources::SteadyTime encode_start,
                    sources::SteadyTime done, bool encoded);
   // Encodes and publishes; false if encoding threw (counted as an encode failure).
+  // depth: the frame's measurement (for the image's FrameMeasurement), or nullptr when it has none.
   bool PublishOverlay(const cv::Mat& overlay_bgr, const MatchedFrame& frame,
-                      const std::string& banner, bool placeholder = false);
+                      const DepthFrame* depth, const std::string& banner, bool placeholder = false);
   void PublishNoFrame(const std::string& banner);  // a dark frame with `banner`, no frame yet
   void PublishDistancePng(const DistanceImage& distance);
   // The wanted video variants of `frame` (depth: its measurement, or nullptr when it has none)

@@ -59,3 +59,7 @@ rovdepth_test(app control_service_test SOURCES control_service_test.cpp DEPS rov
 rovdepth_test(app rig_apply_test SOURCES rig_apply_test.cpp DEPS rovdepth_app)
 # The telemetry messages against shared/telemetry.schema.json; PipelineBackend's events.
 rovdepth_test(app telemetry_test SOURCES telemetry_test.cpp DEPS rovdepth_app)
+# Saved dashboard layouts (issue 10): the store (shape, 64 at most, restarts, a corrupt file) and
+# its routes behind the real server.
+rovdepth_test(app layouts_test SOURCES layouts_test.cpp
+  DEPS rovdepth_app opencv_core opencv_imgcodecs opencv_imgproc Threads::Threads)

@@ -49,6 +49,20 @@ pipeline::PipelineSnapshot MeasuredSnapshot() {
   s.nearest_surface_mm = 142.26;
   s.nearest_surface_pixel = cv::Point(630, 429);
   s.nearest_surface_in_camera_mm = Eigen::Vector3d(-0.2, -87.7, 964.0);
+  geometry::ArmChain chain;
+  for (int i = 0; i < geometry::kArmChainFrameCount; ++i)
+    chain[i] = {geometry::kArmChainFrameNames[i],
+                geometry::RigidTransform::Translation({0, 0, 100.0 * i})};
+  s.arm_chain = chain;
+  s.base_from_camera = geometry::RigidTransform::Translation({-50, 25, 0});
+  camera::RectifiedGeometry rectified;
+  rectified.image_size = {1280, 960};
+  rectified.focal_px = 1100.5;
+  rectified.cx_px = 640.25;
+  rectified.cy_px = 480.75;
+  // R1 a quarter turn about z: camera_from_rectified is its transpose.
+  rectified.rectified_from_camera = cv::Matx33d(0, -1, 0, 1, 0, 0, 0, 0, 1);
+  s.rectified = rectified;
   return s;
 }
 
@@ -63,6 +77,20 @@ TEST(Telemetry, FrameMessagesFollowTheSchema) {
   EXPECT_EQ(measured["nearest_surface"]["point_in_camera_mm"][2], 964.0);
   EXPECT_EQ(measured["nearest_surface"]["distance_mm"], 142.3);
   EXPECT_EQ(measured["tool_pose"]["base_from_tool"][3], 10.0);  // row-major: x translation
+  const nlohmann::json& frames = measured["arm"]["frames"];
+  ASSERT_EQ(frames.size(), 9u);
+  EXPECT_EQ(frames[0]["name"], "base");
+  EXPECT_EQ(frames[5]["name"], "tilt_b");
+  EXPECT_EQ(frames[8]["name"], "tool");
+  EXPECT_EQ(frames[3]["base_from_frame"][11], 300.0);  // row-major: z translation of link3
+  const nlohmann::json& camera = measured["camera"];
+  EXPECT_EQ(camera["base_from_camera"][3], -50.0);
+  EXPECT_EQ(camera["camera_from_rectified"], nlohmann::json::array({0, 1, 0, -1, 0, 0, 0, 0, 1}));
+  EXPECT_EQ(camera["f_px"], 1100.5);
+  EXPECT_EQ(camera["cx_px"], 640.25);
+  EXPECT_EQ(camera["cy_px"], 480.75);
+  EXPECT_EQ(camera["width_px"], 1280);
+  EXPECT_EQ(camera["height_px"], 960);
 
   pipeline::PipelineSnapshot unmeasured = MeasuredSnapshot();
   unmeasured.joints.reset();
@@ -70,15 +98,29 @@ TEST(Telemetry, FrameMessagesFollowTheSchema) {
   unmeasured.nearest_surface_pixel.reset();
   unmeasured.nearest_surface_in_camera_mm.reset();
   unmeasured.arm_offset_ms = -1;
+  unmeasured.arm_chain.reset();
   const nlohmann::json without = TelemetryFrameJson(unmeasured);
   EXPECT_EQ(Violations(schema, without, "/$defs/frame"), "") << without.dump(2);
   EXPECT_TRUE(without["nearest_surface"].is_null());
+  EXPECT_TRUE(without["arm"].is_null());
+  EXPECT_TRUE(without["camera"].is_object());
   EXPECT_TRUE(without["fresh"]["arm_offset_ms"].is_null());
 
   // The schema is not a formality: a message without its sequence is refused.
   nlohmann::json broken = measured;
   broken.erase("sequence");
   EXPECT_NE(Violations(schema, broken, "/$defs/frame").find("sequence"), std::string::npos);
+  // ... and an arm chain missing a frame, or a frame of another name, is refused too.
+  broken = measured;
+  broken["arm"]["frames"].erase(4);
+  EXPECT_NE(Violations(schema, broken, "/$defs/frame").find("/arm/frames"), std::string::npos);
+  broken = measured;
+  broken["arm"]["frames"][2]["name"] = "elbow";
+  EXPECT_NE(Violations(schema, broken, "/$defs/frame").find("/arm/frames/2/name"),
+            std::string::npos);
+  broken = measured;
+  broken["camera"].erase("f_px");
+  EXPECT_NE(Violations(schema, broken, "/$defs/frame").find("f_px"), std::string::npos);
 }
 
 TEST(Telemetry, ControlRepliesFollowTheSchema) {

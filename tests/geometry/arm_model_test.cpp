@@ -209,6 +209,73 @@ TEST(ArmModelForwardKinematics, FourBarRotatesByQ5MinusPhiAboutY) {
   }
 }
 
+// ---- The chain's frames (telemetry "arm") ----
+
+TEST(ArmModelChainFrames, NamedBaseToToolAndTheLastIsBaseFromTool) {
+  const ArmParameters parameters = TestArm();
+  const ArmModel arm(parameters);
+  std::mt19937_64 rng(11);
+  for (int k = 0; k < 20; ++k) {
+    JointVector q;
+    for (int i = 0; i < kArmJointCount; ++i)
+      q[i] = std::uniform_real_distribution<double>(parameters.limits[i].min_rad,
+                                                    parameters.limits[i].max_rad)(rng);
+    const ArmChain chain = arm.BaseFromChainFrames(q);
+    const char* names[] = {"base",   "link1",  "link2", "link3", "link4",
+                           "tilt_b", "tilt_c", "link5", "tool"};
+    for (int i = 0; i < kArmChainFrameCount; ++i) EXPECT_STREQ(chain[i].name, names[i]) << i;
+    EXPECT_THAT(chain[0].base_from_frame, PoseNear(RigidTransform::Identity(), 0, 0));
+    // Each link is the one before times its DH row (eq. 1).
+    for (int i = 1; i <= 4; ++i)
+      EXPECT_THAT(chain[i - 1].base_from_frame.inverse() * chain[i].base_from_frame,
+                  PoseNear(parameters.dh[i - 1].Transform(q[i - 1]), 1e-12, 1e-9))
+          << "link" << i;
+    EXPECT_THAT(chain[4].base_from_frame, PoseNear(arm.BaseFromLink4(q), 1e-12, 1e-9));
+    EXPECT_THAT(chain[7].base_from_frame.inverse() * chain[8].base_from_frame,
+                PoseNear(arm.Link5FromTool(), 1e-12, 1e-9));
+    EXPECT_THAT(chain[8].base_from_frame, PoseNear(arm.BaseFromTool(q), 1e-12, 1e-9));
+  }
+}
+
+// The tilt frames split eq. (2) where its factors say: tilt_b = link4 Dz(b) Ry(delta), tilt_c =
+// tilt_b Dz(c/2) Ry(-delta), link5 = tilt_c Ry(-phi) Ry(q5).
+TEST(ArmModelChainFrames, TiltFramesFollowTheFourBarOfEquation2) {
+  const ArmModel arm(TestArm());
+  for (double q5 : {0.0, 0.3, Deg(90)}) {
+    const JointVector q = {Deg(-20), Deg(30), Deg(10), Deg(45), q5};
+    const ArmChain chain = arm.BaseFromChainFrames(q);
+    const RigidTransform& link4 = chain[4].base_from_frame;
+    const RigidTransform& tilt_b = chain[5].base_from_frame;
+    const RigidTransform& tilt_c = chain[6].base_from_frame;
+    const RigidTransform& link5 = chain[7].base_from_frame;
+    EXPECT_THAT(link4.inverse() * tilt_b, PoseNear(RigidTransform::Translation({0, 0, kBMm}) *
+                                                       RigidTransform::RotationY(kDelta),
+                                                   1e-12, 1e-9));
+    EXPECT_THAT(tilt_b.inverse() * tilt_c, PoseNear(RigidTransform::Translation({0, 0, kCMm / 2}) *
+                                                        RigidTransform::RotationY(-kDelta),
+                                                    1e-12, 1e-9));
+    EXPECT_THAT(tilt_c.inverse() * link5,
+                PoseNear(RigidTransform::RotationY(q5 - kPhi), 1e-12, 1e-9));
+    EXPECT_THAT(link4.inverse() * link5, PoseNear(arm.Link4FromLink5(q5), 1e-12, 1e-9));
+  }
+}
+
+// At q = 0, by hand (see HandBaseFromToolAtZero: in base a point (x, y, z) of link 4 is
+// (225 - z, -y, 229 - x)): tilt_b at (0, 0, b) -> (185, 0, 229); tilt_c and link5 at
+// (c/2 sin delta, 0, b + c/2 cos delta) = (15, 0, 40 + 15 sqrt3) -> (185 - 15 sqrt3, 0, 214).
+TEST(ArmModelChainFrames, TiltOriginsAtZeroByHand) {
+  const ArmChain chain = ArmModel(TestArm()).BaseFromChainFrames({0, 0, 0, 0, 0});
+  EXPECT_LE(
+      MaxAbsDifference(chain[5].base_from_frame.translation_mm(), Eigen::Vector3d(185, 0, 229)),
+      1e-9);
+  for (int i : {6, 7})
+    EXPECT_LE(MaxAbsDifference(chain[i].base_from_frame.translation_mm(),
+                               Eigen::Vector3d(185 - 15 * kSqrt3, 0, 214)),
+              1e-9)
+        << chain[i].name;
+  EXPECT_THAT(chain[8].base_from_frame, PoseNear(HandBaseFromToolAtZero(), 1e-12, 1e-9));
+}
+
 TEST(DhLink, RotationsAreOrthonormal) {
   const ArmParameters parameters = TestArm();
   std::mt19937_64 rng(9);

@@ -37,7 +37,7 @@ export async function responseValidator() {
   const ajv = new Ajv2020({ strict: false, allErrors: true, allowUnionTypes: true });
   // Each shared schema under the URL it has on the server (their own $id would not be found
   // from the document's /shared/… references).
-  for (const name of ['status.schema.json', 'config.schema.json'])
+  for (const name of ['status.schema.json', 'config.schema.json', 'layout.schema.json'])
     ajv.addSchema({ ...readJson(name), $id: `${BASE}/shared/${name}` });
   ajv.addSchema({ ...document, $id: DOCUMENT_ID });
   const compiled = new Map();

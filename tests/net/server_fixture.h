@@ -61,7 +61,7 @@ class ServerTest : public ::testing::Test {
 
   // Starts the server (after the test adjusted options_) and runs it in a thread.
   void StartServer() {
-    server_ = std::make_unique<HttpServer>(options_, backend_, parameters_);
+    server_ = std::make_unique<HttpServer>(options_, backend_, parameters_, layouts_);
     const auto error = server_->Start();
     ASSERT_FALSE(error.has_value()) << *error;
     ASSERT_GT(server_->port(), 0);
@@ -84,6 +84,7 @@ class ServerTest : public ::testing::Test {
   ServerOptions options_;
   TestBackend backend_{kWidth, kHeight};
   ParameterApi* parameters_ = nullptr;  // a test may set it before StartServer
+  LayoutApi* layouts_ = nullptr;        // ... and this
   std::unique_ptr<HttpServer> server_;
   std::thread thread_;
 };

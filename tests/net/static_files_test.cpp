@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 
@@ -92,14 +95,97 @@ TEST(HttpFormatTest, UnixSecondsHaveSixDecimals) {
 TEST(HttpFormatTest, MjpegPartHeaderCarriesLengthTimestampAndSequence) {
   EncodedImage jpeg;
   jpeg.bytes.assign(1234, 0xff);
-  jpeg.sequence = 87;
+  jpeg.sequence = 91;  // the image's own count: not what the header tells
+  jpeg.frame_sequence = 87;
   jpeg.capture_unix_us = 1796450000123456;
-  char header[256];
+  char header[kMjpegPartHeaderBytes];
   const size_t n = FormatMjpegPartHeader(jpeg, header, sizeof header);
   EXPECT_EQ(std::string(header, n),
             "--rovdepthframe\r\nContent-Type: image/jpeg\r\nContent-Length: 1234\r\n"
             "X-Timestamp: 1796450000.123456\r\nX-Frame-Sequence: 87\r\n\r\n");
   EXPECT_EQ(FormatMjpegPartHeader(jpeg, header, 20), 0u);
+}
+
+// A measured frame at full size: every header, the pixel as measured.
+TEST(HttpFormatTest, MjpegPartHeaderCarriesTheFramesMeasurement) {
+  EncodedImage jpeg;
+  jpeg.bytes.assign(10, 0xff);
+  jpeg.frame_sequence = 5;
+  jpeg.capture_unix_us = 1796450000000001;
+  jpeg.measurement = {.frame_width_px = 1280,
+                      .frame_height_px = 960,
+                      .image_width_px = 1280,
+                      .image_height_px = 960,
+                      .nearest_surface_mm = 412.26,
+                      .nearest_surface_pixel = std::array<int, 2>{631, 429},
+                      .arm_offset_ms = 12.46};
+  char header[kMjpegPartHeaderBytes];
+  const size_t n = FormatMjpegPartHeader(jpeg, header, sizeof header);
+  EXPECT_EQ(std::string(header, n),
+            "--rovdepthframe\r\nContent-Type: image/jpeg\r\nContent-Length: 10\r\n"
+            "X-Timestamp: 1796450000.000001\r\nX-Frame-Sequence: 5\r\n"
+            "X-Nearest-Surface-mm: 412.3\r\nX-Nearest-Surface-Pixel: 631,429\r\n"
+            "X-Frame-Size: 1280x960\r\nX-Arm-Offset-ms: 12.5\r\n\r\n");
+  // Every length of a buffer too small is refused whole, never a cut header.
+  for (size_t size = 0; size < n + 1; ++size)
+    EXPECT_EQ(FormatMjpegPartHeader(jpeg, header, size), 0u) << size;
+  // The largest header there can be fits the buffer the server keeps per viewer.
+  jpeg.frame_sequence = UINT64_MAX;
+  jpeg.capture_unix_us = INT64_MIN;
+  jpeg.measurement = {.frame_width_px = 999999,
+                      .frame_height_px = 999999,
+                      .image_width_px = 999999,
+                      .image_height_px = 999999,
+                      .nearest_surface_mm = 1e12,
+                      .nearest_surface_pixel = std::array<int, 2>{999998, 999998},
+                      .arm_offset_ms = 1e12};
+  EXPECT_GT(FormatMjpegPartHeader(jpeg, header, sizeof header), 0u);
+}
+
+TEST(HttpFormatTest, MeasurementHeadersScaleThePixelAndLeaveOutWhatIsUnknown) {
+  FrameMeasurement m{.frame_width_px = 1280,
+                     .frame_height_px = 960,
+                     .image_width_px = 640,
+                     .image_height_px = 480,
+                     .nearest_surface_mm = 100.0,
+                     .nearest_surface_pixel = std::array<int, 2>{1279, 1},
+                     .arm_offset_ms = std::nullopt};
+  MeasurementHeaders headers = FormatMeasurementHeaders(m);
+  ASSERT_EQ(headers.count, 3u);
+  EXPECT_EQ(headers.fields[0].name, "X-Nearest-Surface-mm");
+  EXPECT_STREQ(headers.fields[0].value, "100.0");
+  EXPECT_STREQ(headers.fields[0].lws_name, "x-nearest-surface-mm:");
+  EXPECT_EQ(headers.fields[1].name, "X-Nearest-Surface-Pixel");
+  EXPECT_STREQ(headers.fields[1].value, "639,0");  // in the pixels of the 640x480 image
+  EXPECT_EQ(headers.fields[2].name, "X-Frame-Size");
+  EXPECT_STREQ(headers.fields[2].value, "1280x960");  // the full frame, not the image
+
+  // No reading (no pose, or too few points): neither distance nor pixel; joints: the offset.
+  m.nearest_surface_mm.reset();
+  m.arm_offset_ms = 0.04;
+  headers = FormatMeasurementHeaders(m);
+  ASSERT_EQ(headers.count, 2u);
+  EXPECT_EQ(headers.fields[0].name, "X-Frame-Size");
+  EXPECT_EQ(headers.fields[1].name, "X-Arm-Offset-ms");
+  EXPECT_STREQ(headers.fields[1].value, "0.0");
+
+  // A distance that is no number is no reading; a placeholder has nothing at all.
+  m.nearest_surface_mm = std::nan("");
+  m.nearest_surface_pixel.reset();
+  EXPECT_EQ(FormatMeasurementHeaders(m).fields[0].name, "X-Frame-Size");
+  EXPECT_EQ(FormatMeasurementHeaders(FrameMeasurement{}).count, 0u);
+}
+
+TEST(HttpFormatTest, ScalePixelKeepsThePixelWhoseAreaHoldsTheCentre) {
+  EXPECT_EQ(ScalePixel(0, 1280, 640), 0);
+  EXPECT_EQ(ScalePixel(1, 1280, 640), 0);
+  EXPECT_EQ(ScalePixel(2, 1280, 640), 1);
+  EXPECT_EQ(ScalePixel(1279, 1280, 640), 639);
+  EXPECT_EQ(ScalePixel(1279, 1280, 100), 99);
+  EXPECT_EQ(ScalePixel(640, 1280, 100), 50);  // (640.5 * 100 / 1280) = 50.04
+  EXPECT_EQ(ScalePixel(99, 100, 300), 298);   // upscaled: the middle of the three
+  EXPECT_EQ(ScalePixel(17, 0, 640), 17);      // size unknown: as measured
+  EXPECT_EQ(ScalePixel(17, 1280, 1280), 17);
 }
 
 TEST(HttpFormatTest, ErrorEnvelopeSurvivesAnyBytes) {

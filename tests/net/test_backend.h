@@ -57,7 +57,7 @@ class TestBackend : public Backend {
                         static_cast<uint8_t>(sequence * 13));
     }
     auto overlay = std::make_shared<EncodedImage>();
-    overlay->sequence = sequence;
+    overlay->sequence = overlay->frame_sequence = sequence;
     overlay->capture_unix_us = UnixMicrosecondsNow();
     cv::imencode(".jpg", image, overlay->bytes, {cv::IMWRITE_JPEG_QUALITY, 90});
     std::shared_ptr<EncodedImage> distance;
@@ -68,7 +68,7 @@ class TestBackend : public Backend {
         for (int u = 0; u < width_; ++u)
           millimetres.at<uint16_t>(v, u) = u < width_ / 4 ? 0 : static_cast<uint16_t>(100 + u);
       distance = std::make_shared<EncodedImage>();
-      distance->sequence = sequence;
+      distance->sequence = distance->frame_sequence = sequence;
       distance->capture_unix_us = overlay->capture_unix_us;
       cv::imencode(".png", millimetres, distance->bytes);
     }

@@ -123,3 +123,64 @@ TEST(Products, PlyIsMadeOncePerRequestAndTheNearestSurfaceHasALocation) {
 
 }  // namespace
 }  // namespace rovdepth::pipeline
+
+namespace rovdepth::pipeline {
+namespace {
+
+// Issue 10: every image carries what its frame measured (the MJPEG part and snapshot headers),
+// equal to the status of that frame; a scaled variant knows its own size and the frame's.
+TEST(Products, ImagesCarryTheirFramesMeasurement) {
+  Harness h;
+  h.pipeline.SetOverlayViewers(1);
+  const ProductKey left_small{ProductKind::kLeftVideo, 160, 0};
+  h.pipeline.products().SetSubscribers(left_small, 1);
+  h.pipeline.RequestDistanceSnapshot();
+  h.pipeline.Start();
+  h.WaitFor([](const auto& s) { return s.frame_sequence >= 3 && s.nearest_surface_mm; });
+  // No new frame from here on: the latest images and the status are of one frame.
+  h.source.paused = true;
+  std::this_thread::sleep_for(300ms);
+  h.pipeline.RequestDistanceSnapshot();
+  const PipelineSnapshot s = h.WaitFor([&](const auto& s) {
+    const auto png = h.pipeline.LatestDistancePng();
+    return png && png->frame_sequence == s.frame_sequence;
+  });
+  ASSERT_TRUE(s.nearest_surface_mm);
+  ASSERT_TRUE(s.nearest_surface_pixel);
+  ASSERT_TRUE(s.joints);
+  const auto overlay = h.pipeline.LatestOverlayJpeg();
+  const auto left = h.pipeline.products().Latest(left_small);
+  const auto png = h.pipeline.LatestDistancePng();
+  for (const auto& image : {overlay, left, png}) {
+    ASSERT_NE(image, nullptr);
+    EXPECT_EQ(image->frame_sequence, s.frame_sequence);
+    const FrameMeasurement& m = image->measurement;
+    EXPECT_EQ(m.frame_width_px, 320);
+    EXPECT_EQ(m.frame_height_px, 240);
+    EXPECT_EQ(m.nearest_surface_mm, s.nearest_surface_mm);
+    ASSERT_TRUE(m.nearest_surface_pixel);
+    EXPECT_EQ((*m.nearest_surface_pixel)[0], s.nearest_surface_pixel->x);  // of the full frame
+    EXPECT_EQ((*m.nearest_surface_pixel)[1], s.nearest_surface_pixel->y);
+    ASSERT_TRUE(m.arm_offset_ms);
+    EXPECT_DOUBLE_EQ(*m.arm_offset_ms, s.arm_offset_ms);
+  }
+  EXPECT_EQ(overlay->measurement.image_width_px, 320);
+  EXPECT_EQ(overlay->measurement.image_height_px, 240);
+  EXPECT_EQ(left->measurement.image_width_px, 160);
+  EXPECT_EQ(left->measurement.image_height_px, 120);
+  const cv::Mat decoded = cv::imdecode(left->bytes, cv::IMREAD_UNCHANGED);
+  EXPECT_EQ(decoded.cols, left->measurement.image_width_px);
+  EXPECT_EQ(decoded.rows, left->measurement.image_height_px);
+  // The arm chain of that frame ends at its tool pose; the camera is the frame's.
+  ASSERT_TRUE(s.arm_chain);
+  EXPECT_STREQ(s.arm_chain->back().name, "tool");
+  EXPECT_LE((s.arm_chain->back().base_from_frame.matrix() - s.base_from_tool.matrix())
+                .cwiseAbs()
+                .maxCoeff(),
+            1e-9);
+  ASSERT_TRUE(s.rectified);
+  EXPECT_EQ(s.rectified->image_size, cv::Size(320, 240));
+}
+
+}  // namespace
+}  // namespace rovdepth::pipeline
