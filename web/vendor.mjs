@@ -21,6 +21,27 @@ const FILES = [
   ['dockview-core', 'LICENCE.md', 'dockview-core/LICENCE.md'],
 ];
 
+// Files made from a package's file: dockview-core's ES module injects no CSS (only its UMD
+// build does, from a template literal), so its stylesheet is cut out of that build.
+// [package, file inside the package, file inside web/vendor/, (text) => text]
+const DERIVED = [
+  ['dockview-core', 'dist/dockview-core.min.js', 'dockview-core/dockview.css', injectedStyle],
+];
+
+/** The CSS of the UMD build's `e.textContent=`…`` (its only escape is \`). */
+function injectedStyle(text) {
+  const marker = 'e.textContent=`';
+  const start = text.indexOf(marker);
+  if (start < 0) throw new Error('dockview-core: the UMD build injects no <style> any more');
+  let end = start + marker.length;
+  while (text[end] !== '`') end += text[end] === '\\' ? 2 : 1;
+  return text.slice(start + marker.length, end).replace(/\\`/g, '`');
+}
+
+function derive([name, from, , make]) {
+  return make(readFileSync(path.join(MODULES, name, from), 'utf8'));
+}
+
 function sha256(file) {
   return createHash('sha256').update(readFileSync(file)).digest('hex');
 }
@@ -33,6 +54,8 @@ function manifest() {
   }
   const files = {};
   for (const [name, from, to] of FILES) files[to] = sha256(path.join(MODULES, name, from));
+  for (const entry of DERIVED)
+    files[entry[2]] = createHash('sha256').update(derive(entry)).digest('hex');
   return {packages, files};
 }
 
@@ -65,6 +88,7 @@ if (process.argv.includes('--check')) {
     mkdirSync(path.dirname(path.join(VENDOR, to)), {recursive: true});
     copyFileSync(path.join(MODULES, name, from), path.join(VENDOR, to));
   }
+  for (const entry of DERIVED) writeFileSync(path.join(VENDOR, entry[2]), derive(entry));
   writeFileSync(manifestFile, JSON.stringify(wanted, null, 2) + '\n');
   console.log(`vendored ${readdirSync(VENDOR).join(', ')} into web/vendor/`);
 }
