@@ -67,6 +67,8 @@ export function createContext({location = globalThis.location, storage = safeSto
     session: UNKNOWN_SESSION,
     link: {thin: initialThin(location.search, storage?.getItem(LINK_STORAGE_KEY))},
     colormaps: null,
+    /** The telemetry socket: 'connecting' | 'open' | 'closed'. */
+    telemetryState: 'closed',
     /** {state: access.js Access, role}: how the page is let in (the shell's sign-in uses it). */
     access: {state: Access.UNKNOWN, role: null},
     meter,
@@ -182,7 +184,10 @@ export function createContext({location = globalThis.location, storage = safeSto
   const telemetry = new TelemetryClient({
     url: socketUrl(TELEMETRY_PATH, location.href),
     meter,
-    onState: (state) => emit('telemetry-state', state),
+    onState: (state) => {
+      ctx.telemetryState = state;
+      emit('telemetry-state', state);
+    },
     onMessage: (message) => {
       if (message.type === 'frame') {
         frames.add(message);
