@@ -117,10 +117,8 @@ test('a window closed, one opened and a divider moved survive a reload; Reset br
   const {page} = browser;
   await page.goto(new URL('?layout=control', server.url).href);
   await waitForWindows(page, LAYOUT_WINDOWS.control);
-  // Close params by its tab's close button.
-  const paramsTab = page.locator('.dv-tab', {hasText: /^Param/});
-  await paramsTab.hover();
-  await paramsTab.locator('.dv-default-tab-action').click();
+  // Close params by the close button of its group's header.
+  await page.click('button.window-close[data-closes="params"]');
   await waitForWindows(page, ['overlay', 'cloud']);
   // Open status and joints from the Windows menu; the menu shows what is open.
   await page.click('#windows-button');

@@ -27,6 +27,11 @@ class WindowPanel {
     this.element = document.createElement('div');
     this.element.className = 'window';
     this.element.dataset.window = id;
+    // A region of its own, reachable by keyboard (a window that scrolls must be scrollable
+    // without a mouse).
+    this.element.tabIndex = 0;
+    this.element.setAttribute('role', 'region');
+    this.element.setAttribute('aria-label', windowTitle(id));
     this.handle = null;
     this.disposed = false;
   }
@@ -51,7 +56,10 @@ class WindowPanel {
     }
     try {
       this.handle = module.mountWindow(this.element, this.ctx) ?? null;
-      if (module.WINDOW?.title && this.api) this.api.setTitle(module.WINDOW.title);
+      if (module.WINDOW?.title && this.api) {
+        this.api.setTitle(module.WINDOW.title);
+        this.element.setAttribute('aria-label', module.WINDOW.title);
+      }
     } catch (error) {
       console.error(`window ${this.id}: mountWindow failed`, error);
       this.element.replaceChildren();
@@ -92,6 +100,63 @@ class WindowPanel {
   }
 }
 
+/**
+ * A tab that is only its title: dockview's default tab nests its close control inside the
+ * role="tab" element, which assistive technology cannot tell apart. The close button sits in
+ * the group's header instead (CloseAction).
+ */
+class WindowTab {
+  constructor() {
+    this.element = document.createElement('div');
+    this.element.className = 'window-tab';
+    this.offs = [];
+  }
+  init({api, title}) {
+    this.element.textContent = title ?? '';
+    const sub = api.onDidTitleChange((event) => {
+      this.element.textContent = event.title;
+    });
+    this.offs.push(() => sub.dispose());
+  }
+  dispose() {
+    this.offs.forEach((off) => off());
+  }
+}
+
+/** The group header's button that closes the group's active window. */
+class CloseAction {
+  constructor() {
+    this.element = document.createElement('div');
+    this.element.className = 'window-actions';
+    this.button = document.createElement('button');
+    this.button.type = 'button';
+    this.button.className = 'window-close';
+    this.button.textContent = '×';
+    this.element.append(this.button);
+    this.subs = [];
+  }
+  init({group}) {
+    const update = () => {
+      const panel = group.activePanel;
+      this.button.hidden = !panel;
+      const title = panel?.title ?? panel?.id ?? '';
+      this.button.setAttribute('aria-label', `Close ${title}`);
+      this.button.title = `Close ${title} (reopen it from the Windows menu)`;
+      this.button.dataset.closes = panel?.id ?? '';
+    };
+    this.button.addEventListener('click', () => group.activePanel?.api.close());
+    this.subs.push(group.api.onDidActivePanelChange(update));
+    if (group.api.onDidTitleChange) this.subs.push(group.api.onDidTitleChange(update));
+    update();
+    // A title set later (the module's own) shows up with the next change; ask again shortly.
+    this.timer = setTimeout(update, 1000);
+  }
+  dispose() {
+    clearTimeout(this.timer);
+    this.subs.forEach((sub) => sub.dispose());
+  }
+}
+
 export class Dock {
   /**
    * @param {HTMLElement} element  the dock's container
@@ -104,6 +169,9 @@ export class Dock {
     this.api = createDockview(element, {
       theme: themeDark,
       createComponent: ({id, name}) => new WindowPanel(name ?? id, ctx),
+      defaultTabComponent: 'window-tab',
+      createTabComponent: () => new WindowTab(),
+      createRightHeaderActionComponent: () => new CloseAction(),
     });
     this.api.onDidLayoutChange(() => {
       if (!this.applying) onChange();
