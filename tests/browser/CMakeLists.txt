@@ -1,14 +1,28 @@
-# Browser tests: the pilot page's logic under node, and the page itself in headless Chromium
-# against the real server. Chromium missing → the page test is reported as skipped (exit 77).
+# Browser tests: the page's logic under node, and the dashboard itself in headless Chromium
+# against the real server. Chromium missing → a page test is reported as skipped (exit 77).
+# Each window's tests are registered when its file is in the tree (the windows arrive on their
+# own branches; a test file that is not there yet is not a failure).
 find_program(ROVDEPTH_NODE node)
 if(NOT ROVDEPTH_NODE)
   message(STATUS "browser tests: node not found, not registered")
   return()
 endif()
 
-add_test(NAME browser/pilot_logic
-  COMMAND ${ROVDEPTH_NODE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/pilot_logic.test.mjs)
-set_tests_properties(browser/pilot_logic PROPERTIES TIMEOUT 60)
+# Pure logic under node: no server, no browser.
+function(rovdepth_browser_logic_test name)
+  if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${name}.test.mjs)
+    return()
+  endif()
+  add_test(NAME browser/${name}
+    COMMAND ${ROVDEPTH_NODE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/${name}.test.mjs)
+  set_tests_properties(browser/${name} PROPERTIES TIMEOUT 60)
+endfunction()
+
+rovdepth_browser_logic_test(pilot_logic)
+rovdepth_browser_logic_test(dashboard_logic)
+rovdepth_browser_logic_test(video_logic)
+rovdepth_browser_logic_test(cloud_logic)
+rovdepth_browser_logic_test(widgets_logic)
 
 # web/vendor/ (committed, served as ES modules) is exactly what web/package-lock.json installs.
 add_test(NAME browser/vendor
@@ -16,22 +30,30 @@ add_test(NAME browser/vendor
 set_tests_properties(browser/vendor PROPERTIES TIMEOUT 30)
 
 if(TARGET rovdepth)
-  add_test(NAME browser/pilot_page
-    COMMAND ${ROVDEPTH_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/with_chromium.mjs
-            --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/pilot_page.test.mjs)
-  set_tests_properties(browser/pilot_page PROPERTIES
-    ENVIRONMENT "ROVDEPTH_BIN=$<TARGET_FILE:rovdepth>;ARTIFACT_DIR=${CMAKE_BINARY_DIR}/artifacts/browser"
-    TIMEOUT 120
-    SKIP_RETURN_CODE 77
-    # One Chromium at a time: two would fight over the machine's two cores.
-    RESOURCE_LOCK chromium)
+  # The page in headless Chromium against the server built here.
+  function(rovdepth_browser_page_test name timeout_s)
+    if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${name}.test.mjs)
+      return()
+    endif()
+    add_test(NAME browser/${name}
+      COMMAND ${ROVDEPTH_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/with_chromium.mjs
+              --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/${name}.test.mjs)
+    set_tests_properties(browser/${name} PROPERTIES
+      ENVIRONMENT "ROVDEPTH_BIN=$<TARGET_FILE:rovdepth>;ARTIFACT_DIR=${CMAKE_BINARY_DIR}/artifacts/browser"
+      TIMEOUT ${timeout_s}
+      SKIP_RETURN_CODE 77
+      # One Chromium at a time: two would fight over the machine's two cores.
+      RESOURCE_LOCK chromium)
+  endfunction()
+
+  rovdepth_browser_page_test(pilot_page 120)
   # The page against a server whose reads need a role: sign-in, sign-out, a live colour map.
-  add_test(NAME browser/pilot_access
-    COMMAND ${ROVDEPTH_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/with_chromium.mjs
-            --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/pilot_access.test.mjs)
-  set_tests_properties(browser/pilot_access PROPERTIES
-    ENVIRONMENT "ROVDEPTH_BIN=$<TARGET_FILE:rovdepth>;ARTIFACT_DIR=${CMAKE_BINARY_DIR}/artifacts/browser"
-    TIMEOUT 120
-    SKIP_RETURN_CODE 77
-    RESOURCE_LOCK chromium)
+  rovdepth_browser_page_test(pilot_access 120)
+  # The dashboard's frame: layouts, keys, kept and server-saved arrangements, the side view.
+  rovdepth_browser_page_test(dashboard_layouts 240)
+  # axe-core and text contrast in every layout.
+  rovdepth_browser_page_test(dashboard_a11y 180)
+  rovdepth_browser_page_test(dashboard_video 180)
+  rovdepth_browser_page_test(dashboard_cloud 180)
+  rovdepth_browser_page_test(dashboard_params 180)
 endif()
