@@ -307,3 +307,144 @@ test('a stalled connection (no bytes) is given up and reopened', async () => {
   assert.ok(calls >= 2, `${calls} connections`);
   reader.stop();
 });
+
+// --- the overlay window's decisions (web/stream.js) ----------------------------------------
+
+import {alarmView, CoalescedSender, containRect, dragRange, frameDistance, markerPosition, RateCounter, readoutView, refusalText, snapshotFileName, stepAlpha, stepRange, videoVerdict,} from '../../web/stream.js';
+
+const trusted = {trusted: true, title: '', detail: ''};
+const live = (extra = {}) => ({readerState: 'live', everDrawn: true, frameAgeMs: 80, stereoLimitMs: 1000, safety: trusted, ...extra});
+
+test('the video says SIGN IN, WAITING, LOST, FROZEN (by arrival time) or the safety banner', () => {
+  assert.equal(videoVerdict(live()).kind, 'live');
+  assert.deepEqual(videoVerdict(live({readerState: 'signin'})), {kind: 'signin', title: 'SIGN IN', detail: 'to see the video', corner: false});
+  assert.equal(videoVerdict(live({everDrawn: false, readerState: 'reconnecting', readerDetail: 'x'})).title, 'WAITING FOR VIDEO');
+  assert.equal(videoVerdict(live({readerState: 'reconnecting'})).title, 'VIDEO LOST — RECONNECTING');
+  const frozen = videoVerdict(live({frameAgeMs: 1001}));
+  assert.equal(frozen.title, 'VIDEO FROZEN');
+  assert.equal(frozen.detail, 'last frame 1.0 s ago (limit 1.0 s)');
+  assert.equal(videoVerdict(live({frameAgeMs: 1000})).kind, 'live', 'at the limit it is still current');
+  assert.equal(videoVerdict(live({frameAgeMs: 400, stereoLimitMs: 300})).kind, 'frozen', 'follows the limit');
+  const untrusted = videoVerdict(live({safety: {trusted: false, title: 'NO SIGNAL', detail: 'stereo frame 2.3 s old'}}));
+  assert.deepEqual(untrusted, {kind: 'untrusted', title: 'NO SIGNAL', detail: 'stereo frame 2.3 s old', corner: true});
+  // An unknown safety verdict (null: not yet assessed) does not make the picture untrusted;
+  // its age still does.
+  assert.equal(videoVerdict(live({safety: null})).kind, 'live');
+});
+
+test('the distance is the shown frame\'s: its header, else telemetry of the same sequence', () => {
+  const info = {sequence: 41, nearestMm: 412.3, nearestPixel: {u: 10, v: 20}, frameSize: {width: 1280, height: 960}};
+  assert.deepEqual(frameDistance(info, null, null), {mm: 412.3, pixel: {u: 10, v: 20}, sequence: 41, source: 'header'});
+  const noHeader = {...info, nearestMm: null, nearestPixel: null};
+  const telemetry = {sequence: 41, nearest_surface: {distance_mm: 400, pixel: [640, 480]}};
+  assert.deepEqual(frameDistance(noHeader, telemetry, {width: 640, height: 480}), {mm: 400, pixel: {u: 320, v: 240}, sequence: 41, source: 'telemetry'});
+  // Another frame's telemetry is not this frame's distance.
+  assert.deepEqual(frameDistance(noHeader, {...telemetry, sequence: 40}, null), {mm: null, pixel: null, sequence: 41, source: 'none'});
+});
+
+test('the readout strikes a number that is not current and names why', () => {
+  const shown = readoutView({mm: 412.6, sequence: 41, verdict: videoVerdict(live())});
+  assert.deepEqual(shown, {number: '413', unit: 'mm', sequence: 'frame #41', state: 'LIVE', current: true, hasNumber: true});
+  const frozen = readoutView({mm: 412.6, sequence: 41, verdict: videoVerdict(live({frameAgeMs: 5000}))});
+  assert.equal(frozen.current, false);
+  assert.equal(frozen.state, 'NOT CURRENT — video frozen');
+  assert.equal(frozen.number, '413', 'the last number stays, struck, so the pilot sees what it was');
+  const signin = readoutView({mm: 412.6, sequence: 41, verdict: videoVerdict(live({readerState: 'signin'}))});
+  assert.equal(signin.number, '—');
+  assert.equal(signin.sequence, '');
+  assert.equal(readoutView({mm: null, sequence: 41, verdict: videoVerdict(live())}).state, 'NO READING — too few valid points');
+});
+
+test('the proximity alarm sounds only for a current reading under the threshold; 0 is off', () => {
+  assert.equal(alarmView({mm: 40, current: true, thresholdMm: 50}).alarm, true);
+  assert.equal(alarmView({mm: 40, current: true, thresholdMm: 50}).text, 'PROXIMITY — 40 mm, under 50 mm');
+  assert.equal(alarmView({mm: 50, current: true, thresholdMm: 50}).alarm, false);
+  assert.equal(alarmView({mm: 40, current: false, thresholdMm: 50}).alarm, false);
+  assert.deepEqual(alarmView({mm: 40, current: true, thresholdMm: 0}), {armed: false, alarm: false, text: 'proximity alarm off'});
+  assert.equal(alarmView({mm: 40, current: true, thresholdMm: undefined}).armed, false);
+});
+
+test('the marker sits on the pixel\'s centre of a letterboxed image', () => {
+  const rect = containRect(800, 400, 1280, 960);  // pillarboxed: 533.3 wide, centred
+  assert.deepEqual(rect, {left: (800 - 1600 / 3) / 2, top: 0, width: 1600 / 3, height: 400});
+  // Pixel (639, 479)'s centre is half a pixel before the image's centre (400, 200).
+  const at = markerPosition({u: 639, v: 479}, 1280, 960, rect);
+  const pixelCss = 400 / 960;
+  assert.ok(Math.abs(at.x - (400 - pixelCss / 2)) < 1e-9 && Math.abs(at.y - (200 - pixelCss / 2)) < 1e-9, JSON.stringify(at));
+  const corner = markerPosition({u: 0, v: 0}, 1280, 960, rect);
+  assert.ok(Math.abs(corner.x - (rect.left + pixelCss / 2)) < 1e-9 && Math.abs(corner.y - pixelCss / 2) < 1e-9);
+  assert.equal(markerPosition({u: 1280, v: 0}, 1280, 960, rect), null);
+  assert.equal(markerPosition(null, 1280, 960, rect), null);
+});
+
+test('keys step alpha by tenths and the range by 10 %, inside the schema\'s bounds', () => {
+  assert.equal(stepAlpha(0.55, +1), 0.7);
+  assert.equal(stepAlpha(0.55, -1), 0.5);
+  assert.equal(stepAlpha(0.95, +1), 1);
+  assert.equal(stepAlpha(0.0, -1), 0);
+  assert.deepEqual(stepRange({minMm: 100, maxMm: 1500}, 'max', +1), {max_distance_mm: 1650});
+  assert.deepEqual(stepRange({minMm: 100, maxMm: 1500}, 'max', -1), {max_distance_mm: 1350});
+  assert.deepEqual(stepRange({minMm: 100, maxMm: 1500}, 'min', +1), {min_distance_mm: 110});
+  assert.deepEqual(stepRange({minMm: 0, maxMm: 1500}, 'min', +1), {min_distance_mm: 10});
+  assert.equal(stepRange({minMm: 0, maxMm: 1500}, 'min', -1), null);
+  assert.deepEqual(stepRange({minMm: 100, maxMm: 105}, 'max', -1), {max_distance_mm: 101});
+  assert.deepEqual(stepRange({minMm: 100, maxMm: 95000}, 'max', +1), {max_distance_mm: 100000});
+  assert.equal(stepRange({minMm: undefined, maxMm: 1500}, 'max', +1), null);
+});
+
+test('a dragged legend handle maps along the range the drag began with', () => {
+  const start = {minMm: 100, maxMm: 1500};
+  assert.deepEqual(dragRange(start, 'max', 0.5), {max_distance_mm: 800});
+  assert.deepEqual(dragRange(start, 'max', 2), {max_distance_mm: 2900});
+  assert.deepEqual(dragRange(start, 'max', -1), {max_distance_mm: 101});
+  assert.deepEqual(dragRange(start, 'min', 0.25), {min_distance_mm: 450});
+  assert.deepEqual(dragRange(start, 'min', -1), {min_distance_mm: 0});
+  assert.deepEqual(dragRange(start, 'min', 1.5), {min_distance_mm: 1499});
+});
+
+test('changes while a PATCH is in flight are coalesced; the final value is always sent', async () => {
+  const sent = [];
+  const answers = [];
+  let release;
+  const sender = new CoalescedSender((value) => {
+    sent.push(value);
+    return new Promise((resolve) => (release = () => resolve({ok: true})));
+  }, (result, value) => answers.push(value));
+  sender.set(1);
+  sender.set(2);
+  sender.set(3);
+  sender.finish(4);
+  assert.deepEqual(sent, [1]);
+  release();
+  await tick();
+  assert.deepEqual(sent, [1, 4], 'the values in between are skipped');
+  release();
+  await tick();
+  sender.finish(4);
+  assert.deepEqual(sent, [1, 4], 'the value already sent is not sent again');
+  assert.deepEqual(answers, [1, 4]);
+});
+
+test('a refusal is shown in the server\'s words', () => {
+  assert.equal(refusalText({ok: true}), '');
+  assert.equal(
+      refusalText({ok: false, status: 422, problem: {code: 'invalid', message: '/overlay/alpha: 2 is above the maximum 1', problems: [{path: '/overlay/alpha'}]}}),
+      'Refused: /overlay/alpha: 2 is above the maximum 1 (/overlay/alpha) (422)');
+  assert.equal(refusalText({ok: false, status: 403, problem: {code: 'forbidden', message: 'observers cannot change parameters'}}),
+      'Refused: observers cannot change parameters (403)');
+  assert.equal(refusalText({ok: false, error: 'server not reachable'}), 'Not sent: server not reachable');
+});
+
+test('snapshots are named with their frame sequence', () => {
+  assert.equal(snapshotFileName('overlay', '1519'), 'overlay-1519.jpg');
+  assert.equal(snapshotFileName('distance', null, 7), 'distance-7.png');
+  assert.equal(snapshotFileName('cloud', 'x'), 'cloud-unknown.ply');
+  assert.throws(() => snapshotFileName('left', '1'), /expected overlay, distance or cloud/);
+});
+
+test('the frame rate counts the frames of the last 2 s', () => {
+  const rate = new RateCounter(2000);
+  for (let t = 0; t <= 1000; t += 100) rate.add(t);
+  assert.equal(rate.rate(1000), 10);
+  assert.equal(rate.rate(3500), 0, 'no frames in the window');
+});
