@@ -1,10 +1,12 @@
 // The colour legend: the distance scale of the overlay in the colour map it uses, near to far,
 // labelled in millimetres with a cm/m reading, and a marker at the current nearest-surface
-// distance.
+// distance. With handles (the overlay window) its two ends are sliders: drag one (or use the
+// arrow keys on it) to move the minimum or maximum distance.
 
 import {cssGradient, scalePosition} from './colormap.js';
 import {make, setAttr, setClass, setText} from './dom.js';
 import {formatMm, formatReadable} from './format.js';
+import {dragRange, RANGE_LIMIT_MM, stepRange} from './stream.js';
 
 const TICK_POSITIONS = [0, 0.25, 0.5, 0.75, 1];
 
@@ -25,6 +27,102 @@ export class Legend {
     root.append(
         make('h2', 'legend-title', 'Distance'), this.scale, this.mapName, this.note, this.warning);
     this.range = null;
+    this.handles = null;
+    this.drag = null;  // {which, startRange, pointerId} while a handle is dragged
+    this.deferred = null;  // the update() that came during a drag, applied on release
+  }
+
+  /**
+   * Turns the scale's two ends into sliders. onChange(which, patch, final) gets the
+   * {min_distance_mm} / {max_distance_mm} merge patch while dragging (final false) and on
+   * release or a key (final true).
+   */
+  enableHandles(onChange) {
+    this.onChange = onChange;
+    this.handles = {};
+    for (const which of ['min', 'max']) {
+      const handle = make('div', 'legend-handle');
+      handle.dataset.role = which;
+      setAttr(handle, 'role', 'slider');
+      setAttr(handle, 'tabindex', '0');
+      setAttr(handle, 'aria-orientation', 'vertical');
+      setAttr(handle, 'aria-label', which === 'min' ? 'Near end of the colour scale (minimum distance)' :
+                                                     'Far end of the colour scale (maximum distance)');
+      setAttr(handle, 'aria-valuemin', '0');
+      setAttr(handle, 'aria-valuemax', String(RANGE_LIMIT_MM));
+      handle.append(make('span', 'legend-handle-grip'));
+      handle.addEventListener('pointerdown', (event) => this.dragStart(which, event));
+      handle.addEventListener('pointermove', (event) => this.dragMove(event));
+      handle.addEventListener('pointerup', (event) => this.dragEnd(event, true));
+      handle.addEventListener('pointercancel', (event) => this.dragEnd(event, false));
+      handle.addEventListener('keydown', (event) => this.key(which, event));
+      this.scale.append(handle);
+      this.handles[which] = handle;
+    }
+    this.setHandlesDisabled(null);
+  }
+
+  /** null: usable; a sentence: why not (an observer), shown as the handles' description. */
+  setHandlesDisabled(reason) {
+    if (!this.handles) return;
+    this.disabledReason = reason;
+    for (const handle of Object.values(this.handles)) {
+      setAttr(handle, 'aria-disabled', reason ? 'true' : 'false');
+      setAttr(handle, 'title', reason ? `read-only: ${reason}` : 'drag to change the range');
+      setAttr(handle, 'tabindex', reason ? '-1' : '0');
+    }
+  }
+
+  dragStart(which, event) {
+    if (this.disabledReason || !this.range || event.button !== 0) return;
+    event.preventDefault();
+    this.handles[which].setPointerCapture(event.pointerId);
+    this.drag = {which, startRange: {...this.range}, pointerId: event.pointerId, patch: null};
+    setClass(this.handles[which], 'dragging', true);
+  }
+
+  dragMove(event) {
+    if (!this.drag || event.pointerId !== this.drag.pointerId) return;
+    const box = this.bar.getBoundingClientRect();
+    if (!(box.height > 0)) return;
+    const t = (event.clientY - box.top) / box.height;
+    const patch = dragRange(this.drag.startRange, this.drag.which, t);
+    if (JSON.stringify(patch) === JSON.stringify(this.drag.patch)) return;
+    this.drag.patch = patch;
+    const {minMm, maxMm} = this.drag.startRange;
+    const value = Object.values(patch)[0];
+    const at = (value - minMm) / (maxMm - minMm);
+    // The handle follows the pointer, a little beyond the ends at most; its label says the value.
+    this.handles[this.drag.which].style.setProperty('--at', `${(Math.min(1.08, Math.max(-0.08, at)) * 100).toFixed(1)}%`);
+    this.handles[this.drag.which].dataset.value = formatMm(value);
+    setAttr(this.handles[this.drag.which], 'aria-valuenow', String(value));
+    this.onChange?.(this.drag.which, patch, false);
+  }
+
+  dragEnd(event, commit) {
+    if (!this.drag || event.pointerId !== this.drag.pointerId) return;
+    const {which, patch} = this.drag;
+    this.drag = null;
+    const handle = this.handles[which];
+    setClass(handle, 'dragging', false);
+    handle.style.removeProperty('--at');
+    delete handle.dataset.value;
+    if (commit && patch) this.onChange?.(which, patch, true);
+    if (this.deferred) {
+      const args = this.deferred;
+      this.deferred = null;
+      this.update(args);
+    }
+  }
+
+  key(which, event) {
+    if (this.disabledReason || !this.range) return;
+    const direction = {ArrowUp: 1, ArrowRight: 1, PageUp: 1, ArrowDown: -1, ArrowLeft: -1, PageDown: -1}[event.key];
+    if (!direction) return;
+    event.preventDefault();
+    event.stopPropagation();
+    const patch = stepRange(this.range, which, direction);
+    if (patch) this.onChange?.(which, patch, true);
   }
 
   /**
@@ -32,6 +130,11 @@ export class Legend {
    * selectColormap() answered: {name, stops, near, far, error}.
    */
   update({minMm, maxMm, alpha, map}) {
+    // The scale under a dragged handle stays as it was when the drag began.
+    if (this.drag) {
+      this.deferred = {minMm, maxMm, alpha, map};
+      return;
+    }
     const {name, stops, near, far, error} = map;
     const key = JSON.stringify([minMm, maxMm, alpha, name, stops, error]);
     if (key === this.key) return;
@@ -55,6 +158,17 @@ export class Legend {
           make('span', 'legend-mm', formatMm(mm)),
           make('span', 'legend-readable', formatReadable(mm)));
       this.ticks.append(tick);
+    }
+    if (this.handles) {
+      // aria-valuenow must be a number: without a range the handles say so in words only.
+      for (const [which, mm, end] of [['min', minMm, 'near'], ['max', maxMm, 'far']]) {
+        const handle = this.handles[which];
+        if (valid)
+          setAttr(handle, 'aria-valuenow', String(mm));
+        else
+          handle.removeAttribute('aria-valuenow');
+        setAttr(handle, 'aria-valuetext', valid ? `${end} end ${formatMm(mm)}` : 'range not reported');
+      }
     }
     this.root.dataset.colormap = name;
     setAttr(

@@ -351,17 +351,24 @@ export function dragRange(startRange, which, t) {
  * promise of {ok, message}; `onResult(result, value)` hears each answer.
  */
 export class CoalescedSender {
-  constructor(send, onResult = () => {}) {
+  constructor(send, onResult = () => {}, {merge = (older, newer) => newer} = {}) {
     this.send = send;
     this.onResult = onResult;
+    this.merge = merge;
     this.inFlight = false;
     this.pending = undefined;
     this.lastSent = undefined;
     this.idle = Promise.resolve();
   }
 
+  /** True while a value waits or is being sent. */
+  get busy() {
+    return this.inFlight || this.pending !== undefined;
+  }
+
   set(value) {
-    this.pending = value;
+    // Merge patches of different fields (alpha, then min) must not drop each other.
+    this.pending = this.pending === undefined ? value : this.merge(this.pending, value);
     if (!this.inFlight) this.flush();
   }
 
