@@ -404,8 +404,9 @@ export function refusalText(result) {
   const problem = result.problem;
   if (problem && typeof problem === 'object') {
     const first = Array.isArray(problem.problems) ? problem.problems[0] : null;
-    const where = first?.path ? ` (${first.path})` : '';
-    return `Refused: ${problem.message ?? problem.code ?? 'the server said no'}${where} (${result.status})`;
+    const said = String(problem.message ?? problem.code ?? 'the server said no');
+    const where = first?.path && !said.includes(first.path) ? ` (${first.path})` : '';
+    return `Refused: ${said}${where} (${result.status})`;
   }
   if (result.error) return `Not sent: ${result.error}`;
   return `Refused (${result.status ?? 'no answer'})`;

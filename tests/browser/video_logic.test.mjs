@@ -425,11 +425,33 @@ test('changes while a PATCH is in flight are coalesced; the final value is alway
   assert.deepEqual(answers, [1, 4]);
 });
 
+test('coalesced merge patches of different fields keep each other', async () => {
+  const sent = [];
+  let release;
+  const sender = new CoalescedSender((value) => {
+    sent.push(value);
+    return new Promise((resolve) => (release = () => resolve({ok: true})));
+  }, () => {}, {merge: (a, b) => ({...a, ...b})});
+  sender.set({alpha: 0.5});
+  sender.set({alpha: 0.6});
+  sender.set({min_distance_mm: 120});
+  assert.equal(sender.busy, true);
+  release();
+  await tick();
+  assert.deepEqual(sent, [{alpha: 0.5}, {alpha: 0.6, min_distance_mm: 120}]);
+  release();
+  await tick();
+  assert.equal(sender.busy, false);
+});
+
 test('a refusal is shown in the server\'s words', () => {
   assert.equal(refusalText({ok: true}), '');
   assert.equal(
       refusalText({ok: false, status: 422, problem: {code: 'invalid', message: '/overlay/alpha: 2 is above the maximum 1', problems: [{path: '/overlay/alpha'}]}}),
-      'Refused: /overlay/alpha: 2 is above the maximum 1 (/overlay/alpha) (422)');
+      'Refused: /overlay/alpha: 2 is above the maximum 1 (422)');
+  assert.equal(
+      refusalText({ok: false, status: 422, problem: {code: 'invalid_params', message: 'nothing was changed', problems: [{path: '/overlay/alpha'}]}}),
+      'Refused: nothing was changed (/overlay/alpha) (422)');
   assert.equal(refusalText({ok: false, status: 403, problem: {code: 'forbidden', message: 'observers cannot change parameters'}}),
       'Refused: observers cannot change parameters (403)');
   assert.equal(refusalText({ok: false, error: 'server not reachable'}), 'Not sent: server not reachable');

@@ -29,6 +29,7 @@ export function mountWindow(root, ctx) {
   root.classList.add('video-window', 'overlay-window');
   // The view calls back while it is being built; drawing waits until everything exists.
   let ready = false;
+  let drawing = false;
   const video = createVideoView(root, ctx, {
     path: 'stream/overlay.mjpg',
     caption: 'Overlay: camera image coloured by distance from the tool tip',
@@ -271,7 +272,6 @@ export function mountWindow(root, ctx) {
   resizeObserver?.observe(video.stage);
 
   let announced = {key: '', mm: NaN, atMs: -Infinity, alarm: false};
-  let drawing = false;
 
   function redraw() {
     if (drawing || !ready) return;
