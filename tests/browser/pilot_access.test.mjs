@@ -35,6 +35,11 @@ function writeClosedConfig() {
 }
 
 const text = async (selector) => (await page.locator(selector).innerText()).trim();
+const FPS = '[data-window="status"] [data-figure="fps"] dd:not(.status-detail)';
+
+/** Whether any value the page keeps in this browser's storage holds the text. */
+const storageHolds = (needle) => page.evaluate((n) => [localStorage, sessionStorage].some(
+    (s) => Object.keys(s).some((k) => k.includes(n) || String(s.getItem(k)).includes(n))), needle);
 
 async function fetchStatus(token = PILOT_TOKEN) {
   const response = await fetch(
@@ -69,6 +74,10 @@ test('closed reads: the page asks for a token and says SIGN IN, not CONNECTION L
 
   await page.goto(server.url);
   await page.locator('#signin').waitFor({state: 'visible', timeout: 10000});
+  // The figures of the status window must not outlive a sign-out either: open it.
+  await page.evaluate(() => window.rovdepth.dock.open('status'));
+  await page.locator(FPS).waitFor({timeout: 10000});
+  assert.equal(await text(FPS), '—');
   await page.waitForFunction(
       () => document.getElementById('alert-title').textContent === 'SIGN IN', null,
       {timeout: 5000});
@@ -86,8 +95,8 @@ test('closed reads: the page asks for a token and says SIGN IN, not CONNECTION L
   assert.equal(
       await page.evaluate(() => document.activeElement?.id), 'signin-token',
       'the token field has the focus');
-  // The stream is not retried against a server that refuses it: no src while signed out.
-  assert.equal(await page.locator('#stream').getAttribute('src'), null);
+  // The stream is not retried against a server that refuses it.
+  assert.equal(await page.locator('#video').getAttribute('data-stream'), 'signin');
   await screenshot(page, 'pilot_signin.png');
   await page.setViewportSize({width: 390, height: 844});
   try {
@@ -116,9 +125,10 @@ test('a wrong token is refused with the server\'s message and the panel stays', 
       'Refused: the token is neither the pilot\'s nor the observer\'s.');
   assert.equal(await page.locator('#signin').isVisible(), true);
   assert.equal(await text('#alert-title'), 'SIGN IN');
-  // Nothing of the token reaches the address bar or the page's storage.
-  assert.equal(new URL(page.url()).search, '');
-  assert.deepEqual(await page.evaluate(() => [localStorage.length, sessionStorage.length]), [0, 0]);
+  // Nothing of the token reaches the address bar or the page's storage (which keeps layouts).
+  assert.equal(new URL(page.url()).searchParams.get('layout'), 'control');
+  assert.deepEqual([...new URL(page.url()).searchParams.keys()], ['layout']);
+  assert.equal(await storageHolds('not-the-token'), false);
 });
 
 test('the right token shows the live video and the distance; the role is named', async () => {
@@ -126,8 +136,9 @@ test('the right token shows the live video and the distance; the role is named',
   await page.click('#signin-submit');
   await page.locator('#signin').waitFor({state: 'hidden', timeout: 5000});
   await page.waitForFunction(() => {
-    const img = document.getElementById('stream');
-    return img.complete && img.naturalWidth === 1280 && img.naturalHeight === 960;
+    const canvas = document.getElementById('stream');
+    // Full size on a full link: the overlay stream is not scaled.
+    return Number(canvas.dataset.framesDrawn) > 0 && canvas.dataset.imageSize === '1280x960';
   }, null, {timeout: 30000});
   await page.waitForFunction(
       () => /^\d+$/.test(document.getElementById('distance-number').textContent), null,
@@ -144,7 +155,8 @@ test('the right token shows the live video and the distance; the role is named',
   assert.equal(session.sameSite, 'Strict');
   assert.equal(
       await page.evaluate(() => document.cookie), '', 'the page cannot read the session cookie');
-  assert.deepEqual(await page.evaluate(() => [localStorage.length, sessionStorage.length]), [0, 0]);
+  assert.equal(await storageHolds(OBSERVER_TOKEN), false);
+  assert.equal(await page.evaluate(() => window.rovdepth.ctx.session.canWrite), false);
 });
 
 test('the legend follows a colour map changed live by a script with the pilot token', async () => {
@@ -193,8 +205,9 @@ test('signing out ends the session and brings the panel back', async () => {
       {timeout: 5000});
   assert.equal(await text('#distance-state'), 'SIGN IN to see the distances');
   assert.equal((await page.locator('#distance').textContent()).trim(), '—');
-  assert.equal(await text('#fps'), '—', 'no figure of the signed-in time is left on screen');
-  assert.equal(await page.locator('#stream').getAttribute('src'), null);
+  assert.equal(await text(FPS), '—', 'no figure of the signed-in time is left on screen');
+  await page.waitForFunction(
+      () => document.getElementById('video').dataset.stream === 'signin', null, {timeout: 5000});
   assert.equal(await text('#access-text'), 'not signed in');
   const cookies = await browser.context.cookies(server.url);
   assert.equal(cookies.find((c) => c.name === 'rovdepth_session'), undefined);
