@@ -262,3 +262,54 @@ test('api: relative paths only, JSON both ways, the error envelope unpacked, byt
   assert.deepEqual([failed.ok, failed.status], [false, 0]);
   assert.match(failed.error, /server not reachable/);
 });
+
+test('telemetry client: asks its rate on open and on a switch, counts bytes, reopens after a loss', async () => {
+  const {TelemetryClient} = await import(new URL('lib/telemetry.js', web));
+  const sockets = [];
+  class FakeSocket {
+    constructor(url) {
+      this.url = url;
+      this.readyState = 0;
+      this.sent = [];
+      this.listeners = {};
+      sockets.push(this);
+    }
+    addEventListener(type, fn) {
+      (this.listeners[type] ??= []).push(fn);
+    }
+    fire(type, event = {}) {
+      for (const fn of this.listeners[type] ?? []) fn(event);
+    }
+    send(text) {
+      this.sent.push(text);
+    }
+    close() {
+      this.readyState = 3;
+    }
+  }
+  let now = 0;
+  const meter = new Meter(() => now);
+  const messages = [];
+  const client = new TelemetryClient(
+      {url: 'ws://h/ws/v1/telemetry', meter, onMessage: (m) => messages.push(m), WebSocketImpl: FakeSocket});
+  client.rateHz = RATE_HZ.thin;
+  client.start();
+  assert.equal(sockets.length, 1);
+  sockets[0].readyState = 1;
+  sockets[0].fire('open');
+  assert.deepEqual(sockets[0].sent, ['{"rate_hz":2}']);
+  assert.equal(client.state, 'open');
+  sockets[0].fire('message', {data: '{"type":"frame","sequence":7}'});
+  sockets[0].fire('message', {data: 'not json'});
+  assert.deepEqual(messages, [{type: 'frame', sequence: 7}]);
+  assert.ok(meter.rates().telemetry > 0);
+  client.setRate(RATE_HZ.normal);
+  assert.equal(sockets[0].sent[1], '{"rate_hz":30}');
+  sockets[0].fire('close');
+  assert.equal(client.state, 'closed');
+  await new Promise((resolve) => setTimeout(resolve, 600));  // the first retry waits 0.5 s
+  assert.equal(sockets.length, 2, 'reopened after the loss');
+  client.stop();
+  await new Promise((resolve) => setTimeout(resolve, 600));
+  assert.equal(sockets.length, 2, 'no retry once stopped');
+});
