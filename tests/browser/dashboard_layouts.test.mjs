@@ -42,9 +42,14 @@ async function shownWindows(page) {
 async function waitForWindows(page, ids) {
   for (const id of ids)
     await page.locator(`[data-window="${id}"]`).waitFor({state: 'visible', timeout: 15000});
-  await page.waitForFunction(
-      (n) => document.querySelectorAll('.dv-dockview [data-window]').length === n, ids.length,
-      {timeout: 5000});
+  const wanted = [...ids].sort();
+  const deadline = Date.now() + 10000;
+  let shown;
+  while (JSON.stringify(shown = await shownWindows(page)) !== JSON.stringify(wanted)) {
+    if (Date.now() > deadline)
+      assert.fail(`the dock shows ${shown.join(', ')}; expected ${wanted.join(', ')}`);
+    await page.waitForTimeout(100);
+  }
 }
 
 /** Signs in through the page's own panel (open reads: the top bar's Sign in opens it). */
