@@ -157,6 +157,17 @@ class CloseAction {
   }
 }
 
+/** What an empty dock says: every window closed is a state to get out of, not a blank page. */
+class EmptyDock {
+  constructor() {
+    this.element = document.createElement('div');
+    this.element.className = 'dock-empty';
+    this.element.textContent =
+        'No window is open: open one from the Windows menu, or press 1, 2 or 3 for a layout.';
+  }
+  init() {}
+}
+
 export class Dock {
   /**
    * @param {HTMLElement} element  the dock's container
@@ -172,6 +183,7 @@ export class Dock {
       defaultTabComponent: 'window-tab',
       createTabComponent: () => new WindowTab(),
       createRightHeaderActionComponent: () => new CloseAction(),
+      createWatermarkComponent: () => new EmptyDock(),
     });
     this.api.onDidLayoutChange(() => {
       if (!this.applying) onChange();

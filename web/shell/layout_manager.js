@@ -58,7 +58,9 @@ export class LayoutManager {
     if (this.dock.openWindows().length > 0) this.keep();
     let shown = false;
     const kept = this.readJson(storageKey(name));
-    if (kept !== null) {
+    // Every window closed and then reloaded: the default is the way back, nothing to report.
+    const empty = kept?.dock?.panels && Object.keys(kept.dock.panels).length === 0;
+    if (kept !== null && !empty) {
       const result = this.dock.restore(kept);
       if (result.ok)
         shown = true;
