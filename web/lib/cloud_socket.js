@@ -119,9 +119,19 @@ export class CloudSocket {
     }
   }
 
-  /** After a sign-in or sign-out: try again now unless connected. */
+  /** The server answers again: try now unless connected. */
   reconnectNow() {
     if (this.disposed || this.socket) return;
+    this.backoffMs = null;
+    this.connect();
+  }
+
+  /** A sign-in or sign-out: a socket opened with the old credentials is opened again. */
+  restart() {
+    if (this.disposed) return;
+    const socket = this.socket;
+    this.socket = null;
+    socket?.close(1000, 'credentials changed');
     this.backoffMs = null;
     this.connect();
   }

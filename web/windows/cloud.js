@@ -37,6 +37,13 @@ function legendItem(colour, text, {line = false} = {}) {
 }
 
 export function mountWindow(root, ctx) {
+  const onOptional = (event, fn) => {
+    try {
+      return ctx.on(event, fn);
+    } catch {
+      return null;  // a shell without that event: the back-off still reconnects
+    }
+  };
   root.classList.add('cloud-window');
   const toolbar = element('div', 'cloud-toolbar');
   toolbar.setAttribute('role', 'toolbar');
@@ -64,6 +71,9 @@ export function mountWindow(root, ctx) {
 
   const stage = element('div', 'cloud-stage');
   const lineLabel = element('div', 'cloud-line-label');
+  const lineValue = element('span', 'cloud-line-value');
+  const lineQualifier = element('span', 'cloud-line-qualifier');
+  lineLabel.append(lineValue, lineQualifier);
   lineLabel.hidden = true;
   const message = element('div', 'cloud-message', 'Connecting to the cloud…');
   message.setAttribute('role', 'status');
@@ -72,8 +82,12 @@ export function mountWindow(root, ctx) {
   const stats = element('p', 'cloud-stats', '—');
   const note = element('p', 'cloud-note');
   note.hidden = true;
+  // The legend folds away: in the control layout the window is short and the cloud needs room.
+  const legendBox = element('details', 'cloud-legend-box');
+  const legendSummary = element('summary', 'cloud-legend-summary', 'Legend');
   const legend = element('ul', 'cloud-legend');
   legend.setAttribute('aria-label', 'What the 3-D view draws');
+  legendBox.append(legendSummary, legend);
   const legendCloud = legendItem('transparent', 'Cloud: distance to the tool');
   const legendBar = element('span', 'cloud-legend-bar');
   legendBar.setAttribute('aria-hidden', 'true');
@@ -87,7 +101,7 @@ export function mountWindow(root, ctx) {
   const legendFrustum = legendItem(hex(SCENE_COLOURS.frustum), 'Camera frustum', {line: true});
   legend.append(legendCloud.item, legendArm.item, legendTip.item, legendNearest.item, legendLine.item,
                 legendFrustum.item);
-  footer.append(stats, note, legend);
+  footer.append(stats, note, legendBox);
   root.append(toolbar, stage, footer);
 
   // ----------------------------------------------------------------------------- the scene
@@ -263,7 +277,8 @@ export function mountWindow(root, ctx) {
     const near = shown?.model?.nearest;
     const length = near ? `${Math.round(near.lengthMm)} mm` : '—';
     // A distance that is not current says so in words, not only by its colour.
-    setText(lineLabel, current ? length : `${length} · not current`);
+    setText(lineValue, length);
+    setText(lineQualifier, current ? '' : ' not current');
     lineLabel.classList.toggle('not-current', !current);
     setText(legendNearest.label, near ?
         `Nearest surface point: ${length}${shown.model.frameSequence !== null ? ` (frame ${shown.model.frameSequence})` : ''}${current ? '' : ', not current'}` :
@@ -293,6 +308,7 @@ export function mountWindow(root, ctx) {
   }
 
   // --------------------------------------------------------------------------- wiring
+  let lastRole = ctx.session?.role ?? null;
   const socket = new CloudSocket({
     pageUrl: document.baseURI,
     thin: Boolean(ctx.link?.thin),
@@ -316,7 +332,12 @@ export function mountWindow(root, ctx) {
       socket.setThin(Boolean(link?.thin));
       updateLabels();
     }),
-    ctx.on('session', () => socket.reconnectNow()),
+    ctx.on('session', (session) => {
+      // Signed in or out: the socket's credentials are the old ones.
+      const role = session?.role ?? null;
+      if (role !== lastRole) socket.restart();
+      lastRole = role;
+    }),
     ctx.on('params', () => {
       recolour();
       remodel();
@@ -327,8 +348,11 @@ export function mountWindow(root, ctx) {
     }),
     ctx.on('safety', () => updateLabels()),
     ctx.on('tick', () => updateLabels()),
+    // Beyond the contract (the shell's own events): a server back after a loss, new credentials.
+    onOptional('connection', () => socket.reconnectNow()),
   ];
 
+  legendBox.open = root.clientHeight === 0 || root.clientHeight >= 560;
   const observer = new ResizeObserver(() => scene.resize(stage.clientWidth, stage.clientHeight));
   observer.observe(stage);
   updateLegend();
