@@ -382,7 +382,7 @@ export function formatBytesPerSecond(bytes) {
   return `${(bytes / 1e6).toFixed(2)} MB/s`;
 }
 
-/** How old a cloud may get before the view says so: 3 frames of the variant's rate, ≥ 2 s. */
+/** How old a cloud may get before the view says so: thin comes at 1 Hz, full as fast as it decodes. */
 export function cloudStaleAfterMs(thin) {
-  return thin ? 3500 : 2000;
+  return thin ? 3500 : 3000;
 }

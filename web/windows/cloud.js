@@ -80,6 +80,7 @@ export function mountWindow(root, ctx) {
 
   const footer = element('div', 'cloud-footer');
   const stats = element('p', 'cloud-stats', '—');
+  stats.setAttribute('aria-live', 'off');
   const note = element('p', 'cloud-note');
   note.hidden = true;
   // The legend folds away: in the control layout the window is short and the cloud needs room.
