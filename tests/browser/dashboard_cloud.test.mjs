@@ -78,7 +78,10 @@ async function waitForClouds(more, timeout = 60000) {
 
 /** The canvas as RGBA pixels (a screenshot of its element). */
 async function canvasPixels(name) {
-  const png = await page.locator(CANVAS).screenshot();
+  // A clip of the page where the canvas is: an element screenshot waits for two animation
+  // frames with the same box, which a starved renderer on a loaded machine may not give.
+  const box = await page.locator(CANVAS).boundingBox();
+  const png = await page.screenshot({clip: box});
   mkdirSync(ARTIFACTS, {recursive: true});
   writeFileSync(path.join(ARTIFACTS, name), png);
   return PNG.sync.read(png);

@@ -81,8 +81,8 @@ export function mountWindow(root, ctx) {
   const footer = element('div', 'cloud-footer');
   const stats = element('p', 'cloud-stats', '—');
   stats.setAttribute('aria-live', 'off');
-  const note = element('p', 'cloud-note');
-  note.hidden = true;
+  const note = element('p', 'cloud-note', '\u00a0');
+  note.style.visibility = 'hidden';
   // The legend folds away: in the control layout the window is short and the cloud needs room.
   const legendBox = element('details', 'cloud-legend-box');
   const legendSummary = element('summary', 'cloud-legend-summary', 'Legend');
@@ -180,8 +180,10 @@ export function mountWindow(root, ctx) {
     const {frame, matched} = pickFrame(shown.header.sequence, ctx.frameBySequence?.bind(ctx), ctx.frame);
     shown.model = sceneModel({header: shown.header, frame, matched});
     scene.setModel(shown.model, overlayRange(ctx.params).maxMm);
-    note.hidden = shown.model.note === null;
-    setText(note, shown.model.note ?? '');
+    // Hidden by visibility, not display: the stage keeps its height whether a note shows or not.
+    note.style.visibility = shown.model.note === null ? 'hidden' : 'visible';
+    setText(note, shown.model.note ?? '\u00a0');
+    note.title = shown.model.note ?? '';
     updateLegend();
     updateLabels();
   }
@@ -295,6 +297,7 @@ export function mountWindow(root, ctx) {
     ];
     if (decodeMs !== null) parts.push(`decoded in ${Math.round(decodeMs)} ms${decoder.inWorker ? ' (worker)' : ''}`);
     setText(stats, parts.join(' · '));
+    stats.title = stats.textContent;
 
     let overlay = null;
     if (socketState.state !== 'open') overlay = socketState.text;
