@@ -24,6 +24,7 @@ const {
   pointerSegments,
   presetList,
   presetNameProblem,
+  presetSummary,
   presetPatchFromParams,
   rangeText,
   refusalMessages,
@@ -206,7 +207,7 @@ test('labels: words, not the group root, not the unit again, not the matcher nam
   assert.equal(labelOf('/source/noise_sigma_dn', 'DN'), 'source · noise sigma');
   assert.equal(labelOf('/streams/overlay/jpeg_quality'), 'overlay · JPEG quality');
   assert.equal(labelOf('/matcher/elas/lr_threshold', 'px'), 'left-right threshold');
-  assert.equal(labelOf('/matcher/type'), 'type');
+  assert.equal(labelOf('/matcher/type'), 'active matcher');
   assert.equal(byPointer('/rig/image_width_px').label, 'rig · image width');
 });
 
@@ -266,8 +267,11 @@ test('displayed values: "—" when missing, objects summarised', () => {
   assert.equal(displayValue(byPointer('/overlay/alpha'), undefined), '—');
   assert.equal(displayValue(byPointer('/overlay/alpha'), 0.55), '0.55');
   assert.equal(displayValue(byPointer('/source/marine_snow'), true), 'on');
-  const arm = displayValue(byPointer('/arm'), params.arm);
-  assert.ok(arm.length <= 80 && arm.endsWith('…'), arm);
+  assert.equal(displayValue(byPointer('/arm'), params.arm), '{name, dh}');
+  assert.equal(displayValue(byPointer('/arm'), [1, 2, 3]), '3 values');
+  const long = displayValue(byPointer('/name'), 'x'.repeat(100));
+  assert.equal(long.length, 48);
+  assert.ok(long.endsWith('…'), long);
 });
 
 test('entries are checked for their type; the range is left to the server', () => {
@@ -364,6 +368,9 @@ test('preset names and the preset list', () => {
     {name: 'clear-water', pointers: ['/source/haze', '/source/marine_snow']},
     {name: 'turbid', pointers: ['/source/haze']},
   ]);
+  assert.equal(presetSummary(['/source/haze', '/source/fps']), 'sets /source/haze, /source/fps');
+  assert.equal(presetSummary(['/source/haze', '/source/fps', '/overlay/alpha', '/overlay/colormap', '/matcher/type']),
+               'sets 5 parameters of source, overlay, matcher');
   assert.deepEqual(presetList(null), []);
   assert.deepEqual(presetList({presets: 'x'}), []);
 });

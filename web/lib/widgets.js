@@ -32,13 +32,15 @@ export const MATCHERS = Object.freeze(['elas', 'sgbm']);
 // serves better (e.g. speckle_size 0 … 10⁸).
 const SLIDER_MAX_INTEGER_STEPS = 10000;
 // Read-only objects (the arm, the calibration) are summarised, not printed whole.
-const READ_ONLY_SUMMARY_CHARS = 80;
+const READ_ONLY_SUMMARY_CHARS = 48;
 
 const WORDS = {
   jpeg: 'JPEG', fps: 'fps', lr: 'left-right', disp: 'disparity', disp12: 'left-right',
   incon: 'inconsistency', ipol: 'interpolation', sradius: 'search radius', elas: 'ELAS',
   sgbm: 'SGBM', dn: 'DN', hz: 'Hz', max: 'max', min: 'min',
 };
+// Where the words of the pointer would not say it: the matcher switch.
+const LABELS = {'/matcher/type': 'active matcher'};
 // A trailing name segment that only repeats the unit (alpha_mm → "alpha" + "mm").
 const UNIT_SUFFIXES = new Set(['mm', 'ms', 'px', 'dn', 'hz', 'deg', 's']);
 
@@ -94,6 +96,7 @@ function humanise(segment, unit) {
  * matcher's name (the matcher switch says which one is shown).
  */
 export function labelOf(pointer, unit = '') {
+  if (Object.hasOwn(LABELS, pointer)) return LABELS[pointer];
   const segments = pointerSegments(pointer);
   const group = GROUPS.find((g) => g.roots.includes(segments[0]));
   let shown = segments;
@@ -272,8 +275,9 @@ export function effectiveDocument(payload) {
 /** The effective value as the control shows it (text), "—" when the document lacks it. */
 export function displayValue(widget, value) {
   if (value === undefined || value === null) return '—';
-  if (widget.kind === Kind.READ_ONLY && typeof value === 'object') {
-    const text = JSON.stringify(value);
+  if (widget.kind === Kind.READ_ONLY) {
+    const text = Array.isArray(value) ? `${value.length} values`
+        : typeof value === 'object' ? `{${Object.keys(value).join(', ')}}` : String(value);
     return text.length > READ_ONLY_SUMMARY_CHARS
         ? `${text.slice(0, READ_ONLY_SUMMARY_CHARS - 1)}…` : text;
   }
@@ -425,6 +429,15 @@ export function presetList(body) {
       .filter((p) => p && typeof p.name === 'string')
       .map((p) => ({name: p.name, pointers: leafPointers(p.patch ?? {})}))
       .sort((a, b) => a.name.localeCompare(b.name));
+}
+
+const PRESET_SUMMARY_POINTERS = 4;
+
+/** What a preset sets, in a line: the pointers when few, else how many and where. */
+export function presetSummary(pointers) {
+  if (pointers.length <= PRESET_SUMMARY_POINTERS) return `sets ${pointers.join(', ')}`;
+  const roots = [...new Set(pointers.map((p) => pointerSegments(p)[0]))];
+  return `sets ${pointers.length} parameters of ${roots.join(', ')}`;
 }
 
 /** The pointers a merge patch sets. */
