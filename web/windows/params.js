@@ -95,10 +95,9 @@ export function mountWindow(root, ctx) {
   }
 
   function readOnlyReason() {
-    if (!session) return 'Read-only until the server says who you are (waiting for the session).';
+    if (!session) return 'Read-only until the server says who you are.';
     if (session.canWrite) return '';
-    return `Read-only: ${session.readOnlyReason || 'this session may not change parameters'}.`
-        .replace(/\.\.$/, '.');
+    return session.readOnlyReason || 'Read-only: this session may not change parameters.';
   }
 
   // ---- effective values -----------------------------------------------------------------
@@ -214,13 +213,9 @@ export function mountWindow(root, ctx) {
       showValue(row, row.effective);
       return;
     }
-    if (!canWrite()) {
-      // Only a control forced open gets here: nothing is sent, and the page says why.
-      setMessage(row, `Not sent: ${readOnlyReason()}`);
-      row.editing = false;
-      showValue(row, row.effective);
-      return;
-    }
+    // Read-only sessions have every control disabled, so no write is attempted from this
+    // window; a control forced open (devtools, a script) gets here, and then the server, not
+    // the page, decides: its 403 is shown beside the widget like any refusal.
     if (parsed.value === row.effective && !row.sender.busy) {
       setMessage(row, '');
       row.editing = false;
