@@ -1,0 +1,335 @@
+// The parameter widgets window in headless Chromium against the real server: widgets built
+// from the server's schema, a change from the page seen by GET /api/v1/params, a script's PATCH
+// shown on the widget within 1 s, refusals shown beside the widget with nothing changed, the
+// matcher switch, a restart parameter, presets (save, apply, delete, a refused delete), and the
+// observer: every control disabled with the reason, no write attempted, a forced one refused
+// with 403 and the page saying so.
+import assert from 'node:assert/strict';
+import {after, before, test} from 'node:test';
+
+import {openBrowser, screenshot, startServer} from './harness.mjs';
+
+const PILOT_TOKEN = 'pilot-params-test-0123456789abcdef';
+const OBSERVER_TOKEN = 'observer-params-test-0123456789abcdef';
+// The issue's bound: a change made elsewhere shows on the widget within a second.
+const ELSEWHERE_SHOWN_MS = 1000;
+const WRITE_METHODS = new Set(['PATCH', 'PUT', 'POST', 'DELETE']);
+
+let server;
+let browser;  // {context, page, close} of the pilot's browser
+
+async function api(method, path, body, {token = PILOT_TOKEN, contentType = 'application/json'} = {}) {
+  const response = await fetch(new URL(path, server.url), {
+    method,
+    headers: {
+      authorization: `Bearer ${token}`,
+      ...(body === undefined ? {} : {'content-type': contentType}),
+    },
+    body: body === undefined ? undefined : JSON.stringify(body),
+  });
+  const text = await response.text();
+  return {status: response.status, body: text ? JSON.parse(text) : null};
+}
+
+async function getParams() {
+  const answer = await api('GET', 'api/v1/params');
+  assert.equal(answer.status, 200);
+  return answer.body;
+}
+
+function patchParams(patch) {
+  return api('PATCH', 'api/v1/params', patch, {contentType: 'application/merge-patch+json'});
+}
+
+async function waitFor(what, predicate, timeoutMs = 5000) {
+  const start = Date.now();
+  for (;;) {
+    const value = await predicate();
+    if (value) return value;
+    if (Date.now() - start > timeoutMs) assert.fail(`${what}: not within ${timeoutMs} ms`);
+    await new Promise((resolve) => setTimeout(resolve, 50));
+  }
+}
+
+/** Opens the control layout, signs in with `token` through the page's own sign-in. */
+async function openSignedIn(token) {
+  const opened = await openBrowser();
+  const {page} = opened;
+  await page.goto(`${server.url}?layout=control`);
+  await page.waitForFunction(() => window.rovdepth?.ctx, null, {timeout: 15000});
+  const outcome = await page.evaluate((t) => window.rovdepth.ctx.signIn(t), token);
+  assert.equal(outcome.ok, true, `sign-in refused: ${JSON.stringify(outcome)}`);
+  await page.locator('[data-window="params"] [name="/overlay/alpha"]')
+      .waitFor({state: 'attached', timeout: 15000});
+  return opened;
+}
+
+const control = (page, pointer) => page.locator(`[data-window="params"] [name="${pointer}"]`);
+const row = (page, pointer) => page.locator(`[data-window="params"] .param[data-pointer="${pointer}"]`);
+
+/** Types into a number entry and commits it as a person does (Enter). */
+async function enter(page, pointer, text) {
+  const input = control(page, pointer);
+  await input.fill(text);
+  await input.press('Enter');
+}
+
+async function notBusy(page, pointer) {
+  await page.waitForFunction(
+      (p) => document.querySelector(`[data-window="params"] .param[data-pointer="${p}"]`)
+          ?.getAttribute('aria-busy') !== 'true',
+      pointer, {timeout: 5000});
+}
+
+before(async () => {
+  server = await startServer(
+      {env: {ROVDEPTH_PILOT_TOKEN: PILOT_TOKEN, ROVDEPTH_OBSERVER_TOKEN: OBSERVER_TOKEN}});
+  browser = await openSignedIn(PILOT_TOKEN);
+  await browser.page.waitForFunction(
+      () => !document.querySelector('[data-window="params"] [name="/overlay/alpha"]').disabled,
+      null, {timeout: 10000});
+});
+
+after(async () => {
+  await browser?.close();
+  await server?.stop();
+});
+
+test('every parameter of the server\'s schema has a control named by its pointer', async () => {
+  const {page} = browser;
+  const schema = (await api('GET', 'api/v1/params/schema')).body;
+  const params = await getParams();
+  const writable = [];
+  const walk = (node, pointer) => {
+    for (const [key, child] of Object.entries(node.properties ?? {})) {
+      const childPointer = `${pointer}/${key}`;
+      if (child['x-effect']) writable.push({pointer: childPointer, effect: child['x-effect'], unit: child['x-unit']});
+      else if (!child.readOnly) walk(child, childPointer);
+    }
+  };
+  walk(schema, '');
+  assert.ok(writable.length > 40, `only ${writable.length} parameters in the schema`);
+  const active = params.matcher.type;
+  // One look at every row (a Playwright call per row would take a minute on a busy machine).
+  const rows = await page.evaluate(() => Object.fromEntries(
+      [...document.querySelectorAll('[data-window="params"] .param')].map((element) => {
+        const input = element.querySelector('[name]');
+        return [element.dataset.pointer, {
+          named: input?.getAttribute('name'),
+          count: document.querySelectorAll(`[data-window="params"] [name="${element.dataset.pointer}"]`).length,
+          hidden: element.offsetParent === null,
+          text: element.innerText,
+          value: input?.type === 'checkbox' ? input.checked : input?.value,
+        }];
+      })));
+  for (const {pointer, effect, unit} of writable) {
+    const other = pointer.startsWith('/matcher/') && !pointer.startsWith(`/matcher/${active}/`) &&
+        pointer !== '/matcher/type';
+    const shown = rows[pointer];
+    assert.ok(shown, `no widget for ${pointer}`);
+    assert.equal(shown.named, pointer);
+    assert.equal(shown.count, 1, `${shown.count} controls named ${pointer}`);
+    assert.equal(shown.hidden, other, `${pointer}: ${other ? 'shown with the other matcher' : 'hidden'}`);
+    if (other) continue;
+    if (effect === 'rebuild') assert.match(shown.text, /applies after rebuild/, pointer);
+    if (effect === 'restart') assert.match(shown.text, /applies after restart/, pointer);
+    if (effect === 'live') assert.doesNotMatch(shown.text, /applies after/, pointer);
+    if (unit) assert.ok(shown.text.includes(unit), `${pointer}: unit ${unit} not shown`);
+    // The control shows the effective value.
+    const value = pointer.split('/').slice(1).reduce((node, key) => node[key], params);
+    assert.equal(String(shown.value), String(value),
+                 `${pointer} shows ${shown.value}, the server has ${value}`);
+  }
+  // Read-only parts are listed with their value, not editable.
+  const seed = control(page, '/source/seed');
+  assert.equal(await seed.evaluate((e) => e.tagName), 'OUTPUT');
+  assert.equal(await seed.textContent(), String(params.source.seed));
+  await screenshot(page, 'dashboard_params_pilot.png');
+});
+
+test('a widget change is seen by GET /api/v1/params', async () => {
+  const {page} = browser;
+  await enter(page, '/overlay/alpha', '0.3');
+  await waitFor('alpha 0.3 on the server', async () => (await getParams()).overlay.alpha === 0.3);
+  await notBusy(page, '/overlay/alpha');
+  assert.equal(await control(page, '/overlay/alpha').inputValue(), '0.3');
+  // A toggle and a select too.
+  const snow = (await getParams()).source.marine_snow;
+  await control(page, '/source/marine_snow').setChecked(!snow);
+  await waitFor('marine_snow toggled', async () => (await getParams()).source.marine_snow === !snow);
+  await control(page, '/overlay/colormap').selectOption('colour-blind-safe');
+  await waitFor('colour map', async () => (await getParams()).overlay.colormap === 'colour-blind-safe');
+  await control(page, '/overlay/colormap').selectOption('rainbow');
+  await waitFor('colour map back', async () => (await getParams()).overlay.colormap === 'rainbow');
+});
+
+test('a PATCH from a script shows on the widget within 1 s', async () => {
+  const {page} = browser;
+  for (const alpha of [0.8, 0.45]) {
+    const start = Date.now();
+    const answer = await patchParams({overlay: {alpha}});
+    assert.equal(answer.status, 200, JSON.stringify(answer.body));
+    await page.waitForFunction(
+        (a) => document.querySelector('[data-window="params"] [name="/overlay/alpha"]').value === String(a),
+        alpha, {timeout: 5000});
+    const elapsed = Date.now() - start;
+    console.log(`script PATCH alpha=${alpha} shown on the widget after ${elapsed} ms`);
+    assert.ok(elapsed < ELSEWHERE_SHOWN_MS, `shown after ${elapsed} ms`);
+  }
+});
+
+test('an out-of-range entry shows the server\'s refusal and changes nothing', async () => {
+  const {page} = browser;
+  const before = await getParams();
+  await enter(page, '/overlay/alpha', '1.5');
+  const message = row(page, '/overlay/alpha').locator('.param-message');
+  await message.waitFor({state: 'visible', timeout: 5000});
+  assert.equal(await message.textContent(), 'Refused: expected at most 1 (got 1.5)');
+  await notBusy(page, '/overlay/alpha');
+  assert.equal(await control(page, '/overlay/alpha').inputValue(), String(before.overlay.alpha),
+               'the widget returns to the effective value');
+  // A cross-field rule: the server names the other end.
+  await enter(page, '/overlay/min_distance_mm', '5000');
+  const minMessage = row(page, '/overlay/min_distance_mm').locator('.param-message');
+  await minMessage.waitFor({state: 'visible', timeout: 5000});
+  assert.match(await minMessage.textContent(), /below \/overlay\/max_distance_mm = 1500/);
+  await notBusy(page, '/overlay/min_distance_mm');
+  assert.equal(await control(page, '/overlay/min_distance_mm').inputValue(),
+               String(before.overlay.min_distance_mm));
+  assert.deepEqual(await getParams(), before, 'a refused change changed something');
+  await screenshot(page, 'dashboard_params_refused.png');
+  // The next accepted change clears the refusal.
+  await enter(page, '/overlay/alpha', '0.5');
+  await waitFor('alpha 0.5', async () => (await getParams()).overlay.alpha === 0.5);
+  await message.waitFor({state: 'hidden', timeout: 5000});
+});
+
+test('the matcher switch shows only the active matcher\'s settings', async () => {
+  const {page} = browser;
+  const first = (await getParams()).matcher.type;
+  const other = first === 'elas' ? 'sgbm' : 'elas';
+  await control(page, '/matcher/type').selectOption(other);
+  await waitFor(`matcher ${other}`, async () => (await getParams()).matcher.type === other, 10000);
+  await row(page, `/matcher/${other}/disp_max`).waitFor({state: 'visible', timeout: 5000});
+  assert.equal(await row(page, `/matcher/${first}/disp_max`).isHidden(), true);
+  // SGBM's block must be odd: the server's rule shows beside the widget.
+  if (other === 'sgbm') {
+    await enter(page, '/matcher/sgbm/block_size', '4');
+    const message = row(page, '/matcher/sgbm/block_size').locator('.param-message');
+    await message.waitFor({state: 'visible', timeout: 5000});
+    assert.equal(await message.textContent(), 'Refused: expected an odd number (got 4)');
+  }
+  await control(page, '/matcher/type').selectOption(first);
+  await waitFor(`matcher ${first}`, async () => (await getParams()).matcher.type === first, 10000);
+  await row(page, `/matcher/${first}/disp_max`).waitFor({state: 'visible', timeout: 5000});
+});
+
+test('a restart parameter is saved and named as waiting for the restart', async () => {
+  const {page} = browser;
+  const port = (await getParams()).server.port;
+  await enter(page, '/server/port', String(port + 1));
+  await waitFor('port saved', async () => (await getParams()).server.port === port + 1);
+  const note = page.locator('[data-window="params"] .params-restart');
+  await note.waitFor({state: 'visible', timeout: 5000});
+  assert.match(await note.textContent(), /restart.*\/server\/port/);
+  assert.match(await row(page, '/server/port').innerText(), /changed: applies after restart/);
+  await enter(page, '/server/port', String(port));
+  await waitFor('port back', async () => (await getParams()).server.port === port);
+  await note.waitFor({state: 'hidden', timeout: 5000});
+});
+
+test('presets: save current as, apply, delete; a refusal is shown', async () => {
+  const {page} = browser;
+  const panel = page.locator('[data-window="params"]');
+  await patchParams({overlay: {alpha: 0.35}, source: {haze: 0.4}});
+  await page.waitForFunction(
+      () => document.querySelector('[data-window="params"] [name="/overlay/alpha"]').value === '0.35');
+
+  await panel.locator('.preset-name').fill('bad name');
+  await panel.locator('.preset-save button[type="submit"]').click();
+  assert.match(await panel.locator('.preset-message').textContent(), /not a preset name/);
+
+  await panel.locator('.preset-name').fill('params-test');
+  await panel.locator('.preset-save button[type="submit"]').click();
+  await panel.locator('.preset[data-preset="params-test"]').waitFor({timeout: 5000});
+  const saved = (await api('GET', 'api/v1/presets/params-test')).body;
+  assert.equal(saved.patch.overlay.alpha, 0.35);
+  assert.equal(saved.patch.source.haze, 0.4);
+  assert.equal(saved.patch.server, undefined, 'restart parameters are not in a preset');
+
+  await patchParams({overlay: {alpha: 0.9}, source: {haze: 0.7}});
+  await page.waitForFunction(
+      () => document.querySelector('[data-window="params"] [name="/overlay/alpha"]').value === '0.9');
+  await panel.locator('.preset[data-preset="params-test"] [data-action="apply"]').click();
+  await waitFor('preset applied', async () => {
+    const now = await getParams();
+    return now.overlay.alpha === 0.35 && now.source.haze === 0.4;
+  });
+  await page.waitForFunction(
+      () => document.querySelector('[data-window="params"] [name="/overlay/alpha"]').value === '0.35');
+  assert.match(await panel.locator('.preset-message').textContent(), /Applied params-test: changed .*\/overlay\/alpha/);
+
+  // Delete asks once more, then deletes.
+  const remove = panel.locator('.preset[data-preset="params-test"] [data-action="delete"]');
+  await remove.click();
+  assert.equal(await remove.textContent(), 'Confirm delete');
+  await remove.click();
+  await panel.locator('.preset[data-preset="params-test"]').waitFor({state: 'detached', timeout: 5000});
+  assert.equal((await api('GET', 'api/v1/presets/params-test')).status, 404);
+
+  // Deleted elsewhere meanwhile: the server's 404 is shown.
+  assert.equal((await api('DELETE', 'api/v1/presets/turbid')).status, 204);
+  const stale = panel.locator('.preset[data-preset="turbid"] [data-action="delete"]');
+  await stale.click();
+  await stale.click();
+  await page.waitForFunction(
+      () => /not deleted: Refused: no preset named "turbid" \(404\)/.test(
+          document.querySelector('[data-window="params"] .preset-message').textContent),
+      null, {timeout: 5000});
+});
+
+test('observer: every control disabled, the reason shown, no write attempted; a forced one gets 403', async () => {
+  await browser.close();
+  browser = null;
+  const observer = await openSignedIn(OBSERVER_TOKEN);
+  try {
+    const {page} = observer;
+    const writes = [];
+    page.on('request', (request) => {
+      if (WRITE_METHODS.has(request.method()) && !request.url().endsWith('/api/v1/session'))
+        writes.push(`${request.method()} ${request.url()}`);
+    });
+    const panel = page.locator('[data-window="params"]');
+    await page.waitForFunction(() => window.rovdepth.ctx.session?.role === 'observer' ||
+                                   window.rovdepth.ctx.session?.canWrite === false, null, {timeout: 10000});
+    await panel.locator('.params-readonly').waitFor({state: 'visible', timeout: 10000});
+    const reason = await page.evaluate(() => window.rovdepth.ctx.session.readOnlyReason);
+    assert.ok(reason, 'the session gives no reason');
+    assert.equal(await panel.locator('.params-readonly').textContent(), reason);
+    const enabled = await panel.locator('input:not([disabled]), select:not([disabled]), button:not([disabled])').count();
+    assert.equal(enabled, 0, `${enabled} controls enabled for an observer`);
+    assert.ok(await panel.locator('input[name^="/"]:disabled').count() > 40);
+    await screenshot(page, 'dashboard_params_observer.png');
+    await page.waitForTimeout(1000);
+    assert.deepEqual(writes, [], 'the page wrote for an observer');
+
+    // Forced open from outside: the server refuses and the page says so.
+    const before = await getParams();
+    await control(page, '/overlay/alpha').evaluate((input) => {
+      input.disabled = false;
+    });
+    const refusal = page.waitForResponse(
+        (response) => response.request().method() === 'PATCH', {timeout: 5000});
+    await enter(page, '/overlay/alpha', '0.95');
+    assert.equal((await refusal).status(), 403);
+    const message = row(page, '/overlay/alpha').locator('.param-message');
+    await message.waitFor({state: 'visible', timeout: 5000});
+    assert.match(await message.textContent(), /^Refused: .*observer.*\(403\)$/);
+    await page.waitForFunction(() => /403/.test(document.getElementById('toast')?.textContent ?? ''),
+                               null, {timeout: 5000});
+    assert.equal(await control(page, '/overlay/alpha').inputValue(), String(before.overlay.alpha));
+    assert.deepEqual(await getParams(), before);
+  } finally {
+    await observer.close();
+  }
+});
