@@ -288,6 +288,47 @@ test('presets: save current as, apply, delete; a refusal is shown', async () => 
       null, {timeout: 5000});
 });
 
+/** Moves a slider through `values` as a drag does (input events), then releases it. */
+function drag(page, pointer, values) {
+  return page.evaluate(({pointer, values}) => {
+    const slider = document.querySelector(
+        `[data-window="params"] .param-slider[data-pointer="${pointer}"]`);
+    for (const value of values) {
+      slider.value = String(value);
+      slider.dispatchEvent(new Event('input', {bubbles: true}));
+    }
+    slider.dispatchEvent(new Event('change', {bubbles: true}));
+  }, {pointer, values});
+}
+
+test('sliders: a live one follows the drag one PATCH at a time, a rebuild one sends on release', async () => {
+  const {page} = browser;
+  const patches = [];
+  const onRequest = (request) => {
+    if (request.method() === 'PATCH') patches.push(JSON.parse(request.postData()));
+  };
+  page.on('request', onRequest);
+  try {
+    const positions = Array.from({length: 20}, (_, i) => (i + 1) * 0.03);
+    await drag(page, '/overlay/alpha', positions);
+    await waitFor('alpha 0.6', async () => (await getParams()).overlay.alpha === 0.6);
+    await notBusy(page, '/overlay/alpha');
+    // The first position goes at once; the 19 after it, moved while it was in flight, are
+    // coalesced into the newest one.
+    assert.deepEqual(patches, [{overlay: {alpha: 0.03}}, {overlay: {alpha: 0.6}}]);
+    assert.equal(await control(page, '/overlay/alpha').inputValue(), '0.6');
+
+    patches.length = 0;
+    await drag(page, '/rectification/alpha', [0.1, 0.2, 0.3, 0.4]);
+    await waitFor('rectification alpha 0.4', async () => (await getParams()).rectification.alpha === 0.4, 10000);
+    assert.deepEqual(patches, [{rectification: {alpha: 0.4}}], 'a rebuild parameter is sent once, on release');
+    await drag(page, '/rectification/alpha', [0]);
+    await waitFor('rectification alpha 0', async () => (await getParams()).rectification.alpha === 0, 10000);
+  } finally {
+    page.off('request', onRequest);
+  }
+});
+
 test('observer: every control disabled, the reason shown, no write attempted; a forced one gets 403', async () => {
   await browser.close();
   browser = null;
