@@ -212,6 +212,11 @@ test('the matcher switch shows only the active matcher\'s settings', async () =>
   await waitFor(`matcher ${other}`, async () => (await getParams()).matcher.type === other, 10000);
   await row(page, `/matcher/${other}/disp_max`).waitFor({state: 'visible', timeout: 5000});
   assert.equal(await row(page, `/matcher/${first}/disp_max`).isHidden(), true);
+  // A rebuild: the row names the frame the new matcher's results start from, then that it did.
+  await page.waitForFunction(
+      () => /applied from frame \d+/.test(document.querySelector(
+          '[data-window="params"] .param[data-pointer="/matcher/type"] .param-status').textContent),
+      null, {timeout: 10000});
   // SGBM's block must be odd: the server's rule shows beside the widget.
   if (other === 'sgbm') {
     await enter(page, '/matcher/sgbm/block_size', '4');

@@ -189,7 +189,7 @@ export function mountWindow(root, ctx) {
     row.busy = busy;
     row.element.classList.toggle('is-busy', busy);
     row.element.setAttribute('aria-busy', String(busy));
-    setText(row.status, busy ? 'sending…' : '');
+    if (busy || !awaitedFrames.has(row.widget.pointer)) setText(row.status, busy ? 'sending…' : '');
     const anyBusy = [...rows.values()].some((r) => r.busy);
     container.setAttribute('aria-busy', String(anyBusy));
   }
@@ -235,6 +235,10 @@ export function mountWindow(root, ctx) {
       setMessage(row, '');
       showGeneral([]);
       acceptAnswer(answer.body);
+      const fromFrame = answer.body?.applies_from_frame;
+      if (Number.isInteger(fromFrame) && row.widget.effect === Effect.REBUILD) {
+        awaitFrame(row, fromFrame);
+      }
     } else {
       const {byPointer, general} = refusalMessages(answer, [row.widget.pointer]);
       setMessage(row, byPointer.get(row.widget.pointer) ?? general[0] ?? 'Refused.');
@@ -253,6 +257,30 @@ export function mountWindow(root, ctx) {
     setBusy(row, false);
     // Refused or accepted, the control now shows what the server holds.
     refreshRow(row);
+  }
+
+  // Rows whose accepted change takes effect from a later frame (a rebuild): pointer → frame.
+  // The row says so until the status shows that frame (or a later one).
+  const awaitedFrames = new Map();
+
+  function awaitFrame(row, sequence) {
+    awaitedFrames.set(row.widget.pointer, sequence);
+    row.element.classList.add('is-applying');
+    setText(row.status, `accepted: applies from frame ${sequence}`);
+    onStatus(ctx.status);
+  }
+
+  function onStatus(status) {
+    const shown = status?.frame?.sequence;
+    if (awaitedFrames.size === 0 || !Number.isInteger(shown)) return;
+    for (const [pointer, sequence] of awaitedFrames) {
+      if (shown < sequence) continue;
+      awaitedFrames.delete(pointer);
+      const row = rows.get(pointer);
+      if (!row || row.busy) continue;
+      row.element.classList.remove('is-applying');
+      setText(row.status, `applied from frame ${sequence}`);
+    }
   }
 
   /** A 200 of PATCH or of a preset's apply: {params, changed, restart_required}. */
@@ -659,6 +687,7 @@ export function mountWindow(root, ctx) {
 
   unsubscribers.push(ctx.on('params', onParams));
   unsubscribers.push(ctx.on('session', onSession));
+  unsubscribers.push(ctx.on('status', onStatus));
   applyAccess();
   loadSchema();
   refreshPresetsPeriodically();
