@@ -334,6 +334,29 @@ test('sliders: a live one follows the drag one PATCH at a time, a rebuild one se
   }
 });
 
+test('closed and reopened, the window starts afresh and follows the server again', async () => {
+  const {page} = browser;
+  await page.evaluate(() => window.rovdepth.dock.close('params'));
+  await page.locator('[data-window="params"]').waitFor({state: 'detached', timeout: 5000});
+  const alpha = 0.65;
+  assert.equal((await patchParams({overlay: {alpha}})).status, 200);
+  await page.evaluate(() => window.rovdepth.dock.open('params'));
+  await page.waitForFunction(
+      (a) => document.querySelector('[data-window="params"] [name="/overlay/alpha"]')?.value === String(a),
+      alpha, {timeout: 10000});
+  assert.equal(await page.locator('[name="/overlay/alpha"]').count(), 1);
+  const patches = [];
+  const onRequest = (request) => {
+    if (request.method() === 'PATCH') patches.push(request.postData());
+  };
+  page.on('request', onRequest);
+  await enter(page, '/overlay/alpha', '0.55');
+  await waitFor('alpha 0.55', async () => (await getParams()).overlay.alpha === 0.55);
+  await notBusy(page, '/overlay/alpha');
+  page.off('request', onRequest);
+  assert.equal(patches.length, 1, 'one window, one PATCH');
+});
+
 test('observer: every control disabled, the reason shown, no write attempted; a forced one gets 403', async () => {
   await browser.close();
   browser = null;
