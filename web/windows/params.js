@@ -17,7 +17,10 @@ const SCHEMA_URL = 'api/v1/params/schema';
 const PARAMS_URL = 'api/v1/params';
 const PRESETS_URL = 'api/v1/presets';
 const MERGE_PATCH = 'application/merge-patch+json';
+// A schema that could not be read is asked for again, doubling the wait (a server whose reads
+// need a role answers 401 until someone signs in; a new session asks at once).
 const SCHEMA_RETRY_MS = 2000;
+const SCHEMA_RETRY_MAX_MS = 30000;
 // Presets change only by someone's action; another browser's is picked up within this.
 const PRESETS_REFRESH_MS = 15000;
 // A delete (or a replace) asks once more; the question goes away after this.
@@ -171,6 +174,10 @@ export function mountWindow(root, ctx) {
   function onSession(next) {
     session = next;
     applyAccess();
+    if (widgets.length === 0) {
+      schemaRetryMs = SCHEMA_RETRY_MS;
+      loadSchema();
+    }
   }
 
   function applyAccess() {
@@ -661,15 +668,25 @@ export function mountWindow(root, ctx) {
 
   // ---- start ------------------------------------------------------------------------------------
 
+  let schemaRetryMs = SCHEMA_RETRY_MS;
+  let schemaTimer = null;
+  let schemaLoading = false;
+
   async function loadSchema() {
+    if (schemaLoading || widgets.length > 0) return;
+    schemaLoading = true;
+    clearTimeout(schemaTimer);
+    timers.delete(schemaTimer);
     const answer = await ctx.api.request('GET', SCHEMA_URL, null);
+    schemaLoading = false;
     if (disposed) return;
     const parsed = answer.ok ? widgetsFromSchema(answer.body)
         : {ok: false, error: `GET ${SCHEMA_URL} failed: ${answer.problem?.message ?? answer.error ?? `HTTP ${answer.status}`}`};
     if (!parsed.ok) {
       setText(loading, `The parameters cannot be shown: ${parsed.error}. Trying again…`);
       loading.classList.add('is-refused');
-      later(loadSchema, SCHEMA_RETRY_MS);
+      schemaTimer = later(loadSchema, schemaRetryMs);
+      schemaRetryMs = Math.min(schemaRetryMs * 2, SCHEMA_RETRY_MAX_MS);
       return;
     }
     widgets = parsed.widgets;
