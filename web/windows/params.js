@@ -106,9 +106,9 @@ export function mountWindow(root, ctx) {
   // ---- effective values -----------------------------------------------------------------
 
   function onParams(payload) {
-    const document = effectiveDocument(payload);
-    if (!document) return;
-    params = document;
+    const effective = effectiveDocument(payload);
+    if (!effective) return;
+    params = effective;
     refreshAll();
   }
 
@@ -298,8 +298,8 @@ export function mountWindow(root, ctx) {
       setText(restartNote, restartRequired.length
           ? `Saved, applies after a restart of the server: ${restartRequired.join(', ')}.` : '');
     }
-    const document = effectiveDocument(body);
-    if (document) params = document;
+    const effective = effectiveDocument(body);
+    if (effective) params = effective;
     refreshAll();
     ctx.paramsChanged?.();
   }
