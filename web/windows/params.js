@@ -325,7 +325,12 @@ export function mountWindow(root, ctx) {
     const body = make('div', 'param-body');
     const describedBy = [];
     if (widget.description) {
+      // The schema's description: a tooltip, and read out with the control.
       element.title = widget.description;
+      const description = make('span', 'sr-only', widget.description);
+      description.id = `${id}-description`;
+      describedBy.push(description.id);
+      head.append(description);
     }
     const range = rangeText(widget);
 
@@ -365,10 +370,10 @@ export function mountWindow(root, ctx) {
         const input = make('input', 'param-entry');
         input.id = id;
         input.name = widget.pointer;
-        // A number field that takes any value: the range is the server's to judge, so that an
-        // entry out of range is sent and its refusal shown (the browser would only mark it).
+        // No min/max on the field: the range is the server's to judge, so that an entry out of
+        // range is sent and its refusal shown. The step only sets what the arrows move by.
         input.type = widget.type === 'string' ? 'text' : 'number';
-        if (input.type === 'number') input.step = 'any';
+        if (input.type === 'number') input.step = String(widget.step ?? 'any');
         input.autocomplete = 'off';
         input.spellcheck = false;
         input.addEventListener('input', () => {
