@@ -145,6 +145,8 @@ test('every parameter of the server\'s schema has a control named by its pointer
   assert.equal(await seed.evaluate((e) => e.tagName), 'OUTPUT');
   assert.equal(await seed.textContent(), String(params.source.seed));
   await screenshot(page, 'dashboard_params_pilot.png');
+  await screenshot(page, 'dashboard_params_window.png',
+                   {clip: await page.locator('[data-window="params"]').boundingBox()});
 });
 
 test('a widget change is seen by GET /api/v1/params', async () => {
