@@ -710,6 +710,11 @@ export function mountWindow(root, ctx) {
   unsubscribers.push(ctx.on('params', onParams));
   unsubscribers.push(ctx.on('session', onSession));
   unsubscribers.push(ctx.on('status', onStatus));
+  // The server answers again (or other credentials): what was read before may be old.
+  unsubscribers.push(ctx.on('connection', () => {
+    presetsBox.load();
+    if (widgets.length === 0) loadSchema();
+  }));
   applyAccess();
   loadSchema();
   refreshPresetsPeriodically();
