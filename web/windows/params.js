@@ -711,10 +711,15 @@ export function mountWindow(root, ctx) {
   unsubscribers.push(ctx.on('session', onSession));
   unsubscribers.push(ctx.on('status', onStatus));
   // The server answers again (or other credentials): what was read before may be old.
-  unsubscribers.push(ctx.on('connection', () => {
-    presetsBox.load();
-    if (widgets.length === 0) loadSchema();
-  }));
+  // 'connection' is the shell's addition to the contract's events: without it, nothing lost.
+  try {
+    unsubscribers.push(ctx.on('connection', () => {
+      presetsBox.load();
+      if (widgets.length === 0) loadSchema();
+    }));
+  } catch {
+    // An older ctx: presets are read again every PRESETS_REFRESH_MS anyway.
+  }
   applyAccess();
   loadSchema();
   refreshPresetsPeriodically();
