@@ -151,8 +151,10 @@ test('every parameter of the server\'s schema has a control named by its pointer
 
 test('a widget change is seen by GET /api/v1/params', async () => {
   const {page} = browser;
+  const start = Date.now();
   await enter(page, '/overlay/alpha', '0.3');
   await waitFor('alpha 0.3 on the server', async () => (await getParams()).overlay.alpha === 0.3);
+  console.log(`widget entry alpha=0.3 seen by GET /api/v1/params after ${Date.now() - start} ms`);
   await notBusy(page, '/overlay/alpha');
   assert.equal(await control(page, '/overlay/alpha').inputValue(), '0.3');
   // A toggle and a select too.
@@ -167,7 +169,7 @@ test('a widget change is seen by GET /api/v1/params', async () => {
 
 test('a PATCH from a script shows on the widget within 1 s', async () => {
   const {page} = browser;
-  for (const alpha of [0.8, 0.45]) {
+  for (const alpha of [0.8, 0.45, 0.7, 0.25]) {
     const start = Date.now();
     const answer = await patchParams({overlay: {alpha}});
     assert.equal(answer.status, 200, JSON.stringify(answer.body));
