@@ -248,14 +248,14 @@ test('a layout the pilot saves on the server comes back in a second browser with
   await page.keyboard.press('1');
   assert.equal(await page.evaluate(() => document.body.dataset.layout), 'approach');
   assert.equal(await page.locator('#layout-save-name').inputValue(), '1');
-  await page.fill('#layout-save-name', 'dive 3 approach');
+  await page.fill('#layout-save-name', 'dive-3-approach');
   const put = page.waitForResponse((r) => r.request().method() === 'PUT');
   await page.click('#layout-save-submit');
   const answer = await put;
   assert.ok([200, 201].includes(answer.status()), `PUT answered ${answer.status()}`);
-  assert.equal(new URL(answer.url()).pathname, '/api/v1/layouts/dive%203%20approach');
-  await page.locator('[data-saved-layout="dive 3 approach"]').waitFor({timeout: 5000});
-  const stored = await (await fetch(new URL('api/v1/layouts/dive%203%20approach', server.url),
+  assert.equal(new URL(answer.url()).pathname, '/api/v1/layouts/dive-3-approach');
+  await page.locator('[data-saved-layout="dive-3-approach"]').waitFor({timeout: 5000});
+  const stored = await (await fetch(new URL('api/v1/layouts/dive-3-approach', server.url),
                                     {headers: {Authorization: `Bearer ${PILOT_TOKEN}`}})).json();
   assert.equal(stored.version, 1);
   assert.deepEqual(Object.keys(stored.dock.panels).sort(), ['cloud', 'distance', 'joints', 'left']);
@@ -264,14 +264,14 @@ test('a layout the pilot saves on the server comes back in a second browser with
 
   // A second browser (one Chromium at a time on this machine): a fresh profile, no sign-in.
   browser = await openBrowser();
-  await browser.page.goto(new URL('?layout=dive%203%20approach', server.url).href);
+  await browser.page.goto(new URL('?layout=dive-3-approach', server.url).href);
   await waitForWindows(browser.page, ['cloud', 'distance', 'joints', 'left']);
   assert.deepEqual(await shownWindows(browser.page), ['cloud', 'distance', 'joints', 'left']);
   assert.equal(await browser.page.evaluate(() => document.body.dataset.layout), 'saved');
   // An unknown name is said, and a named layout shown instead.
-  await browser.page.goto(new URL('?layout=no%20such%20layout', server.url).href);
+  await browser.page.goto(new URL('?layout=no-such-layout', server.url).href);
   await browser.page.waitForFunction(
-      () => /Layout "no such layout" not loaded/.test(document.getElementById('toast').textContent),
+      () => /Layout "no-such-layout" not loaded/.test(document.getElementById('toast').textContent),
       null, {timeout: 10000});
   await waitForWindows(browser.page, LAYOUT_WINDOWS.control);
 });

@@ -77,12 +77,13 @@ test('layouts: the named three with their windows; start from ?layout=, the last
   assert.deepEqual(layouts.startLayout('?layout=approach', 'fine'), {name: 'approach', saved: false});
   assert.deepEqual(layouts.startLayout('', 'fine'), {name: 'fine', saved: false});
   assert.deepEqual(layouts.startLayout('', null), {name: 'control', saved: false});
-  assert.deepEqual(layouts.startLayout('?layout=night%20shift', null), {name: 'night shift', saved: true});
+  assert.deepEqual(layouts.startLayout('?layout=night-shift', null), {name: 'night-shift', saved: true});
+  assert.match(layouts.startLayout('?layout=night%20shift', null).error, /saved layout name/);
   const bad = layouts.startLayout('?layout=%3Cscript%3E', 'approach');
   assert.equal(bad.name, 'control');
   assert.match(bad.error, /neither control, approach, fine nor a saved layout name/);
   assert.equal(layouts.storageKey('fine'), 'rovdepth.layout.fine');
-  assert.equal(layouts.storageKey('night shift'), 'rovdepth.layout.saved:night shift');
+  assert.equal(layouts.storageKey('night-shift'), 'rovdepth.layout.saved:night-shift');
 });
 
 test('layouts: a document is checked before the dock is cleared for it', () => {
@@ -102,9 +103,10 @@ test('layouts: a document is checked before the dock is cleared for it', () => {
       layouts.checkLayoutDocument({version: 1, dock: foreign}).error,
       /windows this page does not know \(x\); expected overlay, left/);
   assert.deepEqual(layouts.windowsOf(dock), ['overlay']);
-  assert.deepEqual(layouts.savedNameFromInput('  dive 3 '), {name: 'dive 3'});
+  assert.deepEqual(layouts.savedNameFromInput('  dive-3_approach.v2 '), {name: 'dive-3_approach.v2'});
+  assert.match(layouts.savedNameFromInput('dive 3').error, /no spaces/);
   assert.match(layouts.savedNameFromInput('').error, /Type a name/);
-  assert.match(layouts.savedNameFromInput('a/b').error, /letters, digits/);
+  assert.match(layouts.savedNameFromInput('a/b').error, /only letters, digits/);
   assert.match(layouts.savedNameFromInput('x'.repeat(65)).error, /65 characters; at most 64/);
 });
 

@@ -58,7 +58,7 @@ export const STORAGE_PREFIX = 'rovdepth.layout.';
 export const CURRENT_KEY = 'rovdepth.layout-current';
 export const LAYOUT_DOCUMENT_VERSION = 1;
 /** As the server's preset names: what a saved layout may be called. */
-export const SAVED_NAME_PATTERN = /^[A-Za-z0-9][A-Za-z0-9 _.-]{0,63}$/;
+export const SAVED_NAME_PATTERN = /^[A-Za-z0-9._-]{1,64}$/;
 export const MAX_LAYOUT_BYTES = 64 * 1024;
 
 export function isNamedLayout(name) {
@@ -83,7 +83,7 @@ export function startLayout(search, storedCurrent) {
       name: DEFAULT_LAYOUT,
       saved: false,
       error: `?layout=${asked.slice(0, 40)} is neither ${LAYOUT_NAMES.join(', ')} nor a ` +
-          'saved layout name (letters, digits, space, _ . -; at most 64)',
+          'saved layout name (letters, digits and . _ -; at most 64)',
     };
   }
   if (typeof storedCurrent === 'string' && storedCurrent !== '') {
@@ -100,8 +100,8 @@ export function savedNameFromInput(text) {
   if (name.length > 64) return {error: `The name has ${name.length} characters; at most 64.`};
   if (!SAVED_NAME_PATTERN.test(name))
     return {
-      error: 'A layout name starts with a letter or digit and has only letters, digits, ' +
-          'spaces and _ . -',
+      error: 'A layout name has only letters, digits and . _ - (no spaces), as the server ' +
+          'keeps it',
     };
   return {name};
 }
