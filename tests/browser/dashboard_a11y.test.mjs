@@ -17,6 +17,7 @@ let browser;
 before(async () => {
   server = await startServer();
   browser = await openBrowser();
+  browser.page.setDefaultTimeout(60000);  // two shared cores: a busy renderer answers late
 });
 
 after(async () => {

@@ -25,6 +25,8 @@ before(async () => {
   server = await startServer(
       {env: {ROVDEPTH_PILOT_TOKEN: PILOT_TOKEN, ROVDEPTH_OBSERVER_TOKEN: OBSERVER_TOKEN}});
   browser = await openBrowser();
+  // Two cores shared with other builds and browsers: a click may wait for a busy renderer.
+  browser.page.setDefaultTimeout(60000);
 });
 
 after(async () => {
@@ -41,9 +43,9 @@ async function shownWindows(page) {
 
 async function waitForWindows(page, ids) {
   for (const id of ids)
-    await page.locator(`[data-window="${id}"]`).waitFor({state: 'visible', timeout: 15000});
+    await page.locator(`[data-window="${id}"]`).waitFor({state: 'visible', timeout: 30000});
   const wanted = [...ids].sort();
-  const deadline = Date.now() + 10000;
+  const deadline = Date.now() + 30000;
   let shown;
   while (JSON.stringify(shown = await shownWindows(page)) !== JSON.stringify(wanted)) {
     if (Date.now() > deadline)
@@ -54,12 +56,12 @@ async function waitForWindows(page, ids) {
 
 /** Signs in through the page's own panel (open reads: the top bar's Sign in opens it). */
 async function signIn(page, token) {
-  await page.locator('#access-action').waitFor({state: 'visible', timeout: 10000});
+  await page.locator('#access-action').waitFor({state: 'visible', timeout: 30000});
   assert.equal(await page.locator('#access-action').innerText(), 'Sign in');
   await page.click('#access-action');
   await page.fill('#signin-token', token);
   await page.click('#signin-submit');
-  await page.locator('#signin').waitFor({state: 'hidden', timeout: 5000});
+  await page.locator('#signin').waitFor({state: 'hidden', timeout: 60000});
 }
 
 async function signOut(context) {
@@ -108,14 +110,14 @@ test('keys 1/2/3 switch layouts and the address follows; ? lists every key', asy
   await page.keyboard.press('1');
   await waitForWindows(page, LAYOUT_WINDOWS.control);
   await page.keyboard.press('?');
-  await page.locator('#help').waitFor({state: 'visible', timeout: 5000});
+  await page.locator('#help').waitFor({state: 'visible', timeout: 30000});
   const listed = await page.$$eval('#help-keys kbd', (els) => els.map((e) => e.textContent));
   const registered =
       await page.evaluate(() => window.rovdepth.ctx.keys.list().map((k) => k.key));
   assert.deepEqual(listed, registered);
   for (const key of ['1', '2', '3', 'f', '?']) assert.ok(listed.includes(key), key);
   await page.keyboard.press('Escape');
-  await page.locator('#help').waitFor({state: 'hidden', timeout: 5000});
+  await page.locator('#help').waitFor({state: 'hidden', timeout: 30000});
 });
 
 test('a window closed, one opened and a divider moved survive a reload; Reset brings back the default', async () => {
@@ -183,7 +185,7 @@ test('the thin-link switch asks the telemetry for a lower rate, is kept, and ?th
   page.on('websocket', watch);
   try {
     await page.goto(new URL('?layout=control', server.url).href);
-    await page.waitForFunction(() => window.rovdepth.ctx.telemetryState === 'open', null, {timeout: 15000});
+    await page.waitForFunction(() => window.rovdepth.ctx.telemetryState === 'open', null, {timeout: 30000});
     await page.waitForFunction(() => window.rovdepth.ctx.frame !== null, null, {timeout: 30000});
     assert.equal(await page.locator('#thin-link').isChecked(), false);
     await page.click('#thin-link');
@@ -211,9 +213,9 @@ test('an observer is told why nothing can be changed; saving a layout is refused
   await signIn(page, OBSERVER_TOKEN);
   try {
     await page.waitForFunction(() => window.rovdepth.ctx.session.role === 'observer', null,
-                               {timeout: 10000});
+                               {timeout: 30000});
     assert.equal(await page.evaluate(() => window.rovdepth.ctx.session.canWrite), false);
-    await page.locator('#read-only').waitFor({state: 'visible', timeout: 5000});
+    await page.locator('#read-only').waitFor({state: 'visible', timeout: 30000});
     assert.match(await page.locator('#read-only').innerText(), /^Observer: .*pilot/);
     assert.equal(await page.locator('#access-text').innerText(), 'signed in · observer');
     await page.click('#layout-button');
@@ -236,7 +238,7 @@ test('a layout the pilot saves on the server comes back in a second browser with
   await page.goto(new URL('?layout=approach', server.url).href);
   await waitForWindows(page, LAYOUT_WINDOWS.approach);
   await signIn(page, PILOT_TOKEN);
-  await page.waitForFunction(() => window.rovdepth.ctx.session.canWrite === true, null, {timeout: 10000});
+  await page.waitForFunction(() => window.rovdepth.ctx.session.canWrite === true, null, {timeout: 30000});
   // Make it unlike any named layout: add the joints window.
   await page.click('#windows-button');
   await page.click('[data-window-toggle="joints"]');
@@ -254,7 +256,7 @@ test('a layout the pilot saves on the server comes back in a second browser with
   const answer = await put;
   assert.ok([200, 201].includes(answer.status()), `PUT answered ${answer.status()}`);
   assert.equal(new URL(answer.url()).pathname, '/api/v1/layouts/dive-3-approach');
-  await page.locator('[data-saved-layout="dive-3-approach"]').waitFor({timeout: 5000});
+  await page.locator('[data-saved-layout="dive-3-approach"]').waitFor({timeout: 30000});
   const stored = await (await fetch(new URL('api/v1/layouts/dive-3-approach', server.url),
                                     {headers: {Authorization: `Bearer ${PILOT_TOKEN}`}})).json();
   assert.equal(stored.version, 1);
@@ -264,6 +266,7 @@ test('a layout the pilot saves on the server comes back in a second browser with
 
   // A second browser (one Chromium at a time on this machine): a fresh profile, no sign-in.
   browser = await openBrowser();
+  browser.page.setDefaultTimeout(60000);
   await browser.page.goto(new URL('?layout=dive-3-approach', server.url).href);
   await waitForWindows(browser.page, ['cloud', 'distance', 'joints', 'left']);
   assert.deepEqual(await shownWindows(browser.page), ['cloud', 'distance', 'joints', 'left']);
@@ -272,7 +275,7 @@ test('a layout the pilot saves on the server comes back in a second browser with
   await browser.page.goto(new URL('?layout=no-such-layout', server.url).href);
   await browser.page.waitForFunction(
       () => /Layout "no-such-layout" not loaded/.test(document.getElementById('toast').textContent),
-      null, {timeout: 10000});
+      null, {timeout: 30000});
   await waitForWindows(browser.page, LAYOUT_WINDOWS.control);
 });
 
@@ -290,7 +293,7 @@ test('the joints window\'s side view draws the arm\'s chain and follows it', asy
   const chain = page.locator('[data-window="joints"] polyline.arm-chain');
   await page.waitForFunction(
       () => document.querySelector('[data-window="joints"] polyline.arm-chain')?.getAttribute('points'),
-      null, {timeout: 15000});
+      null, {timeout: 30000});
   const first = await chain.getAttribute('points');
   const frames = await page.evaluate(() => window.rovdepth.ctx.frame.arm.frames.length);
   assert.equal(first.split(' ').length, frames, 'one point per frame of the chain');
@@ -298,6 +301,6 @@ test('the joints window\'s side view draws the arm\'s chain and follows it', asy
   // The simulated arm sways: the chain moves within a few seconds.
   await page.waitForFunction(
       (was) => document.querySelector('[data-window="joints"] polyline.arm-chain').getAttribute('points') !== was,
-      first, {timeout: 20000});
+      first, {timeout: 30000});
   await screenshot(page, 'joints-side-view.png');
 });
