@@ -55,6 +55,7 @@ before(async () => {
   });
   browser = await openBrowser();
   page = browser.page;
+  page.setDefaultTimeout(60000);  // two shared cores: a busy renderer answers late
 });
 
 after(async () => {
@@ -110,7 +111,9 @@ test('closed reads: the page asks for a token and says SIGN IN, not CONNECTION L
 });
 
 test('a wrong token is refused with the server\'s message and the panel stays', async () => {
-  const posted = page.waitForRequest((r) => r.url().endsWith('/api/v1/session'));
+  // The page also asks GET api/v1/session who it is: the sign-in is the POST.
+  const posted = page.waitForRequest(
+      (r) => r.url().endsWith('/api/v1/session') && r.method() === 'POST');
   await page.fill('#signin-token', 'not-the-token-0123456789');
   await page.click('#signin-submit');
   const request = await posted;
@@ -177,7 +180,7 @@ test('the legend follows a colour map changed live by a script with the pilot to
     const gradient = getComputedStyle(document.querySelector('.legend-bar')).backgroundImage;
     return stops.every(
         ({position, rgb}) => gradient.includes(`rgb(${rgb.join(', ')}) ${position * 100}%`));
-  }, wanted, {timeout: 5000});
+  }, wanted, {timeout: 20000});  // within a poll; generous for two shared cores
   console.log(`legend showed colour-blind-safe ${Date.now() - changedAt} ms after the PATCH`);
   const {gradient, stops} = await legendStops(page);
   assert.deepEqual(stops, wanted, gradient);
@@ -216,7 +219,8 @@ test('signing out ends the session and brings the panel back', async () => {
 test('past 5 wrong tokens the panel shows the wait the server asks for', async () => {
   for (let i = 0; i < 6; i++) {
     await page.fill('#signin-token', `wrong-token-${i}-0123456789abcdef`);
-    const answered = page.waitForResponse((r) => r.url().endsWith('/api/v1/session'));
+    const answered = page.waitForResponse(
+        (r) => r.url().endsWith('/api/v1/session') && r.request().method() === 'POST');
     await page.click('#signin-submit');
     const response = await answered;
     if (response.status() === 429) break;
