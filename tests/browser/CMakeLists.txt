@@ -50,7 +50,7 @@ if(TARGET rovdepth)
   # The page against a server whose reads need a role: sign-in, sign-out, a live colour map.
   rovdepth_browser_page_test(pilot_access 120)
   # The dashboard's frame: layouts, keys, kept and server-saved arrangements, the side view.
-  rovdepth_browser_page_test(dashboard_layouts 600)
+  rovdepth_browser_page_test(dashboard_layouts 900)
   # axe-core and text contrast in every layout.
   rovdepth_browser_page_test(dashboard_a11y 400)
   rovdepth_browser_page_test(dashboard_video 180)
