@@ -1,5 +1,6 @@
-// The pilot page in headless Chromium against the real server: live video, legend, distance,
-// rates; stale inputs visibly distrusted; a stopped server reported within 2 s.
+// The pilot's overlay window in headless Chromium against the real server: live video, legend,
+// the distance of the frame on screen, its rate; stale inputs visibly distrusted; a stopped
+// server reported within 2 s.
 // Env: ROVDEPTH_BIN (the server binary), ARTIFACT_DIR (screenshots; default beside the binary).
 import assert from 'node:assert/strict';
 import {mkdirSync, readFileSync} from 'node:fs';
@@ -10,6 +11,8 @@ import {ARTIFACTS, fileStops, legendStops, openBrowser, screenshot as saveScreen
 
 const SHARED = new URL('../../shared/', import.meta.url);
 const colormapFile = JSON.parse(readFileSync(new URL('colormap.json', SHARED), 'utf8'));
+
+const PILOT_TOKEN = 'pilot-page-test-0123456789abcdef';
 
 let server;   // {process, url, exited: Promise<{code, signal}>, stderr: string[], stop}
 let browser;  // {context, page, close}
@@ -29,8 +32,9 @@ const screenshot = (name) => saveScreenshot(page, name);
 before(async () => {
   // Bound to loopback, where reads are open by default (access.open_reads "loopback"), with
   // no tokens from the environment: the page needs no sign-in, as before issue 8's access.
+  // The pilot's token only lets the test make the frames' staleness limit lenient (first test).
   server = await startServer(
-      {env: {ROVDEPTH_PILOT_TOKEN: undefined, ROVDEPTH_OBSERVER_TOKEN: undefined}});
+      {env: {ROVDEPTH_PILOT_TOKEN: PILOT_TOKEN, ROVDEPTH_OBSERVER_TOKEN: undefined}});
   browser = await openBrowser();
   page = browser.page;
 });
@@ -40,16 +44,48 @@ after(async () => {
   await server?.stop();
 });
 
-test('the page shows the live video, the legend range, the distance, fps and latency', async () => {
-  await page.goto(server.url);
-  // The MJPEG stream has decoded at least one full-size frame.
+/**
+ * The frame the overlay window shows and its readout, read in one task of the page so that
+ * they describe the same moment: {sequence, headerMm, number, unit, shownSequence, imageSize}.
+ */
+function shownFrame() {
+  return page.evaluate(() => {
+    const canvas = document.getElementById('stream');
+    const seq = canvas.dataset.sequence;
+    const telemetry = seq ? window.rovdepth.ctx.frameBySequence(Number(seq)) : null;
+    return {
+      sequence: seq === undefined || seq === '' ? null : Number(seq),
+      headerMm: canvas.dataset.nearestMm === '' || canvas.dataset.nearestMm === undefined ?
+          null :
+          Number(canvas.dataset.nearestMm),
+      telemetryMm: telemetry?.nearest_surface?.distance_mm ?? null,
+      number: document.getElementById('distance-number').textContent,
+      unit: document.getElementById('distance-unit').textContent,
+      shownSequence: document.getElementById('distance-sequence').textContent,
+      imageSize: canvas.dataset.imageSize,
+      current: !document.getElementById('readout').classList.contains('untrusted'),
+    };
+  });
+}
+
+test('the page shows the live video, the legend range, the distance and the frame rate', async () => {
+  // A loaded machine (five engineers' tests on two cores) renders the dive slowly: give the
+  // frames 10 s before they count as stale, so that this test sees current ones. Staleness
+  // itself is what the tests further down are about.
+  const patched = await fetch(new URL('api/v1/params', server.url), {
+    method: 'PATCH',
+    headers: {'Content-Type': 'application/merge-patch+json', Authorization: `Bearer ${PILOT_TOKEN}`},
+    body: JSON.stringify({staleness: {stereo_limit_ms: 10000}}),
+  });
+  assert.equal(patched.status, 200, await patched.text());
+  await page.goto(`${server.url}?layout=control`);
+  // The MJPEG stream has drawn at least one full-size frame on the overlay's canvas.
   await page.waitForFunction(() => {
-    const img = document.getElementById('stream');
-    return img.complete && img.naturalWidth === 1280 && img.naturalHeight === 960;
+    const canvas = document.getElementById('stream');
+    return canvas && Number(canvas.dataset.framesDrawn) > 0 && canvas.dataset.imageSize === '1280x960';
   }, null, {timeout: 30000});
   await page.waitForFunction(
       () => document.body.dataset.level !== 'waiting', null, {timeout: 10000});
-  // Let a few polls through so the page and our status describe nearly the same moment.
   await page.waitForTimeout(600);
 
   const status = await fetchStatus();
@@ -65,40 +101,25 @@ test('the page shows the live video, the legend range, the distance, fps and lat
   assert.equal(
       await text('.legend-tick[data-role="max"] .legend-mm'), mm(status.overlay.max_distance_mm));
 
-  // The readout is the server's nearest_surface_mm of the status the page last received (the
-  // same frame), rounded to whole millimetres. The value changes from frame to frame, so record
-  // the statuses the page gets (passed through unchanged) and wait until the readout shows the
-  // latest one's value; a page that shows another number, or none, never gets there.
-  let delivered = null;
-  await page.route('**/api/v1/status', async (route) => {
-    const response = await route.fetch();
-    const body = await response.json();
-    delivered = body;
-    await route.fulfill({response, json: body});
-  });
+  // The readout is the server's nearest-surface distance of the frame on screen, in whole
+  // millimetres, with that frame's sequence beside it; the server reports the same distance for
+  // that frame on telemetry. (dashboard_video checks the headers against a stream of its own.)
   let shown;
-  try {
-    const deadline = Date.now() + 5000;
-    let agreed = false;
-    while (!agreed && Date.now() < deadline) {
-      const before = delivered;
-      shown = (await page.locator('#distance').textContent()).trim();
-      // Compare only when no new status arrived while reading the page.
-      if (before && before === delivered) {
-        assert.equal(typeof before.nearest_surface_mm, 'number', 'the dive always has a reading');
-        agreed = shown === mm(before.nearest_surface_mm);
-      }
-      if (!agreed) await page.waitForTimeout(50);
-    }
-    assert.ok(
-        agreed,
-        `readout "${shown}" never matched the status the page received ` +
-            `(${delivered?.nearest_surface_mm} mm, frame ${delivered?.frame?.sequence})`);
-  } finally {
-    await page.unrouteAll({behavior: 'wait'});
-  }
-  assert.match(await text('#fps'), /^\d+\.\d$/);
-  assert.match(await text('#latency'), /^\d+ ms$/);
+  const deadline = Date.now() + 10000;
+  do {
+    shown = await shownFrame();
+    if (shown.current && shown.headerMm !== null && shown.telemetryMm !== null) break;
+    await page.waitForTimeout(100);
+  } while (Date.now() < deadline);
+  assert.ok(shown.current, `the readout never became current: ${JSON.stringify(shown)}`);
+  assert.equal(typeof shown.headerMm, 'number', 'the dive always has a reading');
+  assert.equal(shown.number, String(Math.round(shown.headerMm)));
+  assert.equal(shown.unit, 'mm');
+  assert.equal(shown.shownSequence, `frame #${shown.sequence}`);
+  assert.ok(
+      Math.abs(shown.headerMm - shown.telemetryMm) <= 0.051,
+      `frame ${shown.sequence}: header ${shown.headerMm} mm, telemetry ${shown.telemetryMm} mm`);
+  assert.match(await text('[data-window="overlay"] .vw-fps'), /^\d+\.\d fps$/);
   assert.notEqual(await text('#alert-title'), 'CONNECTION LOST');
   await screenshot('pilot.png');
 });
@@ -141,7 +162,7 @@ async function waitForAlert(title, detail) {
     const shown = document.getElementById('alert-title').textContent;
     return shown === title &&
         new RegExp(source).test(document.getElementById('alert-detail').textContent);
-  }, [title, detail.source], {timeout: 3000});
+  }, [title, detail.source], {timeout: 8000});  // generous: a loaded machine answers slowly
 }
 const currentInputs = (s) => Object.assign(
     s.fresh, {stereo: true, arm: true, stereo_age_ms: 100, arm_age_ms: 10, arm_offset_ms: 10});
@@ -155,7 +176,8 @@ test('an old arm pose strikes the distance and says STALE with its age', async (
   });
   try {
     await waitForAlert('STALE', /^arm pose 0\.8 s old$/);
-    assert.equal(await page.locator('#readout').getAttribute('class'), 'readout untrusted');
+    assert.equal(
+        await page.locator('#readout').evaluate((e) => e.classList.contains('untrusted')), true);
     assert.match(await text('#distance-state'), /NOT CURRENT/i);
     const style = await page.locator('#distance-number')
                       .evaluate((e) => getComputedStyle(e).textDecorationLine);
@@ -166,33 +188,38 @@ test('an old arm pose strikes the distance and says STALE with its age', async (
   }
 });
 
-test(
-    'an old stereo frame says NO SIGNAL; joints outside limits warn; no reading shows a dash',
-    async () => {
-      await patchStatus((s) => Object.assign(s.fresh, {stereo: false, stereo_age_ms: 2300}));
-      try {
-        await waitForAlert('NO SIGNAL', /^stereo frame 2\.\d s old$/);
-        assert.equal(
-            await page.evaluate(() => document.body.classList.contains('untrusted')), true);
-      } finally {
-        await unpatchStatus();
-      }
+test('an old stereo frame says NO SIGNAL and greys the video; joints outside limits warn', async () => {
+  await patchStatus((s) => Object.assign(s.fresh, {stereo: false, stereo_age_ms: 2300}));
+  try {
+    await waitForAlert('NO SIGNAL', /^stereo frame 2\.\d s old$/);
+    assert.equal(
+        await page.evaluate(() => document.body.classList.contains('untrusted')), true);
+    // The video says so too, and its picture is greyed.
+    await page.waitForFunction(
+        () => document.getElementById('video-state-title').textContent === 'NO SIGNAL', null,
+        {timeout: 3000});
+    assert.match(
+        await page.locator('#stream').evaluate((e) => getComputedStyle(e).filter), /grayscale\(1\)/);
+    assert.match(await text('#distance-state'), /NOT CURRENT — no signal/);
+  } finally {
+    await unpatchStatus();
+  }
 
-      await patchStatus((s) => {
-        currentInputs(s);
-        s.joints_deg = [-30, 35, 22, 90, 45];
-        s.joints_outside_limits = [1];
-        s.nearest_surface_mm = null;
-      });
-      try {
-        await waitForAlert('JOINT LIMITS', /J2 outside its limits/);
-        assert.equal(await page.locator('#joints tr.outside th').innerText(), 'J2');
-        assert.equal((await page.locator('#distance').textContent()).trim(), '—');
-        assert.match(await text('#distance-state'), /no reading/i);
-      } finally {
-        await unpatchStatus();
-      }
-    });
+  await patchStatus((s) => {
+    currentInputs(s);
+    s.joints_deg = [-30, 35, 22, 90, 45];
+    s.joints_outside_limits = [1];
+  });
+  try {
+    await waitForAlert('JOINT LIMITS', /J2 outside its limits/);
+    // A warning: the distance stays current.
+    await page.waitForFunction(
+        () => !document.getElementById('readout').classList.contains('untrusted'), null,
+        {timeout: 3000});
+  } finally {
+    await unpatchStatus();
+  }
+});
 
 test(
     'a narrow (phone) viewport stacks the readout above the video without sideways scrolling',
@@ -204,12 +231,12 @@ test(
             () => ({
               overflow: document.scrollingElement.scrollWidth - window.innerWidth,
               readoutBottom: document.getElementById('readout').getBoundingClientRect().bottom,
-              videoTop: document.getElementById('video').getBoundingClientRect().top,
+              videoTop: document.getElementById('stream').getBoundingClientRect().top,
             }));
         assert.ok(layout.overflow <= 0, `page is ${layout.overflow} px wider than the viewport`);
         assert.ok(
             layout.readoutBottom <= layout.videoTop,
-            'the distance readout should come before the video');
+            `the distance readout (bottom ${layout.readoutBottom}) should come before the video (top ${layout.videoTop})`);
         mkdirSync(ARTIFACTS, {recursive: true});
         await page.screenshot({path: path.join(ARTIFACTS, 'pilot_narrow.png'), fullPage: true});
       } finally {

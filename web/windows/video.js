@@ -75,11 +75,13 @@ export function createVideoView(root, ctx, {path, caption, ids = {}, onFrame = (
   let verdict = videoVerdict({readerState, readerDetail, everDrawn, frameAgeMs: NaN,
                               stereoLimitMs: stereoLimitMs(ctx), safety: ctx.safety});
   let disposed = false;
+  let roleAtRefusal = null;  // the session's role when the stream answered 401
 
   const reader = new MjpegReader(canvas, {
     url: streamUrl(path, {thin: ctx.link?.thin === true}),
     onBytes: (n) => ctx.meter?.add('video', n),
     onState: (next, detail) => {
+      if (next === ReaderState.SIGN_IN) roleAtRefusal = ctx.session?.role ?? null;
       readerState = next;
       readerDetail = detail;
       redraw();
@@ -130,15 +132,17 @@ export function createVideoView(root, ctx, {path, caption, ids = {}, onFrame = (
       reader.restart(streamUrl(path, {thin: link?.thin === true}));
       redraw();
     }),
-    // A role came (signed in) or went: a stream refused with 401 is worth asking again.
-    ctx.on('session', () => {
-      if (readerState === ReaderState.SIGN_IN || readerState === ReaderState.RECONNECTING)
+    // Another role than the one refused: a stream refused with 401 is worth asking again (the
+    // same role is not: a refusal is not retried).
+    ctx.on('session', (session) => {
+      if (readerState === ReaderState.SIGN_IN && (session?.role ?? null) !== roleAtRefusal)
         reader.restart();
     }),
-    // The server is back, or the credentials changed (the shell's event, beyond the contract):
-    // the old connection belongs to the old server or cookie.
+    // The credentials changed (signed in or out), or the server is back after a loss (the
+    // shell's event, beyond the contract): the old connection belongs to the old cookie or
+    // server, and a reconnection need not wait for its back-off.
     onIfKnown(ctx, 'connection', (info) => {
-      if (info?.credentials || readerState !== ReaderState.LIVE) reader.restart();
+      if (info?.credentials || readerState === ReaderState.RECONNECTING) reader.restart();
     }),
   ];
   reader.start();
