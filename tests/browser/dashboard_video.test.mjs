@@ -355,6 +355,43 @@ test('signed in as pilot: dragging the far end and the keys change the parameter
   }
 });
 
+test('the snapshot button downloads the overlay JPEG, the distance PNG and the cloud PLY', async () => {
+  const message = () => text('[data-window="overlay"] .ow-message');
+  let downloads = [];
+  const collect = (download) => downloads.push(download);
+  page.on('download', collect);
+  try {
+    // A loaded machine may make no cloud within the server's 2 s (503, named in the window):
+    // the pilot would press again, and so does the test, up to three times.
+    for (let attempt = 1; attempt <= 3; attempt++) {
+      downloads = [];
+      await page.locator('[data-window="overlay"] .ow-snapshot').click();
+      await page.waitForFunction(
+          () => /^Snapshot: saved /.test(document.querySelector('[data-window="overlay"] .ow-message').textContent),
+          null, {timeout: 60000});
+      const said = await message();
+      if (!/failed/.test(said)) break;
+      assert.match(said, /failed (\w+ \(HTTP 503: [^)]+\)(, )?)+$/, 'only a busy server is a reason to try again');
+      console.log(`snapshot attempt ${attempt}: ${said}`);
+    }
+    const deadline = Date.now() + 10000;
+    while (downloads.length < 3 && Date.now() < deadline) await page.waitForTimeout(100);
+  } finally {
+    page.off('download', collect);
+  }
+  const names = downloads.map((d) => d.suggestedFilename());
+  assert.equal(names.length, 3, `downloads: ${names}; the window says "${await message()}"`);
+  assert.match(names[0], /^overlay-\d+\.jpg$/);
+  assert.match(names[1], /^distance-\d+\.png$/);
+  assert.match(names[2], /^cloud-\d+\.ply$/);
+  const {readFile} = await import('node:fs/promises');
+  const [jpeg, png, ply] = await Promise.all(downloads.map(async (d) => readFile(await d.path())));
+  assert.deepEqual([...jpeg.subarray(0, 3)], [0xff, 0xd8, 0xff], 'a JPEG');
+  assert.equal(png.subarray(1, 4).toString('latin1'), 'PNG');
+  assert.equal(ply.subarray(0, 4).toString('latin1'), 'ply\n');
+  assert.equal(await message(), `Snapshot: saved ${names.join(', ')}`);
+});
+
 test('a stream that answers 401 shows SIGN IN on the video and is not asked again', async () => {
   const other = await browser.context.newPage();
   let requests = 0;

@@ -33,6 +33,7 @@ export function mountWindow(root, ctx) {
   const video = createVideoView(root, ctx, {
     path: 'stream/overlay.mjpg',
     caption: 'Overlay: camera image coloured by distance from the tool tip',
+    label: 'Colour = distance from the tool tip',
     ids: {view: 'video', canvas: 'stream', state: 'video-state', stateTitle: 'video-state-title',
           stateDetail: 'video-state-detail'},
     onFrame: () => redraw(),
@@ -196,9 +197,9 @@ export function mountWindow(root, ctx) {
   async function takeSnapshot() {
     snapshot.disabled = true;
     setText(message, 'Snapshot: fetching…');
-    const saved = [];
-    const failed = [];
-    for (const {kind, path} of SNAPSHOTS) {
+    // All three at once: they then show (nearly) the same moment, and the downloads start
+    // together (a browser lets a page start several downloads only close to the click).
+    const results = await Promise.all(SNAPSHOTS.map(async ({kind, path}) => {
       try {
         const response = await fetch(new URL(path, document.baseURI), {cache: 'no-store'});
         if (!response.ok) {
@@ -208,24 +209,31 @@ export function mountWindow(root, ctx) {
           } catch {
             // No error document: the status says enough.
           }
-          failed.push(`${kind} (${why})`);
-          continue;
+          return {kind, error: why};
         }
         const blob = await response.blob();
         ctx.meter?.add('api', blob.size);
         const name = snapshotFileName(kind, response.headers.get('X-Frame-Sequence'),
                                       video.lastFrame?.info.sequence);
-        download(blob, name);
-        saved.push(name);
-      } catch (error) {
-        failed.push(`${kind} (server not reachable)`);
+        return {kind, blob, name};
+      } catch {
+        return {kind, error: 'server not reachable'};
+      }
+    }));
+    const saved = [];
+    const failed = [];
+    for (const result of results) {
+      if (result.blob) {
+        download(result.blob, result.name);
+        saved.push(result.name);
+      } else {
+        failed.push(`${result.kind} (${result.error})`);
       }
     }
     snapshot.disabled = false;
     const text = failed.length ? `Snapshot: saved ${saved.join(', ') || 'nothing'}; failed ${failed.join(', ')}` :
                                  `Snapshot: saved ${saved.join(', ')}`;
     setText(message, text);
-    snapshot.dataset.saved = saved.join(' ');
     if (failed.length) ctx.notify?.(text, 'error');
   }
 

@@ -30,12 +30,13 @@ export function onIfKnown(ctx, event, fn) {
  * @param {object} ctx  web/lib/context.js
  * @param {object} o
  * @param {string} o.path  e.g. 'stream/left.mjpg'
- * @param {string} o.caption  what the picture is, for the caption and the canvas's name
+ * @param {string} o.caption  what the picture is: the canvas's accessible name
+ * @param {string} [o.label]  the caption shown in the toolbar (default: caption)
  * @param {object} [o.ids]  element ids (the overlay keeps the pilot page's), by role
  * @param {(frame) => void} [o.onFrame]  after each frame drawn (mjpeg.js onFrame payload)
  * @param {() => void} [o.onRedraw]  after each redraw (10 Hz and on every frame)
  */
-export function createVideoView(root, ctx, {path, caption, ids = {}, onFrame = () => {}, onRedraw = () => {}}) {
+export function createVideoView(root, ctx, {path, caption, label = caption, ids = {}, onFrame = () => {}, onRedraw = () => {}}) {
   const withId = (element, role) => {
     if (ids[role]) element.id = ids[role];
     return element;
@@ -43,7 +44,7 @@ export function createVideoView(root, ctx, {path, caption, ids = {}, onFrame = (
   const view = withId(make('section', 'vw'), 'view');
   setAttr(view, 'aria-label', caption);
   const toolbar = make('div', 'vw-toolbar');
-  const title = make('span', 'vw-caption', caption);
+  const title = make('span', 'vw-caption', label);
   const fps = make('span', 'vw-fps', '— fps');
   setAttr(fps, 'title', 'frames drawn per second in this window');
   const thinBadge = make('span', 'vw-thin', 'thin link');
