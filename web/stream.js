@@ -7,7 +7,8 @@
 export function videoVerdict({readerState, readerDetail = '', everDrawn, frameAgeMs, stereoLimitMs,
                               safety}) {
   const limit = Number.isFinite(stereoLimitMs) && stereoLimitMs > 0 ? stereoLimitMs : 1000;
-  if (readerState === 'signin')
+  // The stream's own 401, or the status's (the page then shows nothing it saw before).
+  if (readerState === 'signin' || safety?.level === 'signin')
     return {kind: 'signin', title: 'SIGN IN', detail: 'to see the video', corner: false};
   if (readerState === 'stopped')
     return {kind: 'waiting', title: 'VIDEO STOPPED', detail: readerDetail, corner: false};

@@ -302,7 +302,7 @@ test('a stalled connection (no bytes) is given up and reopened', async () => {
   reader.start();
   await tick(250);
   assert.equal(calls, 1);
-  assert.match(reader.detail, /no data for 0 s|no data/);
+  assert.match(reader.detail, /^no data for 0\.1 s; reconnecting in 0\.5 s$/);
   await tick(500);
   assert.ok(calls >= 2, `${calls} connections`);
   reader.stop();
@@ -318,6 +318,7 @@ const live = (extra = {}) => ({readerState: 'live', everDrawn: true, frameAgeMs:
 test('the video says SIGN IN, WAITING, LOST, FROZEN (by arrival time) or the safety banner', () => {
   assert.equal(videoVerdict(live()).kind, 'live');
   assert.deepEqual(videoVerdict(live({readerState: 'signin'})), {kind: 'signin', title: 'SIGN IN', detail: 'to see the video', corner: false});
+  assert.equal(videoVerdict(live({safety: {trusted: false, level: 'signin', title: 'SIGN IN'}})).kind, 'signin', 'the status\'s 401 too');
   assert.equal(videoVerdict(live({everDrawn: false, readerState: 'reconnecting', readerDetail: 'x'})).title, 'WAITING FOR VIDEO');
   assert.equal(videoVerdict(live({readerState: 'reconnecting'})).title, 'VIDEO LOST — RECONNECTING');
   const frozen = videoVerdict(live({frameAgeMs: 1001}));

@@ -324,7 +324,9 @@ export const ReaderState = Object.freeze({
  *   onFrame({info, headers, bytes, bitmapWidth, bitmapHeight, arrivedMs, drawnMs})  after drawing
  *   onState(state, detail)  ReaderState and a sentence for the pilot
  *   onBytes(n)  every chunk received (the meter)
- * The canvas takes the size of the frames. `fetchImpl`/`decode` are injectable for tests.
+ * The canvas takes the size of the frames. `stallMs` (a number or a function answering one):
+ * how long an open stream may send nothing before it is given up and opened again.
+ * `fetchImpl`/`decode` are injectable for tests.
  */
 export class MjpegReader {
   constructor(canvas, {url, onFrame = () => {}, onState = () => {}, onBytes = () => {},
@@ -387,10 +389,11 @@ export class MjpegReader {
 
   armStallTimer(connection) {
     clearTimeout(this.stallTimer);
+    const stallMs = typeof this.stallMs === 'function' ? this.stallMs() : this.stallMs;
     this.stallTimer = setTimeout(() => {
       if (connection === this.connection)
-        this.failed(connection, `no data for ${(this.stallMs / 1000).toFixed(0)} s`);
-    }, this.stallMs);
+        this.failed(connection, `no data for ${(stallMs / 1000).toFixed(1)} s`);
+    }, stallMs);
   }
 
   async connect() {

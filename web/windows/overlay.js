@@ -80,6 +80,7 @@ export function mountWindow(root, ctx) {
   alarmLine.id = 'distance-alarm';
   // Not a live region itself: it changes ten times a second. The announcer speaks.
   const announce = make('p', 'sr-only');
+  announce.id = 'distance-announce';
   setAttr(announce, 'aria-live', 'polite');
   const alarmAnnounce = make('p', 'sr-only');
   setAttr(alarmAnnounce, 'role', 'alert');

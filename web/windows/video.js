@@ -4,7 +4,7 @@
 // (overlay.js) builds on it; left, right and distance are this window on another stream.
 
 import {make, setAttr, setClass, setText} from '../dom.js';
-import {MjpegReader, ReaderState, streamUrl} from '../lib/mjpeg.js';
+import {MjpegReader, ReaderState, STALL_MS, streamUrl} from '../lib/mjpeg.js';
 import {RateCounter, videoVerdict} from '../stream.js';
 
 /** The stereo limit the page follows: the parameter, else the status's, else 1 s. */
@@ -80,6 +80,9 @@ export function createVideoView(root, ctx, {path, caption, label = caption, ids 
 
   const reader = new MjpegReader(canvas, {
     url: streamUrl(path, {thin: ctx.link?.thin === true}),
+    // The server sends a part only when there is a new frame: a silence up to twice the stereo
+    // limit is a slow source (shown as VIDEO FROZEN meanwhile), longer a stalled connection.
+    stallMs: () => Math.max(STALL_MS, 2 * stereoLimitMs(ctx)),
     onBytes: (n) => ctx.meter?.add('video', n),
     onState: (next, detail) => {
       if (next === ReaderState.SIGN_IN) roleAtRefusal = ctx.session?.role ?? null;
