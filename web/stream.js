@@ -107,26 +107,14 @@ export function alarmView({mm, current, thresholdMm}) {
 }
 
 /**
- * Where an image drawn with object-fit: contain sits in its box: {left, top, width, height}
- * in the box's CSS pixels.
+ * Where pixel (u, v)'s centre is in the image, as fractions of its width and height (the marker
+ * is placed in a box of exactly the image's shape, so CSS percentages follow every resize), or
+ * null when the pixel is outside the image.
  */
-export function containRect(boxWidth, boxHeight, imageWidth, imageHeight) {
-  if (!(boxWidth > 0 && boxHeight > 0 && imageWidth > 0 && imageHeight > 0))
-    return {left: 0, top: 0, width: 0, height: 0};
-  const scale = Math.min(boxWidth / imageWidth, boxHeight / imageHeight);
-  const width = imageWidth * scale;
-  const height = imageHeight * scale;
-  return {left: (boxWidth - width) / 2, top: (boxHeight - height) / 2, width, height};
-}
-
-/** The CSS position of pixel (u, v)'s centre, or null when it is outside the image. */
-export function markerPosition(pixel, imageWidth, imageHeight, rect) {
+export function markerPosition(pixel, imageWidth, imageHeight) {
   if (!pixel || !(imageWidth > 0 && imageHeight > 0)) return null;
   if (pixel.u < 0 || pixel.v < 0 || pixel.u >= imageWidth || pixel.v >= imageHeight) return null;
-  return {
-    x: rect.left + (pixel.u + 0.5) * rect.width / imageWidth,
-    y: rect.top + (pixel.v + 0.5) * rect.height / imageHeight,
-  };
+  return {x: (pixel.u + 0.5) / imageWidth, y: (pixel.v + 0.5) / imageHeight};
 }
 
 // Bounds of the overlay parameters (shared/config.schema.json /overlay): min in [0, 100000),

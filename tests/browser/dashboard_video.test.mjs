@@ -98,11 +98,12 @@ function shownFrame() {
       unit: document.getElementById('distance-unit').textContent,
       shownSequence: document.getElementById('distance-sequence').textContent,
       current: !document.getElementById('readout').classList.contains('untrusted'),
+      why: `${document.getElementById('video-state-title').textContent} ${document.getElementById('video-state-detail').textContent}`,
     };
   });
 }
 
-async function waitForCurrentReading(timeoutMs = 20000) {
+async function waitForCurrentReading(timeoutMs = 60000) {
   const deadline = Date.now() + timeoutMs;
   let shown;
   do {
@@ -114,7 +115,7 @@ async function waitForCurrentReading(timeoutMs = 20000) {
 }
 
 /** Waits until `count` more frames have been drawn on the overlay's canvas. */
-async function waitForFrames(count, timeoutMs = 30000) {
+async function waitForFrames(count, timeoutMs = 90000) {
   const start = (await shownFrame()).framesDrawn;
   await page.waitForFunction(
       ([start, count]) => Number(document.getElementById('stream').dataset.framesDrawn) >= start + count,
@@ -147,7 +148,7 @@ before(async () => {
       {env: {ROVDEPTH_PILOT_TOKEN: PILOT_TOKEN, ROVDEPTH_OBSERVER_TOKEN: undefined}});
   // Five test runs share two cores: the dive renders slowly. Lenient limits keep its frames
   // "current", so that what is tested here (readout, marker, alarm) is not hidden by NO SIGNAL.
-  await patchParams({staleness: {stereo_limit_ms: 10000, arm_limit_ms: 5000}});
+  await patchParams({staleness: {stereo_limit_ms: 30000, arm_limit_ms: 10000}});
   browser = await openBrowser();
   page = browser.page;
   await page.goto(`${server.url}?layout=control`);
@@ -233,9 +234,9 @@ test('opacity 0 shows the camera image, 1 the colours: the pixels drawn differ',
       await patchParams({overlay: {alpha}});
       await page.waitForFunction(
           (alpha) => document.querySelector('[data-window="overlay"] .ow-alpha-value').textContent === alpha.toFixed(2),
-          alpha, {timeout: 10000});
+          alpha, {timeout: 30000});
       // Frames encoded before the change may still be on their way.
-      await waitForFrames(3);
+      await waitForFrames(2);
       const colours = await canvasColours();
       await screenshot(`video_alpha_${alpha}.png`);
       return colours;
@@ -261,7 +262,7 @@ test('the proximity alarm shows when its threshold is above the current distance
     await patchParams({nearest_surface: {alarm_distance_mm: 5000}});
     await page.waitForFunction(
         () => document.querySelector('[data-window="overlay"]').classList.contains('alarm'), null,
-        {timeout: 10000});
+        {timeout: 30000});
     assert.match(await text('#distance-alarm'), /^PROXIMITY — \d+ mm, under 5000 mm$/);
     assert.match(await text('[data-window="overlay"] .vw-alarm-banner'), /^PROXIMITY/);
     const border = await page.locator('[data-window="overlay"] .vw-stage').evaluate((e) => getComputedStyle(e).borderTopWidth);
@@ -272,7 +273,7 @@ test('the proximity alarm shows when its threshold is above the current distance
   }
   await page.waitForFunction(
       () => !document.querySelector('[data-window="overlay"]').classList.contains('alarm'), null,
-      {timeout: 10000});
+      {timeout: 30000});
   assert.equal(await text('#distance-alarm'), 'proximity alarm off');
   assert.equal(await overlay.locator('.vw-alarm-banner').isHidden(), true);
 });

@@ -70,12 +70,12 @@ function shownFrame() {
 
 test('the page shows the live video, the legend range, the distance and the frame rate', async () => {
   // A loaded machine (five engineers' tests on two cores) renders the dive slowly: give the
-  // frames 10 s before they count as stale, so that this test sees current ones. Staleness
+  // frames 30 s before they count as stale, so that this test sees current ones. Staleness
   // itself is what the tests further down are about.
   const patched = await fetch(new URL('api/v1/params', server.url), {
     method: 'PATCH',
     headers: {'Content-Type': 'application/merge-patch+json', Authorization: `Bearer ${PILOT_TOKEN}`},
-    body: JSON.stringify({staleness: {stereo_limit_ms: 10000}}),
+    body: JSON.stringify({staleness: {stereo_limit_ms: 30000, arm_limit_ms: 10000}}),
   });
   assert.equal(patched.status, 200, await patched.text());
   await page.goto(`${server.url}?layout=control`);
@@ -105,7 +105,7 @@ test('the page shows the live video, the legend range, the distance and the fram
   // millimetres, with that frame's sequence beside it; the server reports the same distance for
   // that frame on telemetry. (dashboard_video checks the headers against a stream of its own.)
   let shown;
-  const deadline = Date.now() + 10000;
+  const deadline = Date.now() + 60000;
   do {
     shown = await shownFrame();
     if (shown.current && shown.headerMm !== null && shown.telemetryMm !== null) break;

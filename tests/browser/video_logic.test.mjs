@@ -310,7 +310,7 @@ test('a stalled connection (no bytes) is given up and reopened', async () => {
 
 // --- the overlay window's decisions (web/stream.js) ----------------------------------------
 
-import {alarmView, CoalescedSender, containRect, dragRange, frameDistance, markerPosition, RateCounter, readoutView, refusalText, snapshotFileName, stepAlpha, stepRange, videoVerdict,} from '../../web/stream.js';
+import {alarmView, CoalescedSender, dragRange, frameDistance, markerPosition, RateCounter, readoutView, refusalText, snapshotFileName, stepAlpha, stepRange, videoVerdict,} from '../../web/stream.js';
 
 const trusted = {trusted: true, title: '', detail: ''};
 const live = (extra = {}) => ({readerState: 'live', everDrawn: true, frameAgeMs: 80, stereoLimitMs: 1000, safety: trusted, ...extra});
@@ -365,17 +365,13 @@ test('the proximity alarm sounds only for a current reading under the threshold;
   assert.equal(alarmView({mm: 40, current: true, thresholdMm: undefined}).armed, false);
 });
 
-test('the marker sits on the pixel\'s centre of a letterboxed image', () => {
-  const rect = containRect(800, 400, 1280, 960);  // pillarboxed: 533.3 wide, centred
-  assert.deepEqual(rect, {left: (800 - 1600 / 3) / 2, top: 0, width: 1600 / 3, height: 400});
-  // Pixel (639, 479)'s centre is half a pixel before the image's centre (400, 200).
-  const at = markerPosition({u: 639, v: 479}, 1280, 960, rect);
-  const pixelCss = 400 / 960;
-  assert.ok(Math.abs(at.x - (400 - pixelCss / 2)) < 1e-9 && Math.abs(at.y - (200 - pixelCss / 2)) < 1e-9, JSON.stringify(at));
-  const corner = markerPosition({u: 0, v: 0}, 1280, 960, rect);
-  assert.ok(Math.abs(corner.x - (rect.left + pixelCss / 2)) < 1e-9 && Math.abs(corner.y - pixelCss / 2) < 1e-9);
-  assert.equal(markerPosition({u: 1280, v: 0}, 1280, 960, rect), null);
-  assert.equal(markerPosition(null, 1280, 960, rect), null);
+test('the marker sits on the pixel\'s centre, as fractions of the image', () => {
+  assert.deepEqual(markerPosition({u: 639, v: 479}, 1280, 960), {x: 639.5 / 1280, y: 479.5 / 960});
+  assert.deepEqual(markerPosition({u: 0, v: 0}, 640, 480), {x: 0.5 / 640, y: 0.5 / 480});
+  assert.equal(markerPosition({u: 1280, v: 0}, 1280, 960), null);
+  assert.equal(markerPosition({u: 3, v: -1}, 1280, 960), null);
+  assert.equal(markerPosition(null, 1280, 960), null);
+  assert.equal(markerPosition({u: 3, v: 4}, 0, 960), null);
 });
 
 test('keys step alpha by tenths and the range by 10 %, inside the schema\'s bounds', () => {

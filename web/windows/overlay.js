@@ -7,7 +7,7 @@ import {colourAt, cssColour, scalePosition, selectColormap} from '../colormap.js
 import {make, setAttr, setClass, setText} from '../dom.js';
 import {formatMm, formatReadable} from '../format.js';
 import {Legend} from '../legend.js';
-import {alarmView, CoalescedSender, containRect, frameDistance, markerPosition, readoutView, refusalText, snapshotFileName, stepAlpha, stepRange,} from '../stream.js';
+import {alarmView, CoalescedSender, frameDistance, markerPosition, readoutView, refusalText, snapshotFileName, stepAlpha, stepRange,} from '../stream.js';
 
 import {createVideoView} from './video.js';
 
@@ -44,7 +44,7 @@ export function mountWindow(root, ctx) {
   const marker = make('div', 'vw-marker');
   setAttr(marker, 'aria-hidden', 'true');
   marker.hidden = true;
-  video.stage.append(marker);
+  video.frame.append(marker);
   const alarmBanner = make('div', 'vw-alarm-banner');
   alarmBanner.hidden = true;
   video.stage.append(alarmBanner);
@@ -272,14 +272,6 @@ export function mountWindow(root, ctx) {
     oscillator.stop(context.currentTime + 0.25);
   }
 
-  // ---- the marker follows the picture's box ----
-  let stageBox = {width: 0, height: 0};
-  const resizeObserver = typeof ResizeObserver === 'undefined' ? null : new ResizeObserver(([entry]) => {
-    stageBox = {width: entry.contentRect.width, height: entry.contentRect.height};
-    redraw();
-  });
-  resizeObserver?.observe(video.stage);
-
   let announced = {key: '', mm: NaN, atMs: -Infinity, alarm: false};
 
   function redraw() {
@@ -322,13 +314,19 @@ export function mountWindow(root, ctx) {
     legend.update({minMm: params.minMm, maxMm: params.maxMm, alpha: params.alpha, map});
     legend.setMarker(mm, shown.current);
 
-    // The marker: only on a current picture, where that frame's nearest point is.
-    const rect = containRect(stageBox.width, stageBox.height, bitmap?.width ?? 0, bitmap?.height ?? 0);
-    const at = shown.current ? markerPosition(pixel, bitmap?.width, bitmap?.height, rect) : null;
+    // The marker: only on a current picture, where that frame's nearest point is. It lives in
+    // the box of the image's own shape, so percentages keep it on the pixel at any size.
+    const at = shown.current ? markerPosition(pixel, bitmap?.width, bitmap?.height) : null;
     marker.hidden = at === null;
     if (at) {
-      const transform = `translate(${at.x.toFixed(1)}px, ${at.y.toFixed(1)}px)`;
-      if (marker.style.transform !== transform) marker.style.transform = transform;
+      const left = `${(at.x * 100).toFixed(3)}%`;
+      const top = `${(at.y * 100).toFixed(3)}%`;
+      if (marker.dataset.left !== left || marker.dataset.top !== top) {
+        marker.dataset.left = left;
+        marker.dataset.top = top;
+        marker.style.left = left;
+        marker.style.top = top;
+      }
       marker.dataset.u = String(pixel.u);
       marker.dataset.v = String(pixel.v);
     }
@@ -387,7 +385,6 @@ export function mountWindow(root, ctx) {
     dispose() {
       for (const fn of off) fn();
       for (const fn of unregister) fn();
-      resizeObserver?.disconnect();
       audio?.close?.();
       video.dispose();
       side.remove();

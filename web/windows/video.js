@@ -62,7 +62,11 @@ export function createVideoView(root, ctx, {path, caption, label = caption, ids 
   const stateTitle = withId(make('span', 'video-state-title', 'WAITING FOR VIDEO'), 'stateTitle');
   const stateDetail = withId(make('span', 'video-state-detail'), 'stateDetail');
   state.append(stateTitle, stateDetail);
-  stage.append(canvas, state);
+  // A box of the image's own shape, as large as fits: the canvas fills it, and whatever marks a
+  // pixel (overlay.js) is placed in it in percent.
+  const frameBox = make('div', 'vw-frame');
+  frameBox.append(canvas);
+  stage.append(frameBox, state);
   const body = make('div', 'vw-body');
   body.append(stage);
   view.append(toolbar, body);
@@ -91,6 +95,8 @@ export function createVideoView(root, ctx, {path, caption, label = caption, ids 
       redraw();
     },
     onFrame: (frame) => {
+      if (lastFrame?.bitmapWidth !== frame.bitmapWidth || lastFrame?.bitmapHeight !== frame.bitmapHeight)
+        frameBox.style.setProperty('--aspect', String(frame.bitmapWidth / frame.bitmapHeight));
       lastFrame = frame;
       rate.add(frame.arrivedMs);
       if (!everDrawn) {
@@ -158,6 +164,7 @@ export function createVideoView(root, ctx, {path, caption, label = caption, ids 
     tools,
     body,
     stage,
+    frame: frameBox,
     canvas,
     reader,
     get lastFrame() {
