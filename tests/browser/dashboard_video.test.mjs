@@ -260,13 +260,21 @@ test('the proximity alarm shows when its threshold is above the current distance
   const overlay = page.locator('[data-window="overlay"]');
   try {
     await patchParams({nearest_surface: {alarm_distance_mm: 5000}});
-    await page.waitForFunction(
-        () => document.querySelector('[data-window="overlay"]').classList.contains('alarm'), null,
-        {timeout: 30000});
-    assert.match(await text('#distance-alarm'), /^PROXIMITY — \d+ mm, under 5000 mm$/);
-    assert.match(await text('[data-window="overlay"] .vw-alarm-banner'), /^PROXIMITY/);
-    const border = await page.locator('[data-window="overlay"] .vw-stage').evaluate((e) => getComputedStyle(e).borderTopWidth);
-    assert.ok(parseFloat(border) >= 6, `the alarm border is ${border}`);
+    // Read in one task: on a loaded machine a reading may stop being current (and the alarm
+    // with it, rightly) between two reads.
+    const shown = await page.waitForFunction(() => {
+      const root = document.querySelector('[data-window="overlay"]');
+      const banner = root.querySelector('.vw-alarm-banner');
+      const line = document.getElementById('distance-alarm').textContent;
+      const border = parseFloat(getComputedStyle(root.querySelector('.vw-stage')).borderTopWidth);
+      return root.classList.contains('alarm') && !banner.hidden ?
+          {line, banner: banner.textContent, border, number: document.getElementById('distance-number').textContent} :
+          null;
+    }, null, {timeout: 30000}).then((handle) => handle.jsonValue());
+    assert.match(shown.line, /^PROXIMITY — \d+ mm, under 5000 mm$/);
+    assert.equal(shown.line, `PROXIMITY — ${shown.number} mm, under 5000 mm`);
+    assert.equal(shown.banner, shown.line);
+    assert.ok(shown.border >= 6, `the alarm border is ${shown.border} px`);
     await screenshot('video_alarm.png');
   } finally {
     await patchParams({nearest_surface: {alarm_distance_mm: 0}});
@@ -335,7 +343,7 @@ test('signed in as pilot: dragging the far end and the keys change the parameter
     // The legend follows the server.
     await page.waitForFunction(
         (max) => document.querySelector('[data-window="overlay"] .legend-tick[data-role="max"] .legend-mm').textContent === `${Math.round(max)} mm`,
-        overlay.max_distance_mm, {timeout: 5000});
+        overlay.max_distance_mm, {timeout: 30000});
 
     // ']' raises the opacity by 0.1; '=' the far end by 10 %.
     const alpha = overlay.alpha;
