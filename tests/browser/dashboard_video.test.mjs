@@ -279,10 +279,12 @@ test('the proximity alarm shows when its threshold is above the current distance
   } finally {
     await patchParams({nearest_surface: {alarm_distance_mm: 0}});
   }
+  // Off once the page has the new threshold (a reading that merely stopped being current
+  // would say "alarm under 5000 mm").
   await page.waitForFunction(
-      () => !document.querySelector('[data-window="overlay"]').classList.contains('alarm'), null,
-      {timeout: 30000});
-  assert.equal(await text('#distance-alarm'), 'proximity alarm off');
+      () => !document.querySelector('[data-window="overlay"]').classList.contains('alarm') &&
+          document.getElementById('distance-alarm').textContent === 'proximity alarm off',
+      null, {timeout: 30000});
   assert.equal(await overlay.locator('.vw-alarm-banner').isHidden(), true);
 });
 
