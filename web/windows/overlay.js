@@ -7,7 +7,7 @@ import {colourAt, cssColour, scalePosition, selectColormap} from '../colormap.js
 import {make, setAttr, setClass, setText} from '../dom.js';
 import {formatMm, formatReadable} from '../format.js';
 import {Legend} from '../legend.js';
-import {alarmView, CoalescedSender, containRect, frameDistance, markerPosition, readoutView, refusalText, snapshotFileName, stepAlpha, stepRange,} from '../stream.js';
+import {alarmView, CoalescedSender, frameDistance, markerPosition, readoutView, refusalText, snapshotFileName, stepAlpha, stepRange,} from '../stream.js';
 
 import {createVideoView} from './video.js';
 
@@ -33,6 +33,7 @@ export function mountWindow(root, ctx) {
   const video = createVideoView(root, ctx, {
     path: 'stream/overlay.mjpg',
     caption: 'Overlay: camera image coloured by distance from the tool tip',
+    label: 'Colour = distance from the tool tip',
     ids: {view: 'video', canvas: 'stream', state: 'video-state', stateTitle: 'video-state-title',
           stateDetail: 'video-state-detail'},
     onFrame: () => redraw(),
@@ -43,7 +44,7 @@ export function mountWindow(root, ctx) {
   const marker = make('div', 'vw-marker');
   setAttr(marker, 'aria-hidden', 'true');
   marker.hidden = true;
-  video.stage.append(marker);
+  video.frame.append(marker);
   const alarmBanner = make('div', 'vw-alarm-banner');
   alarmBanner.hidden = true;
   video.stage.append(alarmBanner);
@@ -79,6 +80,7 @@ export function mountWindow(root, ctx) {
   alarmLine.id = 'distance-alarm';
   // Not a live region itself: it changes ten times a second. The announcer speaks.
   const announce = make('p', 'sr-only');
+  announce.id = 'distance-announce';
   setAttr(announce, 'aria-live', 'polite');
   const alarmAnnounce = make('p', 'sr-only');
   setAttr(alarmAnnounce, 'role', 'alert');
@@ -196,9 +198,9 @@ export function mountWindow(root, ctx) {
   async function takeSnapshot() {
     snapshot.disabled = true;
     setText(message, 'Snapshot: fetching…');
-    const saved = [];
-    const failed = [];
-    for (const {kind, path} of SNAPSHOTS) {
+    // All three at once: they then show (nearly) the same moment, and the downloads start
+    // together (a browser lets a page start several downloads only close to the click).
+    const results = await Promise.all(SNAPSHOTS.map(async ({kind, path}) => {
       try {
         const response = await fetch(new URL(path, document.baseURI), {cache: 'no-store'});
         if (!response.ok) {
@@ -208,24 +210,31 @@ export function mountWindow(root, ctx) {
           } catch {
             // No error document: the status says enough.
           }
-          failed.push(`${kind} (${why})`);
-          continue;
+          return {kind, error: why};
         }
         const blob = await response.blob();
         ctx.meter?.add('api', blob.size);
         const name = snapshotFileName(kind, response.headers.get('X-Frame-Sequence'),
                                       video.lastFrame?.info.sequence);
-        download(blob, name);
-        saved.push(name);
-      } catch (error) {
-        failed.push(`${kind} (server not reachable)`);
+        return {kind, blob, name};
+      } catch {
+        return {kind, error: 'server not reachable'};
+      }
+    }));
+    const saved = [];
+    const failed = [];
+    for (const result of results) {
+      if (result.blob) {
+        download(result.blob, result.name);
+        saved.push(result.name);
+      } else {
+        failed.push(`${result.kind} (${result.error})`);
       }
     }
     snapshot.disabled = false;
     const text = failed.length ? `Snapshot: saved ${saved.join(', ') || 'nothing'}; failed ${failed.join(', ')}` :
                                  `Snapshot: saved ${saved.join(', ')}`;
     setText(message, text);
-    snapshot.dataset.saved = saved.join(' ');
     if (failed.length) ctx.notify?.(text, 'error');
   }
 
@@ -262,14 +271,6 @@ export function mountWindow(root, ctx) {
     oscillator.start();
     oscillator.stop(context.currentTime + 0.25);
   }
-
-  // ---- the marker follows the picture's box ----
-  let stageBox = {width: 0, height: 0};
-  const resizeObserver = typeof ResizeObserver === 'undefined' ? null : new ResizeObserver(([entry]) => {
-    stageBox = {width: entry.contentRect.width, height: entry.contentRect.height};
-    redraw();
-  });
-  resizeObserver?.observe(video.stage);
 
   let announced = {key: '', mm: NaN, atMs: -Infinity, alarm: false};
 
@@ -313,13 +314,19 @@ export function mountWindow(root, ctx) {
     legend.update({minMm: params.minMm, maxMm: params.maxMm, alpha: params.alpha, map});
     legend.setMarker(mm, shown.current);
 
-    // The marker: only on a current picture, where that frame's nearest point is.
-    const rect = containRect(stageBox.width, stageBox.height, bitmap?.width ?? 0, bitmap?.height ?? 0);
-    const at = shown.current ? markerPosition(pixel, bitmap?.width, bitmap?.height, rect) : null;
+    // The marker: only on a current picture, where that frame's nearest point is. It lives in
+    // the box of the image's own shape, so percentages keep it on the pixel at any size.
+    const at = shown.current ? markerPosition(pixel, bitmap?.width, bitmap?.height) : null;
     marker.hidden = at === null;
     if (at) {
-      const transform = `translate(${at.x.toFixed(1)}px, ${at.y.toFixed(1)}px)`;
-      if (marker.style.transform !== transform) marker.style.transform = transform;
+      const left = `${(at.x * 100).toFixed(3)}%`;
+      const top = `${(at.y * 100).toFixed(3)}%`;
+      if (marker.dataset.left !== left || marker.dataset.top !== top) {
+        marker.dataset.left = left;
+        marker.dataset.top = top;
+        marker.style.left = left;
+        marker.style.top = top;
+      }
       marker.dataset.u = String(pixel.u);
       marker.dataset.v = String(pixel.v);
     }
@@ -378,7 +385,6 @@ export function mountWindow(root, ctx) {
     dispose() {
       for (const fn of off) fn();
       for (const fn of unregister) fn();
-      resizeObserver?.disconnect();
       audio?.close?.();
       video.dispose();
       side.remove();

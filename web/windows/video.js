@@ -4,7 +4,7 @@
 // (overlay.js) builds on it; left, right and distance are this window on another stream.
 
 import {make, setAttr, setClass, setText} from '../dom.js';
-import {MjpegReader, ReaderState, streamUrl} from '../lib/mjpeg.js';
+import {MjpegReader, ReaderState, STALL_MS, streamUrl} from '../lib/mjpeg.js';
 import {RateCounter, videoVerdict} from '../stream.js';
 
 /** The stereo limit the page follows: the parameter, else the status's, else 1 s. */
@@ -30,12 +30,13 @@ export function onIfKnown(ctx, event, fn) {
  * @param {object} ctx  web/lib/context.js
  * @param {object} o
  * @param {string} o.path  e.g. 'stream/left.mjpg'
- * @param {string} o.caption  what the picture is, for the caption and the canvas's name
+ * @param {string} o.caption  what the picture is: the canvas's accessible name
+ * @param {string} [o.label]  the caption shown in the toolbar (default: caption)
  * @param {object} [o.ids]  element ids (the overlay keeps the pilot page's), by role
  * @param {(frame) => void} [o.onFrame]  after each frame drawn (mjpeg.js onFrame payload)
  * @param {() => void} [o.onRedraw]  after each redraw (10 Hz and on every frame)
  */
-export function createVideoView(root, ctx, {path, caption, ids = {}, onFrame = () => {}, onRedraw = () => {}}) {
+export function createVideoView(root, ctx, {path, caption, label = caption, ids = {}, onFrame = () => {}, onRedraw = () => {}}) {
   const withId = (element, role) => {
     if (ids[role]) element.id = ids[role];
     return element;
@@ -43,7 +44,7 @@ export function createVideoView(root, ctx, {path, caption, ids = {}, onFrame = (
   const view = withId(make('section', 'vw'), 'view');
   setAttr(view, 'aria-label', caption);
   const toolbar = make('div', 'vw-toolbar');
-  const title = make('span', 'vw-caption', caption);
+  const title = make('span', 'vw-caption', label);
   const fps = make('span', 'vw-fps', '— fps');
   setAttr(fps, 'title', 'frames drawn per second in this window');
   const thinBadge = make('span', 'vw-thin', 'thin link');
@@ -61,7 +62,11 @@ export function createVideoView(root, ctx, {path, caption, ids = {}, onFrame = (
   const stateTitle = withId(make('span', 'video-state-title', 'WAITING FOR VIDEO'), 'stateTitle');
   const stateDetail = withId(make('span', 'video-state-detail'), 'stateDetail');
   state.append(stateTitle, stateDetail);
-  stage.append(canvas, state);
+  // A box of the image's own shape, as large as fits: the canvas fills it, and whatever marks a
+  // pixel (overlay.js) is placed in it in percent.
+  const frameBox = make('div', 'vw-frame');
+  frameBox.append(canvas);
+  stage.append(frameBox, state);
   const body = make('div', 'vw-body');
   body.append(stage);
   view.append(toolbar, body);
@@ -75,16 +80,23 @@ export function createVideoView(root, ctx, {path, caption, ids = {}, onFrame = (
   let verdict = videoVerdict({readerState, readerDetail, everDrawn, frameAgeMs: NaN,
                               stereoLimitMs: stereoLimitMs(ctx), safety: ctx.safety});
   let disposed = false;
+  let roleAtRefusal = null;  // the session's role when the stream answered 401
 
   const reader = new MjpegReader(canvas, {
     url: streamUrl(path, {thin: ctx.link?.thin === true}),
+    // The server sends a part only when there is a new frame: a silence up to twice the stereo
+    // limit is a slow source (shown as VIDEO FROZEN meanwhile), longer a stalled connection.
+    stallMs: () => Math.max(STALL_MS, 2 * stereoLimitMs(ctx)),
     onBytes: (n) => ctx.meter?.add('video', n),
     onState: (next, detail) => {
+      if (next === ReaderState.SIGN_IN) roleAtRefusal = ctx.session?.role ?? null;
       readerState = next;
       readerDetail = detail;
       redraw();
     },
     onFrame: (frame) => {
+      if (lastFrame?.bitmapWidth !== frame.bitmapWidth || lastFrame?.bitmapHeight !== frame.bitmapHeight)
+        frameBox.style.setProperty('--aspect', String(frame.bitmapWidth / frame.bitmapHeight));
       lastFrame = frame;
       rate.add(frame.arrivedMs);
       if (!everDrawn) {
@@ -130,15 +142,17 @@ export function createVideoView(root, ctx, {path, caption, ids = {}, onFrame = (
       reader.restart(streamUrl(path, {thin: link?.thin === true}));
       redraw();
     }),
-    // A role came (signed in) or went: a stream refused with 401 is worth asking again.
-    ctx.on('session', () => {
-      if (readerState === ReaderState.SIGN_IN || readerState === ReaderState.RECONNECTING)
+    // Another role than the one refused: a stream refused with 401 is worth asking again (the
+    // same role is not: a refusal is not retried).
+    ctx.on('session', (session) => {
+      if (readerState === ReaderState.SIGN_IN && (session?.role ?? null) !== roleAtRefusal)
         reader.restart();
     }),
-    // The server is back, or the credentials changed (the shell's event, beyond the contract):
-    // the old connection belongs to the old server or cookie.
+    // The credentials changed (signed in or out), or the server is back after a loss (the
+    // shell's event, beyond the contract): the old connection belongs to the old cookie or
+    // server, and a reconnection need not wait for its back-off.
     onIfKnown(ctx, 'connection', (info) => {
-      if (info?.credentials || readerState !== ReaderState.LIVE) reader.restart();
+      if (info?.credentials || readerState === ReaderState.RECONNECTING) reader.restart();
     }),
   ];
   reader.start();
@@ -150,6 +164,7 @@ export function createVideoView(root, ctx, {path, caption, ids = {}, onFrame = (
     tools,
     body,
     stage,
+    frame: frameBox,
     canvas,
     reader,
     get lastFrame() {
