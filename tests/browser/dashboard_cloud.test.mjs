@@ -28,6 +28,7 @@ let browser;
 let page;
 const received = new Map();  // sequence → {count, decimation} of every cloud message received
 const sent = [];             // text messages the page sent on the cloud socket
+let lastMessage = null;      // the latest binary cloud message, as received
 
 async function openBrowser() {
   const userDataDir = mkdtempSync(path.join(tmpdir(), 'rovdepth-chromium-'));
@@ -53,6 +54,7 @@ function watchCloudSocket(target) {
     socket.on('framereceived', ({payload}) => {
       if (typeof payload === 'string' || payload.length < 400) return;
       const view = new DataView(payload.buffer, payload.byteOffset, payload.byteLength);
+      lastMessage = payload;
       received.set(Number(view.getBigUint64(8, true)),
                    {count: view.getUint32(24, true), decimation: view.getUint16(32, true), bytes: payload.length});
     });
@@ -277,10 +279,27 @@ test('colouring by image colour changes the colours of the same view', async () 
   await page.getByLabel('Colour by').selectOption('distance');
 });
 
+/** How long the page's own thread would be blocked decoding `message` (shared/cloud.mjs). */
+async function mainThreadDecodeMs(message) {
+  return page.evaluate(async (base64) => {
+    const bytes = Uint8Array.from(atob(base64), (c) => c.charCodeAt(0));
+    const {decodeCloud} = await import('/shared/cloud.mjs');
+    const times = [];
+    for (let i = 0; i < 3; i++) {
+      const started = performance.now();
+      await decodeCloud(bytes.slice());
+      times.push(performance.now() - started);
+    }
+    return Math.min(...times);
+  }, Buffer.from(message).toString('base64'));
+}
+
 test('figures: full cloud rates and the page CPU', async () => {
   await waitForClouds(1);
   FIGURES.full = await measureRates(15000);
   assert.ok(FIGURES.full.clouds_drawn_per_s > 0, 'full clouds are drawn');
+  // Decoding in the worker pays if the page's thread would otherwise stall this long per cloud.
+  FIGURES.full.main_thread_decode_ms = Math.round(await mainThreadDecodeMs(lastMessage));
 });
 
 test('the thin link switches the socket to thin: fewer points, all drawn', async () => {
@@ -300,6 +319,7 @@ test('the thin link switches the socket to thin: fewer points, all drawn', async
   assert.equal(Number(data.pointsDecoded), message.count);
   await waitForClouds(1);
   FIGURES.thin = await measureRates(10000);
+  FIGURES.thin.main_thread_decode_ms = Math.round(await mainThreadDecodeMs(lastMessage));
   assert.ok(FIGURES.thin.cloud_bytes_per_s < FIGURES.full.cloud_bytes_per_s,
             `thin ${FIGURES.thin.cloud_bytes_per_s} B/s, full ${FIGURES.full.cloud_bytes_per_s} B/s`);
   await page.locator('#thin-link').uncheck();

@@ -4,8 +4,7 @@
 // a moved view, a resize), never in a loop.
 import {
   BufferAttribute, BufferGeometry, Color, Group, Line, LineBasicMaterial, LineSegments,
-  LinearSRGBColorSpace, Mesh, MeshBasicMaterial, PerspectiveCamera, Points,
-  PointsMaterial, Scene, SphereGeometry, Vector3, WebGLRenderer,
+  LinearSRGBColorSpace, PerspectiveCamera, Points, PointsMaterial, Scene, Vector3, WebGLRenderer,
 } from 'three';
 import {OrbitControls} from 'three/addons/controls/OrbitControls.js';
 
@@ -20,8 +19,30 @@ export const SCENE_COLOURS = Object.freeze({
   background: 0x0b0f14, arm: 0xe6e6e6, joint: 0xe6e6e6, tool: 0xff4fd8, nearest: 0xffffff,
   line: 0xff4fd8, frustum: 0x8fa3bf, axes: [0xff6b6b, 0x6bff8f, 0x6bb8ff],
 });
-const TIP_RADIUS_MM = 10, JOINT_RADIUS_MM = 7, NEAREST_RADIUS_MM = 9, AXIS_MM = 60;
+// Markers keep their size on screen (a 10 mm sphere vanishes in the top view from a metre away)
+// and are drawn over the cloud: the pilot must see the tip even behind a surface.
+const TIP_PX = 12, JOINT_PX = 8, NEAREST_PX = 10, AXIS_MM = 60;
 const MAX_CHAIN = 16;
+const ON_TOP = 10;
+
+function marker(capacity, colour, sizePx) {
+  const geometry = new BufferGeometry();
+  geometry.setAttribute('position', new BufferAttribute(new Float32Array(3 * capacity), 3));
+  geometry.setDrawRange(0, 0);
+  const points = new Points(geometry, new PointsMaterial(
+      {color: raw(colour), size: sizePx, sizeAttenuation: false, depthTest: false}));
+  points.frustumCulled = false;
+  points.renderOrder = ON_TOP;
+  return points;
+}
+
+function placeMarkers(points, positions) {
+  const attribute = points.geometry.getAttribute('position');
+  positions.forEach((p, i) => attribute.setXYZ(i, p[0], p[1], p[2]));
+  attribute.needsUpdate = true;
+  points.geometry.setDrawRange(0, positions.length);
+  points.visible = positions.length > 0;
+}
 
 export class CloudScene {
   /** @param {HTMLElement} host  the canvas goes in here; @param {() => void} onRendered */
@@ -58,19 +79,12 @@ export class CloudScene {
     this.arm = new Line(new BufferGeometry(), new LineBasicMaterial({color: raw(SCENE_COLOURS.arm)}));
     this.arm.geometry.setAttribute('position', new BufferAttribute(new Float32Array(MAX_CHAIN * 3), 3));
     this.arm.frustumCulled = false;
+    this.arm.material.depthTest = false;
+    this.arm.renderOrder = ON_TOP - 1;
     this.scene.add(this.arm);
-    this.joints = [];
-    const jointGeometry = new SphereGeometry(JOINT_RADIUS_MM, 12, 8);
-    const jointMaterial = new MeshBasicMaterial({color: raw(SCENE_COLOURS.joint)});
-    for (let i = 0; i < MAX_CHAIN; i++) {
-      const joint = new Mesh(jointGeometry, jointMaterial);
-      joint.visible = false;
-      this.joints.push(joint);
-      this.scene.add(joint);
-    }
-
-    this.tip = new Mesh(new SphereGeometry(TIP_RADIUS_MM, 16, 12), new MeshBasicMaterial({color: raw(SCENE_COLOURS.tool)}));
-    this.tip.visible = false;
+    this.joints = marker(MAX_CHAIN, SCENE_COLOURS.joint, JOINT_PX);
+    this.scene.add(this.joints);
+    this.tip = marker(1, SCENE_COLOURS.tool, TIP_PX);
     this.scene.add(this.tip);
     const axesGeometry = new BufferGeometry();
     axesGeometry.setAttribute('position', new BufferAttribute(new Float32Array(6 * 3), 3));
@@ -83,15 +97,18 @@ export class CloudScene {
     this.toolAxes = new LineSegments(axesGeometry, new LineBasicMaterial({vertexColors: true}));
     this.toolAxes.visible = false;
     this.toolAxes.frustumCulled = false;
+    this.toolAxes.material.depthTest = false;
+    this.toolAxes.renderOrder = ON_TOP - 1;
     this.scene.add(this.toolAxes);
 
-    this.nearest = new Mesh(new SphereGeometry(NEAREST_RADIUS_MM, 16, 12), new MeshBasicMaterial({color: raw(SCENE_COLOURS.nearest)}));
-    this.nearest.visible = false;
+    this.nearest = marker(1, SCENE_COLOURS.nearest, NEAREST_PX);
     this.scene.add(this.nearest);
     this.nearestLine = new Line(new BufferGeometry(), new LineBasicMaterial({color: raw(SCENE_COLOURS.line)}));
     this.nearestLine.geometry.setAttribute('position', new BufferAttribute(new Float32Array(6), 3));
     this.nearestLine.visible = false;
     this.nearestLine.frustumCulled = false;
+    this.nearestLine.material.depthTest = false;
+    this.nearestLine.renderOrder = ON_TOP;
     this.scene.add(this.nearestLine);
 
     this.scheduled = 0;
@@ -186,15 +203,10 @@ export class CloudScene {
     armPositions.needsUpdate = true;
     this.arm.geometry.setDrawRange(0, chain.length);
     this.arm.visible = chain.length >= 2;
-    this.joints.forEach((joint, i) => {
-      joint.visible = i < chain.length - 1;  // the last origin is the tool tip, drawn apart
-      if (joint.visible) joint.position.set(...chain[i]);
-    });
-
-    this.tip.visible = model.toolTip !== null;
+    placeMarkers(this.joints, chain.slice(0, -1));  // the last origin is the tool tip, drawn apart
+    placeMarkers(this.tip, model.toolTip ? [model.toolTip] : []);
     this.toolAxes.visible = model.toolAxes !== null;
     if (model.toolTip) {
-      this.tip.position.set(...model.toolTip);
       const axes = this.toolAxes.geometry.getAttribute('position');
       model.toolAxes.forEach((axis, i) => {
         const end = add(model.toolTip, scale(axis, AXIS_MM));
@@ -205,10 +217,11 @@ export class CloudScene {
     }
 
     const near = model.nearest;
-    this.nearest.visible = this.nearestLine.visible = near !== null && model.toolTip !== null;
+    const withNearest = near !== null && model.toolTip !== null;
+    placeMarkers(this.nearest, withNearest ? [near.point] : []);
+    this.nearestLine.visible = withNearest;
     this.labelAnchor = null;
-    if (this.nearest.visible) {
-      this.nearest.position.set(...near.point);
+    if (withNearest) {
       const line = this.nearestLine.geometry.getAttribute('position');
       line.setXYZ(0, ...model.toolTip);
       line.setXYZ(1, ...near.point);

@@ -130,6 +130,7 @@ export function mountWindow(root, ctx) {
   let decodeMs = null;
   const drawRate = new RateCounter(5000);
   let firstView = true;
+  let statsWrittenMs = -Infinity;
 
   function colourInfo() {
     const range = overlayRange(ctx.params);
@@ -287,6 +288,26 @@ export function mountWindow(root, ctx) {
         `Nearest surface point: ${length}${shown.model.frameSequence !== null ? ` (frame ${shown.model.frameSequence})` : ''}${current ? '' : ', not current'}` :
         'Nearest surface point: —');
 
+    // The figures change once a second at most: each change repaints the page (in software,
+    // headless), and rates over 5 s gain nothing from 10 Hz.
+    if (now - statsWrittenMs >= 1000 || !stats.textContent.includes(shown ? `frame ${shown.header.sequence}` : 'no cloud')) {
+      statsWrittenMs = now;
+      writeStats(now, thin);
+    }
+
+    let overlay = null;
+    if (socketState.state !== 'open') overlay = socketState.text;
+    else if (!shown) overlay = 'Waiting for the first cloud…';
+    if (stale) overlay = `${overlay ? overlay + ' ' : ''}The cloud shown is ${Math.floor(ageMs / 1000)} s old.`;
+    if (lastError) overlay = `${overlay ? overlay + ' ' : ''}${lastError}`;
+    message.hidden = overlay === null;
+    setText(message, overlay ?? '');
+    message.classList.toggle('cloud-message-signin', socketState.state === 'signin');
+    root.dataset.cloudState = socketState.state;
+    root.classList.toggle('cloud-stale', stale || (shown !== null && socketState.state !== 'open'));
+  }
+
+  function writeStats(now, thin) {
     const rates = ctx.meter?.rates?.();
     const parts = [
       `${formatCount(shown?.cloud.count)} points`,
@@ -298,17 +319,6 @@ export function mountWindow(root, ctx) {
     if (decodeMs !== null) parts.push(`decoded in ${Math.round(decodeMs)} ms${decoder.inWorker ? ' (worker)' : ''}`);
     setText(stats, parts.join(' · '));
     stats.title = stats.textContent;
-
-    let overlay = null;
-    if (socketState.state !== 'open') overlay = socketState.text;
-    else if (!shown) overlay = 'Waiting for the first cloud…';
-    if (stale) overlay = `${overlay ? overlay + ' ' : ''}The cloud shown is ${(ageMs / 1000).toFixed(1)} s old.`;
-    if (lastError) overlay = `${overlay ? overlay + ' ' : ''}${lastError}`;
-    message.hidden = overlay === null;
-    setText(message, overlay ?? '');
-    message.classList.toggle('cloud-message-signin', socketState.state === 'signin');
-    root.dataset.cloudState = socketState.state;
-    root.classList.toggle('cloud-stale', stale || (shown !== null && socketState.state !== 'open'));
   }
 
   // --------------------------------------------------------------------------- wiring
