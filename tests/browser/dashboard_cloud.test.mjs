@@ -29,6 +29,7 @@ let page;
 const received = new Map();  // sequence → {count, decimation} of every cloud message received
 const sent = [];             // text messages the page sent on the cloud socket
 let lastMessage = null;      // the latest binary cloud message, as received
+const cloudSockets = [];     // every cloud socket the page opened (Playwright WebSocket)
 
 async function openBrowser() {
   const userDataDir = mkdtempSync(path.join(tmpdir(), 'rovdepth-chromium-'));
@@ -51,6 +52,7 @@ async function openBrowser() {
 function watchCloudSocket(target) {
   target.on('websocket', (socket) => {
     if (!socket.url().endsWith('/ws/v1/cloud')) return;
+    cloudSockets.push(socket);
     socket.on('framereceived', ({payload}) => {
       if (typeof payload === 'string' || payload.length < 400) return;
       const view = new DataView(payload.buffer, payload.byteOffset, payload.byteLength);
@@ -327,6 +329,23 @@ test('the thin link switches the socket to thin: fewer points, all drawn', async
       ([selector, limit]) => Number(document.querySelector(selector)?.dataset.pointsDecoded) > limit,
       [CANVAS, fullCount / 2], {timeout: 30000});
   assert.equal(JSON.parse(sent.at(-1)).mode, 'full');
+});
+
+test('closing the window closes its socket; reopened, it draws again', async () => {
+  const open = () => cloudSockets.filter((socket) => !socket.isClosed());
+  assert.equal(open().length, 1, 'one cloud socket while the window is open');
+  const before = cloudSockets.length;
+  await page.evaluate(() => window.rovdepth.dock.close('cloud'));
+  await page.waitForFunction(() => !document.querySelector('[data-window="cloud"] canvas'));
+  const deadline = Date.now() + 10000;
+  while (open().length > 0 && Date.now() < deadline) await page.waitForTimeout(100);
+  assert.equal(open().length, 0, 'the closed window closed its socket');
+  await page.evaluate(() => window.rovdepth.dock.open('cloud'));
+  await page.waitForSelector(CANVAS, {timeout: 30000});
+  await page.waitForFunction((selector) => Number(document.querySelector(selector)?.dataset.cloudsDrawn) >= 1,
+                             CANVAS, {timeout: 60000});
+  assert.equal(cloudSockets.length, before + 1, 'the reopened window opened one socket');
+  assert.equal(await page.evaluate(() => document.querySelectorAll('canvas').length), 1, 'the old canvas is gone');
 });
 
 test('a server whose reads need a role: the view says sign in is needed', async () => {
