@@ -223,7 +223,10 @@ export function mountWindow(root, ctx) {
     decoder.push(buffer, {header, arrivedMs: performance.now()});
   }
 
+  let renders = 0;
   function onRendered() {
+    renders++;
+    canvas.dataset.renders = String(renders);
     if (newCloudPending) {
       newCloudPending = false;
       cloudsDrawn++;
