@@ -320,11 +320,12 @@ test('the thin link switches the socket to thin: fewer points, all drawn', async
   assert.equal(message.decimation, 4, 'thin mode sends every 4th pixel');
   assert.equal(Number(data.pointsDecoded), message.count);
   await waitForClouds(1);
-  // Drawn on demand: while nothing moves, one render per cloud, no loop in between.
+  // Drawn on demand: while nothing moves, a render per cloud (and one more when its frame's
+  // telemetry comes after it), no loop in between.
   const rendersBefore = Number((await dataset()).renders), cloudsBefore = await cloudsDrawn();
   FIGURES.thin = await measureRates(10000);
   const renders = Number((await dataset()).renders) - rendersBefore, clouds = (await cloudsDrawn()) - cloudsBefore;
-  assert.ok(renders <= clouds + 1, `${renders} renders for ${clouds} clouds in 10 s`);
+  assert.ok(renders <= 2 * clouds + 1, `${renders} renders for ${clouds} clouds in 10 s`);
   FIGURES.thin.renders_per_s = Number((renders / 10).toFixed(2));
   FIGURES.thin.main_thread_decode_ms = Math.round(await mainThreadDecodeMs(lastMessage));
   assert.ok(FIGURES.thin.cloud_bytes_per_s < FIGURES.full.cloud_bytes_per_s,
