@@ -102,12 +102,19 @@ const isBackground = (data, i) =>
  * colours do change: the distance is from the moving tool).
  */
 function differingShare(a, b) {
-  assert.equal(a.width, b.width);
-  assert.equal(a.height, b.height);
+  // Sampled on a grid of relative positions: the dock may give the canvas a few pixels more or
+  // less between two screenshots (the alert strip above it grows and shrinks).
+  const columns = 160, rows = 60;
+  const sample = (image, gx, gy) => {
+    const x = Math.min(image.width - 1, Math.floor((gx + 0.5) * image.width / columns));
+    const y = Math.min(image.height - 1, Math.floor((gy + 0.5) * image.height / rows));
+    return isBackground(image.data, 4 * (y * image.width + x));
+  };
   let differ = 0;
-  for (let i = 0; i < a.data.length; i += 4)
-    if (isBackground(a.data, i) !== isBackground(b.data, i)) differ++;
-  return differ / (a.width * a.height);
+  for (let gy = 0; gy < rows; gy++)
+    for (let gx = 0; gx < columns; gx++)
+      if (sample(a, gx, gy) !== sample(b, gx, gy)) differ++;
+  return differ / (columns * rows);
 }
 
 /** CPU seconds per second of the page's renderer and worker threads (CDP TaskDuration). */
