@@ -80,12 +80,12 @@ async function waitForClouds(more, timeout = 60000) {
       [CANVAS, start + more], {timeout});
 }
 
-/** The canvas as RGBA pixels (a screenshot of its element). */
+/** The canvas as RGBA pixels (saved as an artifact too). */
 async function canvasPixels(name) {
-  // A clip of the page where the canvas is: an element screenshot waits for two animation
-  // frames with the same box, which a starved renderer on a loaded machine may not give.
-  const box = await page.locator(CANVAS).boundingBox();
-  const png = await page.screenshot({clip: box});
+  // The canvas's own pixels (its drawing buffer is preserved): a page screenshot would depend on
+  // the layout around it, which moves as the alert strip above the dock grows and shrinks.
+  const dataUrl = await page.locator(CANVAS).evaluate((canvas) => canvas.toDataURL('image/png'));
+  const png = Buffer.from(dataUrl.slice(dataUrl.indexOf(',') + 1), 'base64');
   mkdirSync(ARTIFACTS, {recursive: true});
   writeFileSync(path.join(ARTIFACTS, name), png);
   return PNG.sync.read(png);
@@ -231,6 +231,7 @@ test('the canvas shows the cloud and draws every point decoded', async () => {
   assert.equal(message.decimation, 1, 'full mode');
 
   const image = await canvasPixels('dashboard_cloud_camera.png');
+  await page.screenshot({path: path.join(ARTIFACTS, 'dashboard_cloud_page.png')});
   const colours = new Set();
   let lit = 0;
   for (let i = 0; i < image.data.length; i += 4) {

@@ -48,7 +48,9 @@ export class CloudScene {
   /** @param {HTMLElement} host  the canvas goes in here; @param {() => void} onRendered */
   constructor(host, onRendered) {
     this.onRendered = onRendered;
-    this.renderer = new WebGLRenderer({antialias: false, powerPreference: 'low-power'});
+    // preserveDrawingBuffer: drawn on demand, the last picture must stay readable (toDataURL,
+    // a snapshot) until the next cloud; one copy per render is cheap at a few renders a second.
+    this.renderer = new WebGLRenderer({antialias: false, powerPreference: 'low-power', preserveDrawingBuffer: true});
     this.renderer.outputColorSpace = LinearSRGBColorSpace;
     this.renderer.setPixelRatio(Math.min(2, globalThis.devicePixelRatio || 1));
     this.renderer.setClearColor(raw(SCENE_COLOURS.background), 1);
