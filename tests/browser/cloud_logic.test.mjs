@@ -206,6 +206,12 @@ test('a nearest surface from another frame than the cloud is named; none without
   const other = sceneModel({header: HEADER, frame: {sequence: 50, nearest_surface: null}, matched: false});
   assert.match(other.note, /frame 50, the cloud is frame 42/);
   assert.equal(other.nearest, null);
+  // Its tool pose then starts the line, so that the line's length is that frame's distance.
+  const later = sceneModel({header: HEADER, matched: false, frame: {
+    sequence: 51, tool_pose: {base_from_tool: translation(310, 0, 0), position_mm: [310, 0, 0]},
+    nearest_surface: {distance_mm: 190, pixel: [0, 0], point_in_camera_mm: [0, 100, 500]}}});
+  assert.deepEqual(later.toolTip, [310, 0, 0]);
+  assert.ok(near(later.nearest.lengthMm, 190));  // (0, 100, 500) in {C} is (500, 0, 0) in {B}
   const none = sceneModel({header: HEADER, frame: null, matched: false});
   assert.match(none.note, /No telemetry yet/);
   assert.equal(none.nearest, null);

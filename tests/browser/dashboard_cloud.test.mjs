@@ -241,9 +241,32 @@ test('the canvas shows the cloud and draws every point decoded', async () => {
   }
   assert.ok(colours.size > 50, `the canvas shows ${colours.size} colours: no cloud drawn`);
   assert.ok(lit / (image.width * image.height) > 0.1, `only ${(100 * lit / (image.width * image.height)).toFixed(1)} % of the canvas lit`);
-  // Distance colours: red (near) and blue (far) ends of the rainbow map are both on screen.
   const stats = await page.locator('[data-window="cloud"] .cloud-stats').innerText();
   assert.match(stats, /points/);
+});
+
+test('the arm comes from telemetry (or the cloud header, said so); the line is the distance', async () => {
+  await page.waitForFunction(() => /Nearest surface point: \d+ mm \(frame \d+\)/.test(
+      document.querySelector('[data-window="cloud"] .cloud-legend')?.textContent ?? ''), null, {timeout: 30000});
+  const shown = await page.evaluate(() => {
+    const legend = document.querySelector('[data-window="cloud"] .cloud-legend').textContent;
+    const [, lengthMm, sequence] = legend.match(/Nearest surface point: (\d+) mm \(frame (\d+)\)/);
+    const frame = window.rovdepth.ctx.frameBySequence(Number(sequence));
+    return {legend, lengthMm: Number(lengthMm), frame,
+            note: document.querySelector('[data-window="cloud"] .cloud-note').textContent};
+  });
+  assert.ok(shown.frame, 'the frame the view names is one the page received');
+  if (shown.frame.arm?.frames?.length >= 2 && shown.frame.camera) {
+    assert.match(shown.legend, /Arm links and joints/);
+    assert.doesNotMatch(shown.note, /cloud header/);
+  } else {
+    assert.match(shown.legend, /Arm links: not sent by this server/);
+    assert.match(shown.note, /tool tip and camera drawn from the cloud header/);
+  }
+  // The line runs from the tool tip to the nearest point, both in the base frame: its length is
+  // the server's distance of that frame (|tool_from_camera · p_C|) when the frames agree.
+  assert.ok(Math.abs(shown.lengthMm - shown.frame.nearest_surface.distance_mm) <= 1,
+            `line ${shown.lengthMm} mm, the server's nearest surface ${shown.frame.nearest_surface.distance_mm} mm`);
 });
 
 test('the preset views change the picture far more than a new cloud does', async () => {

@@ -251,7 +251,11 @@ export function sceneModel({header, frame, matched}) {
   const fromTelemetry = armFrames.length >= 2 && telemetryCamera !== null;
   const baseFromCamera = telemetryCamera ? telemetryCamera.base_from_camera : header?.baseFromCamera ?? null;
   const tool = armFrames.find((f) => f.name === 'tool') ?? armFrames[armFrames.length - 1];
-  const baseFromTool = fromTelemetry ? tool.base_from_frame : header?.baseFromTool ?? null;
+  // Without arm.frames: the cloud's own tool pose, unless the nearest point comes from another
+  // frame, whose tool pose the line must start from (its length is that frame's distance).
+  const frameTool = isMatrix16(frame?.tool_pose?.base_from_tool) ? frame.tool_pose.base_from_tool : null;
+  const baseFromTool = fromTelemetry ? tool.base_from_frame :
+      (!matched && frameTool) ? frameTool : header?.baseFromTool ?? null;
   const links = fromTelemetry ? armFrames.map((f) => translationOf(f.base_from_frame)) : [];
   const linkNames = fromTelemetry ? armFrames.map((f) => String(f.name ?? '')) : [];
   const toolTip = baseFromTool ? translationOf(baseFromTool) : null;
