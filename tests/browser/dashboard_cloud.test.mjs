@@ -372,6 +372,7 @@ test('closing the window closes its socket; reopened, it draws again', async () 
   const open = () => cloudSockets.filter((socket) => !socket.isClosed());
   assert.equal(open().length, 1, 'one cloud socket while the window is open');
   const before = cloudSockets.length;
+  const oldCanvas = await page.locator(CANVAS).elementHandle();
   await page.evaluate(() => window.rovdepth.dock.close('cloud'));
   await page.waitForFunction(() => !document.querySelector('[data-window="cloud"] canvas'));
   const deadline = Date.now() + 10000;
@@ -382,7 +383,8 @@ test('closing the window closes its socket; reopened, it draws again', async () 
   await page.waitForFunction((selector) => Number(document.querySelector(selector)?.dataset.cloudsDrawn) >= 1,
                              CANVAS, {timeout: 60000});
   assert.equal(cloudSockets.length, before + 1, 'the reopened window opened one socket');
-  assert.equal(await page.evaluate(() => document.querySelectorAll('canvas').length), 1, 'the old canvas is gone');
+  assert.equal(await oldCanvas.evaluate((canvas) => canvas.isConnected), false, 'the old canvas is gone');
+  assert.equal(await page.locator(CANVAS).count(), 1, 'one canvas in the reopened window');
 });
 
 test('a server whose reads need a role: the view says sign in is needed', async () => {
