@@ -28,6 +28,8 @@ let browser;
 let page;
 const received = new Map();  // sequence → {count, decimation} of every cloud message received
 const sent = [];             // text messages the page sent on the cloud socket
+let lastMessage = null;      // the latest binary cloud message, as received
+const cloudSockets = [];     // every cloud socket the page opened (Playwright WebSocket)
 
 async function openBrowser() {
   const userDataDir = mkdtempSync(path.join(tmpdir(), 'rovdepth-chromium-'));
@@ -50,9 +52,11 @@ async function openBrowser() {
 function watchCloudSocket(target) {
   target.on('websocket', (socket) => {
     if (!socket.url().endsWith('/ws/v1/cloud')) return;
+    cloudSockets.push(socket);
     socket.on('framereceived', ({payload}) => {
       if (typeof payload === 'string' || payload.length < 400) return;
       const view = new DataView(payload.buffer, payload.byteOffset, payload.byteLength);
+      lastMessage = payload;
       received.set(Number(view.getBigUint64(8, true)),
                    {count: view.getUint32(24, true), decimation: view.getUint16(32, true), bytes: payload.length});
     });
@@ -76,12 +80,12 @@ async function waitForClouds(more, timeout = 60000) {
       [CANVAS, start + more], {timeout});
 }
 
-/** The canvas as RGBA pixels (a screenshot of its element). */
+/** The canvas as RGBA pixels (saved as an artifact too). */
 async function canvasPixels(name) {
-  // A clip of the page where the canvas is: an element screenshot waits for two animation
-  // frames with the same box, which a starved renderer on a loaded machine may not give.
-  const box = await page.locator(CANVAS).boundingBox();
-  const png = await page.screenshot({clip: box});
+  // The canvas's own pixels (its drawing buffer is preserved): a page screenshot would depend on
+  // the layout around it, which moves as the alert strip above the dock grows and shrinks.
+  const dataUrl = await page.locator(CANVAS).evaluate((canvas) => canvas.toDataURL('image/png'));
+  const png = Buffer.from(dataUrl.slice(dataUrl.indexOf(',') + 1), 'base64');
   mkdirSync(ARTIFACTS, {recursive: true});
   writeFileSync(path.join(ARTIFACTS, name), png);
   return PNG.sync.read(png);
@@ -98,12 +102,19 @@ const isBackground = (data, i) =>
  * colours do change: the distance is from the moving tool).
  */
 function differingShare(a, b) {
-  assert.equal(a.width, b.width);
-  assert.equal(a.height, b.height);
+  // Sampled on a grid of relative positions: the dock may give the canvas a few pixels more or
+  // less between two screenshots (the alert strip above it grows and shrinks).
+  const columns = 160, rows = 60;
+  const sample = (image, gx, gy) => {
+    const x = Math.min(image.width - 1, Math.floor((gx + 0.5) * image.width / columns));
+    const y = Math.min(image.height - 1, Math.floor((gy + 0.5) * image.height / rows));
+    return isBackground(image.data, 4 * (y * image.width + x));
+  };
   let differ = 0;
-  for (let i = 0; i < a.data.length; i += 4)
-    if (isBackground(a.data, i) !== isBackground(b.data, i)) differ++;
-  return differ / (a.width * a.height);
+  for (let gy = 0; gy < rows; gy++)
+    for (let gx = 0; gx < columns; gx++)
+      if (sample(a, gx, gy) !== sample(b, gx, gy)) differ++;
+  return differ / (columns * rows);
 }
 
 /** CPU seconds per second of the page's renderer and worker threads (CDP TaskDuration). */
@@ -220,6 +231,7 @@ test('the canvas shows the cloud and draws every point decoded', async () => {
   assert.equal(message.decimation, 1, 'full mode');
 
   const image = await canvasPixels('dashboard_cloud_camera.png');
+  await page.screenshot({path: path.join(ARTIFACTS, 'dashboard_cloud_page.png')});
   const colours = new Set();
   let lit = 0;
   for (let i = 0; i < image.data.length; i += 4) {
@@ -229,9 +241,32 @@ test('the canvas shows the cloud and draws every point decoded', async () => {
   }
   assert.ok(colours.size > 50, `the canvas shows ${colours.size} colours: no cloud drawn`);
   assert.ok(lit / (image.width * image.height) > 0.1, `only ${(100 * lit / (image.width * image.height)).toFixed(1)} % of the canvas lit`);
-  // Distance colours: red (near) and blue (far) ends of the rainbow map are both on screen.
   const stats = await page.locator('[data-window="cloud"] .cloud-stats').innerText();
   assert.match(stats, /points/);
+});
+
+test('the arm comes from telemetry (or the cloud header, said so); the line is the distance', async () => {
+  await page.waitForFunction(() => /Nearest surface point: \d+ mm \(frame \d+\)/.test(
+      document.querySelector('[data-window="cloud"] .cloud-legend')?.textContent ?? ''), null, {timeout: 30000});
+  const shown = await page.evaluate(() => {
+    const legend = document.querySelector('[data-window="cloud"] .cloud-legend').textContent;
+    const [, lengthMm, sequence] = legend.match(/Nearest surface point: (\d+) mm \(frame (\d+)\)/);
+    const frame = window.rovdepth.ctx.frameBySequence(Number(sequence));
+    return {legend, lengthMm: Number(lengthMm), frame,
+            note: document.querySelector('[data-window="cloud"] .cloud-note').textContent};
+  });
+  assert.ok(shown.frame, 'the frame the view names is one the page received');
+  if (shown.frame.arm?.frames?.length >= 2 && shown.frame.camera) {
+    assert.match(shown.legend, /Arm links and joints/);
+    assert.doesNotMatch(shown.note, /cloud header/);
+  } else {
+    assert.match(shown.legend, /Arm links: not sent by this server/);
+    assert.match(shown.note, /tool tip and camera drawn from the cloud header/);
+  }
+  // The line runs from the tool tip to the nearest point, both in the base frame: its length is
+  // the server's distance of that frame (|tool_from_camera · p_C|) when the frames agree.
+  assert.ok(Math.abs(shown.lengthMm - shown.frame.nearest_surface.distance_mm) <= 1,
+            `line ${shown.lengthMm} mm, the server's nearest surface ${shown.frame.nearest_surface.distance_mm} mm`);
 });
 
 test('the preset views change the picture far more than a new cloud does', async () => {
@@ -277,10 +312,27 @@ test('colouring by image colour changes the colours of the same view', async () 
   await page.getByLabel('Colour by').selectOption('distance');
 });
 
+/** How long the page's own thread would be blocked decoding `message` (shared/cloud.mjs). */
+async function mainThreadDecodeMs(message) {
+  return page.evaluate(async (base64) => {
+    const bytes = Uint8Array.from(atob(base64), (c) => c.charCodeAt(0));
+    const {decodeCloud} = await import('/shared/cloud.mjs');
+    const times = [];
+    for (let i = 0; i < 3; i++) {
+      const started = performance.now();
+      await decodeCloud(bytes.slice());
+      times.push(performance.now() - started);
+    }
+    return Math.min(...times);
+  }, Buffer.from(message).toString('base64'));
+}
+
 test('figures: full cloud rates and the page CPU', async () => {
   await waitForClouds(1);
   FIGURES.full = await measureRates(15000);
   assert.ok(FIGURES.full.clouds_drawn_per_s > 0, 'full clouds are drawn');
+  // Decoding in the worker pays if the page's thread would otherwise stall this long per cloud.
+  FIGURES.full.main_thread_decode_ms = Math.round(await mainThreadDecodeMs(lastMessage));
 });
 
 test('the thin link switches the socket to thin: fewer points, all drawn', async () => {
@@ -299,7 +351,14 @@ test('the thin link switches the socket to thin: fewer points, all drawn', async
   assert.equal(message.decimation, 4, 'thin mode sends every 4th pixel');
   assert.equal(Number(data.pointsDecoded), message.count);
   await waitForClouds(1);
+  // Drawn on demand: while nothing moves, a render per cloud (and one more when its frame's
+  // telemetry comes after it), no loop in between.
+  const rendersBefore = Number((await dataset()).renders), cloudsBefore = await cloudsDrawn();
   FIGURES.thin = await measureRates(10000);
+  const renders = Number((await dataset()).renders) - rendersBefore, clouds = (await cloudsDrawn()) - cloudsBefore;
+  assert.ok(renders <= 2 * clouds + 1, `${renders} renders for ${clouds} clouds in 10 s`);
+  FIGURES.thin.renders_per_s = Number((renders / 10).toFixed(2));
+  FIGURES.thin.main_thread_decode_ms = Math.round(await mainThreadDecodeMs(lastMessage));
   assert.ok(FIGURES.thin.cloud_bytes_per_s < FIGURES.full.cloud_bytes_per_s,
             `thin ${FIGURES.thin.cloud_bytes_per_s} B/s, full ${FIGURES.full.cloud_bytes_per_s} B/s`);
   await page.locator('#thin-link').uncheck();
@@ -307,6 +366,25 @@ test('the thin link switches the socket to thin: fewer points, all drawn', async
       ([selector, limit]) => Number(document.querySelector(selector)?.dataset.pointsDecoded) > limit,
       [CANVAS, fullCount / 2], {timeout: 30000});
   assert.equal(JSON.parse(sent.at(-1)).mode, 'full');
+});
+
+test('closing the window closes its socket; reopened, it draws again', async () => {
+  const open = () => cloudSockets.filter((socket) => !socket.isClosed());
+  assert.equal(open().length, 1, 'one cloud socket while the window is open');
+  const before = cloudSockets.length;
+  const oldCanvas = await page.locator(CANVAS).elementHandle();
+  await page.evaluate(() => window.rovdepth.dock.close('cloud'));
+  await page.waitForFunction(() => !document.querySelector('[data-window="cloud"] canvas'));
+  const deadline = Date.now() + 10000;
+  while (open().length > 0 && Date.now() < deadline) await page.waitForTimeout(100);
+  assert.equal(open().length, 0, 'the closed window closed its socket');
+  await page.evaluate(() => window.rovdepth.dock.open('cloud'));
+  await page.waitForSelector(CANVAS, {timeout: 30000});
+  await page.waitForFunction((selector) => Number(document.querySelector(selector)?.dataset.cloudsDrawn) >= 1,
+                             CANVAS, {timeout: 60000});
+  assert.equal(cloudSockets.length, before + 1, 'the reopened window opened one socket');
+  assert.equal(await oldCanvas.evaluate((canvas) => canvas.isConnected), false, 'the old canvas is gone');
+  assert.equal(await page.locator(CANVAS).count(), 1, 'one canvas in the reopened window');
 });
 
 test('a server whose reads need a role: the view says sign in is needed', async () => {
