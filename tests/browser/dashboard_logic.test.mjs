@@ -77,12 +77,13 @@ test('layouts: the named three with their windows; start from ?layout=, the last
   assert.deepEqual(layouts.startLayout('?layout=approach', 'fine'), {name: 'approach', saved: false});
   assert.deepEqual(layouts.startLayout('', 'fine'), {name: 'fine', saved: false});
   assert.deepEqual(layouts.startLayout('', null), {name: 'control', saved: false});
-  assert.deepEqual(layouts.startLayout('?layout=night%20shift', null), {name: 'night shift', saved: true});
+  assert.deepEqual(layouts.startLayout('?layout=night-shift', null), {name: 'night-shift', saved: true});
+  assert.match(layouts.startLayout('?layout=night%20shift', null).error, /saved layout name/);
   const bad = layouts.startLayout('?layout=%3Cscript%3E', 'approach');
   assert.equal(bad.name, 'control');
   assert.match(bad.error, /neither control, approach, fine nor a saved layout name/);
   assert.equal(layouts.storageKey('fine'), 'rovdepth.layout.fine');
-  assert.equal(layouts.storageKey('night shift'), 'rovdepth.layout.saved:night shift');
+  assert.equal(layouts.storageKey('night-shift'), 'rovdepth.layout.saved:night-shift');
 });
 
 test('layouts: a document is checked before the dock is cleared for it', () => {
@@ -102,9 +103,10 @@ test('layouts: a document is checked before the dock is cleared for it', () => {
       layouts.checkLayoutDocument({version: 1, dock: foreign}).error,
       /windows this page does not know \(x\); expected overlay, left/);
   assert.deepEqual(layouts.windowsOf(dock), ['overlay']);
-  assert.deepEqual(layouts.savedNameFromInput('  dive 3 '), {name: 'dive 3'});
+  assert.deepEqual(layouts.savedNameFromInput('  dive-3_approach.v2 '), {name: 'dive-3_approach.v2'});
+  assert.match(layouts.savedNameFromInput('dive 3').error, /no spaces/);
   assert.match(layouts.savedNameFromInput('').error, /Type a name/);
-  assert.match(layouts.savedNameFromInput('a/b').error, /letters, digits/);
+  assert.match(layouts.savedNameFromInput('a/b').error, /only letters, digits/);
   assert.match(layouts.savedNameFromInput('x'.repeat(65)).error, /65 characters; at most 64/);
 });
 
@@ -261,4 +263,55 @@ test('api: relative paths only, JSON both ways, the error envelope unpacked, byt
   const failed = await down.request('GET', 'api/v1/status');
   assert.deepEqual([failed.ok, failed.status], [false, 0]);
   assert.match(failed.error, /server not reachable/);
+});
+
+test('telemetry client: asks its rate on open and on a switch, counts bytes, reopens after a loss', async () => {
+  const {TelemetryClient} = await import(new URL('lib/telemetry.js', web));
+  const sockets = [];
+  class FakeSocket {
+    constructor(url) {
+      this.url = url;
+      this.readyState = 0;
+      this.sent = [];
+      this.listeners = {};
+      sockets.push(this);
+    }
+    addEventListener(type, fn) {
+      (this.listeners[type] ??= []).push(fn);
+    }
+    fire(type, event = {}) {
+      for (const fn of this.listeners[type] ?? []) fn(event);
+    }
+    send(text) {
+      this.sent.push(text);
+    }
+    close() {
+      this.readyState = 3;
+    }
+  }
+  let now = 0;
+  const meter = new Meter(() => now);
+  const messages = [];
+  const client = new TelemetryClient(
+      {url: 'ws://h/ws/v1/telemetry', meter, onMessage: (m) => messages.push(m), WebSocketImpl: FakeSocket});
+  client.rateHz = RATE_HZ.thin;
+  client.start();
+  assert.equal(sockets.length, 1);
+  sockets[0].readyState = 1;
+  sockets[0].fire('open');
+  assert.deepEqual(sockets[0].sent, ['{"rate_hz":2}']);
+  assert.equal(client.state, 'open');
+  sockets[0].fire('message', {data: '{"type":"frame","sequence":7}'});
+  sockets[0].fire('message', {data: 'not json'});
+  assert.deepEqual(messages, [{type: 'frame', sequence: 7}]);
+  assert.ok(meter.rates().telemetry > 0);
+  client.setRate(RATE_HZ.normal);
+  assert.equal(sockets[0].sent[1], '{"rate_hz":30}');
+  sockets[0].fire('close');
+  assert.equal(client.state, 'closed');
+  await new Promise((resolve) => setTimeout(resolve, 600));  // the first retry waits 0.5 s
+  assert.equal(sockets.length, 2, 'reopened after the loss');
+  client.stop();
+  await new Promise((resolve) => setTimeout(resolve, 600));
+  assert.equal(sockets.length, 2, 'no retry once stopped');
 });
