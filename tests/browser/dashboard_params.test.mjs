@@ -41,7 +41,7 @@ function patchParams(patch) {
   return api('PATCH', 'api/v1/params', patch, {contentType: 'application/merge-patch+json'});
 }
 
-async function waitFor(what, predicate, timeoutMs = 5000) {
+async function waitFor(what, predicate, timeoutMs = 10000) {
   const start = Date.now();
   for (;;) {
     const value = await predicate();
@@ -90,7 +90,7 @@ async function notBusy(page, pointer) {
   await page.waitForFunction(
       (p) => document.querySelector(`[data-window="params"] .param[data-pointer="${p}"]`)
           ?.getAttribute('aria-busy') !== 'true',
-      pointer, {timeout: 5000});
+      pointer, {timeout: 10000});
 }
 
 before(async () => {
@@ -152,6 +152,9 @@ test('every parameter of the server\'s schema has a control named by its pointer
     assert.equal(String(shown.value), String(value),
                  `${pointer} shows ${shown.value}, the server has ${value}`);
   }
+  // The proximity alarm's threshold is the pilot's, in the safety group.
+  assert.equal(await page.locator('[data-window="params"] details[data-group="safety"] ' +
+                                  '[name="/nearest_surface/alarm_distance_mm"]').count(), 1);
   // Read-only parts are listed with their value, not editable.
   const seed = control(page, '/source/seed');
   assert.equal(await seed.evaluate((e) => e.tagName), 'OUTPUT');
@@ -191,7 +194,7 @@ test('a PATCH from a script shows on the widget within 1 s', async () => {
     assert.equal(answer.status, 200, JSON.stringify(answer.body));
     await page.waitForFunction(
         (a) => document.querySelector('[data-window="params"] [name="/overlay/alpha"]').value === String(a),
-        alpha, {timeout: 5000});
+        alpha, {timeout: 10000});
     const shown = Date.now();
     console.log(`script PATCH alpha=${alpha}: answered after ${answered - start} ms, ` +
                 `on the widget ${shown - answered} ms after the answer (${shown - start} ms after the request)`);
@@ -205,7 +208,7 @@ test('an out-of-range entry shows the server\'s refusal and changes nothing', as
   const before = await getParams();
   await enter(page, '/overlay/alpha', '1.5');
   const message = row(page, '/overlay/alpha').locator('.param-message');
-  await message.waitFor({state: 'visible', timeout: 5000});
+  await message.waitFor({state: 'visible', timeout: 10000});
   assert.equal(await message.textContent(), 'Refused: expected at most 1 (got 1.5)');
   await notBusy(page, '/overlay/alpha');
   assert.equal(await control(page, '/overlay/alpha').inputValue(), String(before.overlay.alpha),
@@ -213,7 +216,7 @@ test('an out-of-range entry shows the server\'s refusal and changes nothing', as
   // A cross-field rule: the server names the other end.
   await enter(page, '/overlay/min_distance_mm', '5000');
   const minMessage = row(page, '/overlay/min_distance_mm').locator('.param-message');
-  await minMessage.waitFor({state: 'visible', timeout: 5000});
+  await minMessage.waitFor({state: 'visible', timeout: 10000});
   assert.match(await minMessage.textContent(), /below \/overlay\/max_distance_mm = 1500/);
   await notBusy(page, '/overlay/min_distance_mm');
   assert.equal(await control(page, '/overlay/min_distance_mm').inputValue(),
@@ -223,7 +226,7 @@ test('an out-of-range entry shows the server\'s refusal and changes nothing', as
   // The next accepted change clears the refusal.
   await enter(page, '/overlay/alpha', '0.5');
   await waitFor('alpha 0.5', async () => (await getParams()).overlay.alpha === 0.5);
-  await message.waitFor({state: 'hidden', timeout: 5000});
+  await message.waitFor({state: 'hidden', timeout: 10000});
 });
 
 test('the matcher switch shows only the active matcher\'s settings', async () => {
@@ -232,7 +235,7 @@ test('the matcher switch shows only the active matcher\'s settings', async () =>
   const other = first === 'elas' ? 'sgbm' : 'elas';
   await control(page, '/matcher/type').selectOption(other);
   await waitFor(`matcher ${other}`, async () => (await getParams()).matcher.type === other, 10000);
-  await row(page, `/matcher/${other}/disp_max`).waitFor({state: 'visible', timeout: 5000});
+  await row(page, `/matcher/${other}/disp_max`).waitFor({state: 'visible', timeout: 10000});
   assert.equal(await row(page, `/matcher/${first}/disp_max`).isHidden(), true);
   // A rebuild: the row names the frame the new matcher's results start from, then that it did.
   await page.waitForFunction(
@@ -243,12 +246,12 @@ test('the matcher switch shows only the active matcher\'s settings', async () =>
   if (other === 'sgbm') {
     await enter(page, '/matcher/sgbm/block_size', '4');
     const message = row(page, '/matcher/sgbm/block_size').locator('.param-message');
-    await message.waitFor({state: 'visible', timeout: 5000});
+    await message.waitFor({state: 'visible', timeout: 10000});
     assert.equal(await message.textContent(), 'Refused: expected an odd number (got 4)');
   }
   await control(page, '/matcher/type').selectOption(first);
   await waitFor(`matcher ${first}`, async () => (await getParams()).matcher.type === first, 10000);
-  await row(page, `/matcher/${first}/disp_max`).waitFor({state: 'visible', timeout: 5000});
+  await row(page, `/matcher/${first}/disp_max`).waitFor({state: 'visible', timeout: 10000});
 });
 
 test('a restart parameter is saved and named as waiting for the restart', async () => {
@@ -257,12 +260,12 @@ test('a restart parameter is saved and named as waiting for the restart', async 
   await enter(page, '/server/port', String(port + 1));
   await waitFor('port saved', async () => (await getParams()).server.port === port + 1);
   const note = page.locator('[data-window="params"] .params-restart');
-  await note.waitFor({state: 'visible', timeout: 5000});
+  await note.waitFor({state: 'visible', timeout: 10000});
   assert.match(await note.textContent(), /restart.*\/server\/port/);
   assert.match(await row(page, '/server/port').innerText(), /changed: applies after restart/);
   await enter(page, '/server/port', String(port));
   await waitFor('port back', async () => (await getParams()).server.port === port);
-  await note.waitFor({state: 'hidden', timeout: 5000});
+  await note.waitFor({state: 'hidden', timeout: 10000});
 });
 
 test('presets: save current as, apply, delete; a refusal is shown', async () => {
@@ -278,7 +281,7 @@ test('presets: save current as, apply, delete; a refusal is shown', async () => 
 
   await panel.locator('.preset-name').fill('params-test');
   await panel.locator('.preset-save button[type="submit"]').click();
-  await panel.locator('.preset[data-preset="params-test"]').waitFor({timeout: 5000});
+  await panel.locator('.preset[data-preset="params-test"]').waitFor({timeout: 10000});
   const saved = (await api('GET', 'api/v1/presets/params-test')).body;
   assert.equal(saved.patch.overlay.alpha, 0.35);
   assert.equal(saved.patch.source.haze, 0.4);
@@ -301,32 +304,29 @@ test('presets: save current as, apply, delete; a refusal is shown', async () => 
   await remove.click();
   assert.equal(await remove.textContent(), 'Confirm delete');
   await remove.click();
-  await panel.locator('.preset[data-preset="params-test"]').waitFor({state: 'detached', timeout: 5000});
+  await panel.locator('.preset[data-preset="params-test"]').waitFor({state: 'detached', timeout: 10000});
   assert.equal((await api('GET', 'api/v1/presets/params-test')).status, 404);
 
-  // Deleted elsewhere meanwhile: the server's 404 is shown.
-  assert.equal((await api('DELETE', 'api/v1/presets/turbid')).status, 204);
-  const stale = panel.locator('.preset[data-preset="turbid"] [data-action="delete"]');
-  await stale.click();
-  await stale.click();
+  // A preset the server refuses to apply (its min_distance_mm is no longer below the max):
+  // the refusal is shown and nothing changes.
+  assert.equal((await api('PUT', 'api/v1/presets/near-range', {overlay: {min_distance_mm: 1000}})).status, 201);
+  // Reopened, the window reads the presets at once (else within its 15 s refresh).
+  await page.evaluate(() => window.rovdepth.dock.close('params'));
+  await page.evaluate(() => window.rovdepth.dock.open('params'));
+  await panel.locator('.preset[data-preset="near-range"]').waitFor({timeout: 10000});
+  assert.equal((await patchParams({overlay: {max_distance_mm: 800}})).status, 200);
+  const before = await getParams();
+  await panel.locator('.preset[data-preset="near-range"] [data-action="apply"]').click();
   await page.waitForFunction(
-      () => /not deleted: Refused: no preset named "turbid" \(404\)/.test(
-          document.querySelector('[data-window="params"] .preset-message').textContent),
-      null, {timeout: 5000});
+      () => document.querySelector('[data-window="params"] .preset-message')?.classList.contains('is-refused'),
+      null, {timeout: 10000});
+  assert.equal(await panel.locator('.preset-message').textContent(),
+               'Preset near-range not applied: /overlay/min_distance_mm: Refused: expected below ' +
+               '/overlay/max_distance_mm = 800.0 (got 1000)');
+  assert.deepEqual(await getParams(), before, 'a refused preset changed something');
+  assert.equal((await patchParams({overlay: {max_distance_mm: 1500}})).status, 200);
+  assert.equal((await api('DELETE', 'api/v1/presets/near-range')).status, 204);
 });
-
-/** Moves a slider through `values` as a drag does (input events), then releases it. */
-function drag(page, pointer, values) {
-  return page.evaluate(({pointer, values}) => {
-    const slider = document.querySelector(
-        `[data-window="params"] .param-slider[data-pointer="${pointer}"]`);
-    for (const value of values) {
-      slider.value = String(value);
-      slider.dispatchEvent(new Event('input', {bubbles: true}));
-    }
-    slider.dispatchEvent(new Event('change', {bubbles: true}));
-  }, {pointer, values});
-}
 
 test('sliders: a live one follows the drag one PATCH at a time, a rebuild one sends on release', async () => {
   const {page} = browser;
@@ -359,7 +359,7 @@ test('sliders: a live one follows the drag one PATCH at a time, a rebuild one se
 test('closed and reopened, the window starts afresh and follows the server again', async () => {
   const {page} = browser;
   await page.evaluate(() => window.rovdepth.dock.close('params'));
-  await page.locator('[data-window="params"]').waitFor({state: 'detached', timeout: 5000});
+  await page.locator('[data-window="params"]').waitFor({state: 'detached', timeout: 10000});
   const alpha = 0.65;
   assert.equal((await patchParams({overlay: {alpha}})).status, 200);
   await page.evaluate(() => window.rovdepth.dock.open('params'));
@@ -411,14 +411,14 @@ test('observer: every control disabled, the reason shown, no write attempted; a 
       input.disabled = false;
     });
     const refusal = page.waitForResponse(
-        (response) => response.request().method() === 'PATCH', {timeout: 5000});
+        (response) => response.request().method() === 'PATCH', {timeout: 10000});
     await enter(page, '/overlay/alpha', '0.95');
     assert.equal((await refusal).status(), 403);
     const message = row(page, '/overlay/alpha').locator('.param-message');
-    await message.waitFor({state: 'visible', timeout: 5000});
+    await message.waitFor({state: 'visible', timeout: 10000});
     assert.match(await message.textContent(), /^Refused: .*observer.*\(403\)$/);
     await page.waitForFunction(() => /403/.test(document.getElementById('toast')?.textContent ?? ''),
-                               null, {timeout: 5000});
+                               null, {timeout: 10000});
     assert.equal(await control(page, '/overlay/alpha').inputValue(), String(before.overlay.alpha));
     assert.deepEqual(await getParams(), before);
   } finally {

@@ -24,7 +24,7 @@ const SCHEMA_RETRY_MAX_MS = 30000;
 // Presets change only by someone's action; another browser's is picked up within this.
 const PRESETS_REFRESH_MS = 15000;
 // A delete (or a replace) asks once more; the question goes away after this.
-const CONFIRM_MS = 4000;
+const CONFIRM_MS = 6000;
 const COLLAPSED_KEY = 'rovdepth.params.collapsed';
 
 let mountCount = 0;
