@@ -328,6 +328,19 @@ test('presets: save current as, apply, delete; a refusal is shown', async () => 
   assert.equal((await api('DELETE', 'api/v1/presets/near-range')).status, 204);
 });
 
+/** Moves a slider through `values` as a drag does (input events), then releases it. */
+function drag(page, pointer, values) {
+  return page.evaluate(({pointer, values}) => {
+    const slider = document.querySelector(
+        `[data-window="params"] .param-slider[data-pointer="${pointer}"]`);
+    for (const value of values) {
+      slider.value = String(value);
+      slider.dispatchEvent(new Event('input', {bubbles: true}));
+    }
+    slider.dispatchEvent(new Event('change', {bubbles: true}));
+  }, {pointer, values});
+}
+
 test('sliders: a live one follows the drag one PATCH at a time, a rebuild one sends on release', async () => {
   const {page} = browser;
   const patches = [];
