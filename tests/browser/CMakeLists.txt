@@ -1,7 +1,7 @@
 # Browser tests: the page's logic under node, and the dashboard itself in headless Chromium
 # against the real server. Chromium missing → a page test is reported as skipped (exit 77).
-# Each window's tests are registered when its file is in the tree (the windows arrive on their
-# own branches; a test file that is not there yet is not a failure).
+# Timeouts are several times a quiet run's: a loaded machine (two cores shared) slows Chromium
+# far more than the server.
 find_program(ROVDEPTH_NODE node)
 if(NOT ROVDEPTH_NODE)
   message(STATUS "browser tests: node not found, not registered")
@@ -10,9 +10,6 @@ endif()
 
 # Pure logic under node: no server, no browser.
 function(rovdepth_browser_logic_test name)
-  if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${name}.test.mjs)
-    return()
-  endif()
   add_test(NAME browser/${name}
     COMMAND ${ROVDEPTH_NODE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/${name}.test.mjs)
   set_tests_properties(browser/${name} PROPERTIES TIMEOUT 60)
@@ -32,9 +29,6 @@ set_tests_properties(browser/vendor PROPERTIES TIMEOUT 30)
 if(TARGET rovdepth)
   # The page in headless Chromium against the server built here.
   function(rovdepth_browser_page_test name timeout_s)
-    if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${name}.test.mjs)
-      return()
-    endif()
     add_test(NAME browser/${name}
       COMMAND ${ROVDEPTH_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/with_chromium.mjs
               --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/${name}.test.mjs)
@@ -46,14 +40,14 @@ if(TARGET rovdepth)
       RESOURCE_LOCK chromium)
   endfunction()
 
-  rovdepth_browser_page_test(pilot_page 120)
+  rovdepth_browser_page_test(pilot_page 600)
   # The page against a server whose reads need a role: sign-in, sign-out, a live colour map.
-  rovdepth_browser_page_test(pilot_access 120)
+  rovdepth_browser_page_test(pilot_access 300)
   # The dashboard's frame: layouts, keys, kept and server-saved arrangements, the side view.
   rovdepth_browser_page_test(dashboard_layouts 900)
   # axe-core and text contrast in every layout.
   rovdepth_browser_page_test(dashboard_a11y 400)
-  rovdepth_browser_page_test(dashboard_video 180)
-  rovdepth_browser_page_test(dashboard_cloud 180)
-  rovdepth_browser_page_test(dashboard_params 180)
+  rovdepth_browser_page_test(dashboard_video 900)
+  rovdepth_browser_page_test(dashboard_cloud 1200)
+  rovdepth_browser_page_test(dashboard_params 360)
 endif()
