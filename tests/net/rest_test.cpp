@@ -305,7 +305,9 @@ TEST_F(RestTest, WrongMethodsAre405WithAllow) {
       {"POST", "/api/v1/presets", "GET, HEAD"},
       {"POST", "/api/v1/presets/turbid", "GET, HEAD, PUT, DELETE"},
       {"GET", "/api/v1/presets/turbid/apply", "POST"},
-      {"GET", "/api/v1/session", "POST, DELETE"},
+      {"PUT", "/api/v1/session", "GET, HEAD, POST, DELETE"},
+      {"POST", "/api/v1/layouts", "GET, HEAD"},
+      {"POST", "/api/v1/layouts/van", "GET, HEAD, PUT, DELETE"},
       {"PUT", "/api/v1/openapi.json", "GET, HEAD"},
   };
   for (const auto& c : cases) {

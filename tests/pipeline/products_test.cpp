@@ -141,9 +141,15 @@ TEST(Products, ImagesCarryTheirFramesMeasurement) {
   h.source.paused = true;
   std::this_thread::sleep_for(300ms);
   h.pipeline.RequestDistanceSnapshot();
+  // Frames captured before the pause may still be in flight (a loaded machine): wait until every
+  // image is of the frame the status describes.
   const PipelineSnapshot s = h.WaitFor([&](const auto& s) {
     const auto png = h.pipeline.LatestDistancePng();
-    return png && png->frame_sequence == s.frame_sequence;
+    const auto overlay = h.pipeline.LatestOverlayJpeg();
+    const auto left = h.pipeline.products().Latest(left_small);
+    if (!png || png->frame_sequence != s.frame_sequence) h.pipeline.RequestDistanceSnapshot();
+    return png && overlay && left && png->frame_sequence == s.frame_sequence &&
+           overlay->frame_sequence == s.frame_sequence && left->frame_sequence == s.frame_sequence;
   });
   ASSERT_TRUE(s.nearest_surface_mm);
   ASSERT_TRUE(s.nearest_surface_pixel);
