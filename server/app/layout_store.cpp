@@ -9,6 +9,7 @@
 #include "app/control_service.h"
 #include "base/log.h"
 #include "config/rovdepth_config.h"
+#include "net/request_route.h"
 
 namespace rovdepth::app {
 namespace {
@@ -32,17 +33,6 @@ net::ApiAnswer NoLayout(const std::string& name) {
 }
 
 net::ApiAnswer NotPilot() { return Error(403, "forbidden", "saving layouts needs the pilot role"); }
-
-// The same rule as the route table's (a file name, a URL segment).
-bool ValidLayoutName(const std::string& name) {
-  if (name.empty() || name.size() > 64) return false;
-  for (char c : name) {
-    const bool allowed = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') ||
-                         (c >= '0' && c <= '9') || c == '.' || c == '_' || c == '-';
-    if (!allowed) return false;
-  }
-  return true;
-}
 
 // A value for a problem entry: small values as they are, big ones by their type only (a 60 KiB
 // dock must not come back in the error).
@@ -123,7 +113,7 @@ net::ApiAnswer LayoutStore::GetLayout(const std::string& name) {
 net::ApiAnswer LayoutStore::PutLayout(const std::string& name, const json& document,
                                       net::Role role) {
   if (role != net::Role::kPilot) return NotPilot();
-  if (!ValidLayoutName(name)) return NoLayout(name);
+  if (!net::IsPresetName(name)) return NoLayout(name);
   const json problems = Problems(document);
   if (!problems.empty()) {
     const json& first = problems.front();
@@ -201,7 +191,7 @@ void LayoutStore::Load() {
   if (why.empty()) {
     for (const json& entry : state.at("layouts")) {
       const bool ok = entry.is_object() && entry.contains("name") && entry.at("name").is_string() &&
-                      ValidLayoutName(entry.at("name").get<std::string>()) &&
+                      net::IsPresetName(entry.at("name").get<std::string>()) &&
                       entry.contains("saved_unix_s") &&
                       entry.at("saved_unix_s").is_number_integer() && entry.contains("document") &&
                       Problems(entry.at("document")).empty();

@@ -205,7 +205,8 @@ before(async () => {
   ({page} = browser = await openBrowser());
   watchCloudSocket(page);
   // A fresh profile keeps no thin link; say so anyway, the test starts on the full cloud.
-  await page.goto(`${server.url}?layout=control&thin=0`);
+  // Every pixel, although WebGL runs on SwiftShader here (the window's auto choice would be thin).
+  await page.goto(`${server.url}?layout=control&thin=0&cloud=full`);
 });
 
 after(async () => {

@@ -231,12 +231,16 @@ test('opacity 0 shows the camera image, 1 the colours: the pixels drawn differ',
   const original = (await getParams()).overlay.alpha;
   try {
     const measure = async (alpha) => {
-      await patchParams({overlay: {alpha}});
+      const {applies_from_frame: from} = await patchParams({overlay: {alpha}});
       await page.waitForFunction(
           (alpha) => document.querySelector('[data-window="overlay"] .ow-alpha-value').textContent === alpha.toFixed(2),
           alpha, {timeout: 30000});
-      // Frames encoded before the change may still be on their way.
-      await waitForFrames(2);
+      // Frames captured before the change may still be on their way: wait for one the server
+      // says has the new alpha (the PATCH's applies_from_frame), then one more.
+      await page.waitForFunction(
+          (from) => Number(document.getElementById('stream').dataset.sequence) >= from, from,
+          {timeout: 60000});
+      await waitForFrames(1);
       const colours = await canvasColours();
       await screenshot(`video_alpha_${alpha}.png`);
       return colours;

@@ -44,6 +44,19 @@ function placeMarkers(points, positions) {
   points.visible = positions.length > 0;
 }
 
+// Whether WebGL runs on the CPU (SwiftShader, llvmpipe): a full cloud's million points then take
+// the page's main thread for most of a second per cloud, starving the status poll (measured: 19
+// status answers in 25 s instead of 100, CONNECTION LOST most of the time).
+export function isSoftwareRenderer(gl) {
+  try {
+    const info = gl.getExtension('WEBGL_debug_renderer_info');
+    const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+    return /swiftshader|llvmpipe|softpipe|software/i.test(name);
+  } catch {
+    return false;
+  }
+}
+
 export class CloudScene {
   /** @param {HTMLElement} host  the canvas goes in here; @param {() => void} onRendered */
   constructor(host, onRendered) {
@@ -56,6 +69,7 @@ export class CloudScene {
     this.renderer.setClearColor(raw(SCENE_COLOURS.background), 1);
     this.canvas = this.renderer.domElement;
     host.append(this.canvas);
+    this.softwareRenderer = isSoftwareRenderer(this.renderer.getContext());
 
     this.scene = new Scene();
     this.camera = new PerspectiveCamera(60, 4 / 3, 5, 50000);

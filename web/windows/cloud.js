@@ -36,6 +36,22 @@ function legendItem(colour, text, {line = false} = {}) {
   return {item, swatch, label};
 }
 
+function readStored(key) {
+  try {
+    return localStorage.getItem(key);
+  } catch {
+    return null;
+  }
+}
+
+function writeStored(key, value) {
+  try {
+    localStorage.setItem(key, value);
+  } catch {
+    // storage refused (private mode, quota): the choice lasts for this page only
+  }
+}
+
 export function mountWindow(root, ctx) {
   const onOptional = (event, fn) => {
     try {
@@ -68,6 +84,25 @@ export function mountWindow(root, ctx) {
   }
   colourLabel.append(colourSelect);
   toolbar.append(colourLabel);
+  // Detail: auto = full with a GPU, thin where WebGL runs in software (isSoftwareRenderer); kept
+  // per browser, `?cloud=full|thin|auto` for a link. The thin link always means thin.
+  const detailLabel = element('label', 'cloud-colour-label', 'Detail ');
+  const detailSelect = element('select', 'cloud-detail');
+  detailSelect.name = 'cloud-detail';
+  for (const [value, text] of [['auto', 'auto'], ['full', 'every pixel'], ['thin', 'every 4th pixel']]) {
+    const option = element('option', '', text);
+    option.value = value;
+    detailSelect.append(option);
+  }
+  detailLabel.append(detailSelect);
+  toolbar.append(detailLabel);
+  const DETAIL_KEY = 'rovdepth.cloud.detail';
+  const detailFromUrl = new URLSearchParams(location.search).get('cloud');
+  let detail = ['auto', 'full', 'thin'].includes(detailFromUrl) ? detailFromUrl :
+                                                                   (readStored(DETAIL_KEY) ?? 'auto');
+  if (!['auto', 'full', 'thin'].includes(detail)) detail = 'auto';
+  if (detailFromUrl === detail) writeStored(DETAIL_KEY, detail);  // outlives the shell's URL edits
+  detailSelect.value = detail;
 
   const stage = element('div', 'cloud-stage');
   const lineLabel = element('div', 'cloud-line-label');
@@ -115,6 +150,10 @@ export function mountWindow(root, ctx) {
     return {dispose() {}, resized() {}};
   }
   const canvas = scene.canvas;
+  canvas.dataset.softwareRenderer = String(scene.softwareRenderer);
+  // Thin for the thin link, a thin choice, or auto on a software renderer.
+  const wantsThin = () =>
+      Boolean(ctx.link?.thin) || detail === 'thin' || (detail === 'auto' && scene.softwareRenderer);
   canvas.classList.add('cloud-canvas');
   canvas.setAttribute('role', 'img');
   canvas.setAttribute('aria-label', 'Point cloud with the arm, the tool tip and the nearest surface');
@@ -276,7 +315,7 @@ export function mountWindow(root, ctx) {
   // ------------------------------------------------------------- texts that age between clouds
   function updateLabels() {
     const now = performance.now();
-    const thin = Boolean(ctx.link?.thin);
+    const thin = wantsThin();
     const ageMs = shown ? now - shown.arrivedMs : null;
     const stale = shown !== null && ageMs > cloudStaleAfterMs(thin);
     const trusted = ctx.safety ? ctx.safety.trusted !== false : true;
@@ -317,7 +356,7 @@ export function mountWindow(root, ctx) {
       `${formatRate(drawRate.rate(now))} clouds drawn`,
       shown ? `frame ${shown.header.sequence}` : 'no cloud yet',
       `${formatBytesPerSecond(rates?.cloud)}`,
-      thin ? 'thin link' : 'full',
+      thin ? (ctx.link?.thin ? 'thin link' : 'every 4th pixel') : 'full',
     ];
     if (decodeMs !== null) parts.push(`decoded in ${Math.round(decodeMs)} ms${decoder.inWorker ? ' (worker)' : ''}`);
     setText(stats, parts.join(' · '));
@@ -328,7 +367,7 @@ export function mountWindow(root, ctx) {
   let lastRole = ctx.session?.role ?? null;
   const socket = new CloudSocket({
     pageUrl: document.baseURI,
-    thin: Boolean(ctx.link?.thin),
+    thin: wantsThin(),
     onCloud,
     onBytes: (n) => ctx.meter?.add?.('cloud', n),
     onState: (state) => {
@@ -336,6 +375,13 @@ export function mountWindow(root, ctx) {
       updateLabels();
     },
     probe: (method, path) => ctx.api.request(method, path),
+  });
+
+  detailSelect.addEventListener('change', () => {
+    detail = detailSelect.value;
+    writeStored(DETAIL_KEY, detail);
+    socket.setThin(wantsThin());
+    updateLabels();
   });
 
   colourSelect.addEventListener('change', () => {
@@ -346,7 +392,7 @@ export function mountWindow(root, ctx) {
 
   const unsubscribe = [
     ctx.on('link', (link) => {
-      socket.setThin(Boolean(link?.thin));
+      socket.setThin(wantsThin());
       updateLabels();
     }),
     ctx.on('session', (session) => {
