@@ -1,7 +1,7 @@
 # Browser tests: the page's logic under node, and the dashboard itself in headless Chromium
 # against the real server. Chromium missing → a page test is reported as skipped (exit 77).
-# Timeouts are several times a quiet run's: a loaded machine (two cores shared) slows Chromium
-# far more than the server.
+# Timeouts are several times a quiet run's: a loaded machine slows Chromium far more than the
+# server.
 find_program(ROVDEPTH_NODE node)
 if(NOT ROVDEPTH_NODE)
   message(STATUS "browser tests: node not found, not registered")
@@ -36,8 +36,11 @@ if(TARGET rovdepth)
       ENVIRONMENT "ROVDEPTH_BIN=$<TARGET_FILE:rovdepth>;ARTIFACT_DIR=${CMAKE_BINARY_DIR}/artifacts/browser"
       TIMEOUT ${timeout_s}
       SKIP_RETURN_CODE 77
-      # One Chromium at a time: two would fight over the machine's two cores.
-      RESOURCE_LOCK chromium)
+      LABELS "browser;timing"
+      # Alone: each runs the whole pipeline (ELAS at the dive's rate) plus a software-rendering
+      # Chromium, which fills two cores. With unit tests beside it (CI, ctest -j2) the page's
+      # 1 s status limit was missed and it said CONNECTION LOST, rightly but failing the test.
+      RUN_SERIAL TRUE)
   endfunction()
 
   rovdepth_browser_page_test(pilot_page 600)

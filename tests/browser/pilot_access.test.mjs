@@ -146,8 +146,13 @@ test('the right token shows the live video and the distance; the role is named',
   await page.waitForFunction(
       () => /^\d+$/.test(document.getElementById('distance-number').textContent), null,
       {timeout: 10000});
-  assert.notEqual(await text('#alert-title'), 'SIGN IN');
-  assert.notEqual(await text('#alert-title'), 'CONNECTION LOST');
+  // Connected: neither asking for a token nor without status. Waited for, not read once: one
+  // status answer later than the page's 1 s limit (a busy machine) rightly shows CONNECTION LOST
+  // until the next answer.
+  await page.waitForFunction(
+      () => !['SIGN IN', 'CONNECTION LOST', 'CONNECTING'].includes(
+          document.getElementById('alert-title').textContent),
+      null, {timeout: 10000});
   assert.equal(await text('#access-text'), 'signed in · observer');
   assert.equal(await text('#access-action'), 'Sign out');
   assert.equal(await page.locator('#signin-token').inputValue(), '', 'the field is cleared');
