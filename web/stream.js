@@ -236,27 +236,3 @@ export function snapshotFileName(kind, sequence, fallbackSequence) {
   return `${kind}-${seq}.${extension}`;
 }
 
-/** Frames per second over a sliding window of arrival times (ms). */
-export class RateCounter {
-  constructor(windowMs = 2000) {
-    this.windowMs = windowMs;
-    this.times = [];
-  }
-
-  add(nowMs) {
-    this.times.push(nowMs);
-    this.trim(nowMs);
-  }
-
-  trim(nowMs) {
-    while (this.times.length > 0 && this.times[0] < nowMs - this.windowMs) this.times.shift();
-  }
-
-  /** Frames per second now; 0 with fewer than two frames in the window. */
-  rate(nowMs) {
-    this.trim(nowMs);
-    if (this.times.length < 2) return 0;
-    const span = Math.max(nowMs - this.times[0], 1);
-    return (this.times.length - 1) * 1000 / span;
-  }
-}

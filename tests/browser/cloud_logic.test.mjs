@@ -10,8 +10,9 @@ import {colourAt, DEFAULT_STOPS} from '../../web/colormap.js';
 import {
   capacityFor, cloudBounds, cloudControlMessage, cloudSocketUrl, colourTable, describeRefusal,
   fillDistanceColours, formatBytesPerSecond, formatCount, formatRate, frustumCorners, grownCapacity,
-  nextBackoffMs, overlayRange, pickFrame, presetView, RateCounter, readCloudHeader, sceneModel,
+  nextBackoffMs, overlayRange, pickFrame, presetView, readCloudHeader, sceneModel,
 } from '../../web/lib/cloud_view.js';
+import {RateCounter} from '../../web/lib/rate_counter.js';
 
 const IDENTITY = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1];
 const translation = (x, y, z) => [1, 0, 0, x, 0, 1, 0, y, 0, 0, 1, z, 0, 0, 0, 1];

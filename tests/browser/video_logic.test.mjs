@@ -310,7 +310,8 @@ test('a stalled connection (no bytes) is given up and reopened', async () => {
 
 // --- the overlay window's decisions (web/stream.js) ----------------------------------------
 
-import {alarmView, CoalescedSender, dragRange, frameDistance, markerPosition, RateCounter, readoutView, refusalText, snapshotFileName, stepAlpha, stepRange, videoVerdict,} from '../../web/stream.js';
+import {alarmView, CoalescedSender, dragRange, frameDistance, markerPosition, readoutView, refusalText, snapshotFileName, stepAlpha, stepRange, videoVerdict,} from '../../web/stream.js';
+import {RateCounter} from '../../web/lib/rate_counter.js';
 
 const trusted = {trusted: true, title: '', detail: ''};
 const live = (extra = {}) => ({readerState: 'live', everDrawn: true, frameAgeMs: 80, stereoLimitMs: 1000, safety: trusted, ...extra});

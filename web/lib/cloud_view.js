@@ -342,29 +342,7 @@ export function presetView(name, {baseFromCamera, intrinsics, focus, radius}) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Rates and formatting.
-
-/** Events per second over the last `windowMs` (e.g. clouds drawn). */
-export class RateCounter {
-  constructor(windowMs = 5000) {
-    this.windowMs = windowMs;
-    this.times = [];
-  }
-  add(nowMs) {
-    this.times.push(nowMs);
-    this.prune(nowMs);
-  }
-  prune(nowMs) {
-    while (this.times.length > 0 && this.times[0] <= nowMs - this.windowMs) this.times.shift();
-  }
-  /** Per second; over the time since the first event while the window is not yet full. */
-  rate(nowMs) {
-    this.prune(nowMs);
-    if (this.times.length === 0) return 0;
-    const span = Math.min(this.windowMs, Math.max(1000, nowMs - this.times[0]));
-    return this.times.length / (span / 1000);
-  }
-}
+// Formatting.
 
 /** "1 067 051" (thin spaces are not needed: a plain space groups thousands). */
 export function formatCount(n) {

@@ -5,9 +5,10 @@ import {colourAt, cssGradient, selectColormap} from '../colormap.js';
 import {CloudDecoder} from '../lib/cloud_decoder.js';
 import {CloudScene, SCENE_COLOURS} from '../lib/cloud_scene.js';
 import {CloudSocket} from '../lib/cloud_socket.js';
+import {RateCounter} from '../lib/rate_counter.js';
 import {
   capacityFor, cloudBounds, cloudStaleAfterMs, colourTable, fillDistanceColours, formatBytesPerSecond,
-  formatCount, formatRate, norm, overlayRange, pickFrame, RateCounter, readCloudHeader, sceneModel,
+  formatCount, formatRate, norm, overlayRange, pickFrame, readCloudHeader, sceneModel,
   subtract, translationOf,
 } from '../lib/cloud_view.js';
 

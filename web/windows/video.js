@@ -5,7 +5,8 @@
 
 import {make, setAttr, setClass, setText} from '../dom.js';
 import {MjpegReader, ReaderState, STALL_MS, streamUrl} from '../lib/mjpeg.js';
-import {RateCounter, videoVerdict} from '../stream.js';
+import {RateCounter} from '../lib/rate_counter.js';
+import {videoVerdict} from '../stream.js';
 
 /** The stereo limit the page follows: the parameter, else the status's, else 1 s. */
 export function stereoLimitMs(ctx) {
