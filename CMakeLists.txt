@@ -73,8 +73,9 @@ if(ROVDEPTH_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
-  # rovdepth_test(MODULE NAME [TIMING] SOURCES ... DEPS ...): a GoogleTest binary whose cases
-  # appear in CTest one by one as MODULE/Suite.Case, labelled "unit". TIMING: its cases assert
+  # rovdepth_test(MODULE NAME [TIMING] [LABELS ...] SOURCES ... DEPS ...): a GoogleTest binary
+  # whose cases appear in CTest one by one as MODULE/Suite.Case, labelled "unit" and LABELS
+  # (e.g. "can", to run one input's tests with ctest -L can). TIMING: its cases assert
   # wall-clock or CPU-time bounds, so they are labelled "unit;timing" and run alone (RUN_SERIAL:
   # under `ctest -j` another test sharing the cores would make them flake). The labels are set
   # by a script CTest includes after the discovered tests (gtest_discover_tests of CMake 3.25
@@ -91,7 +92,7 @@ if(ROVDEPTH_BUILD_TESTS)
   set(ROVDEPTH_TEST_COMPILE_OPTIONS "${test_compile_default}" CACHE STRING
       "Compile options of the test binaries' own sources (after the build type's)")
   function(rovdepth_test module name)
-    cmake_parse_arguments(T "TIMING" "" "SOURCES;DEPS" ${ARGN})
+    cmake_parse_arguments(T "TIMING" "" "SOURCES;DEPS;LABELS" ${ARGN})
     set(target ${module}_${name})
     add_executable(${target} ${T_SOURCES})
     target_compile_options(${target} PRIVATE ${ROVDEPTH_TEST_COMPILE_OPTIONS})
@@ -99,10 +100,17 @@ if(ROVDEPTH_BUILD_TESTS)
     target_include_directories(${target} PRIVATE ${ROVDEPTH_SOURCE_ROOT}/tests)
     gtest_discover_tests(${target} TEST_PREFIX "${module}/" DISCOVERY_TIMEOUT 60
       PROPERTIES ENVIRONMENT "ROVDEPTH_SOURCE_DIR=${ROVDEPTH_SOURCE_ROOT}" LABELS unit)
-    if(T_TIMING)
-      set(script ${CMAKE_CURRENT_BINARY_DIR}/${target}_timing.cmake)
+    if(T_TIMING OR T_LABELS)
+      set(labels unit ${T_LABELS})
+      set(serial "")
+      if(T_TIMING)
+        list(APPEND labels timing)
+        set(serial " RUN_SERIAL TRUE")
+      endif()
+      list(JOIN labels ";" labels)
+      set(script ${CMAKE_CURRENT_BINARY_DIR}/${target}_labels.cmake)
       file(WRITE ${script}
-        "set_tests_properties(\${${target}_TESTS} PROPERTIES LABELS \"unit;timing\" RUN_SERIAL TRUE)\n")
+        "set_tests_properties(\${${target}_TESTS} PROPERTIES LABELS \"${labels}\"${serial})\n")
       set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${script})
     endif()
   endfunction()

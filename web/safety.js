@@ -134,7 +134,7 @@ export class StatusWatch {
           'freshness not reported');
     } else {
       assessStereo(fresh, s.frame, nowMs, sinceStatusMs, this.sequenceSinceMs, add);
-      assessArm(fresh, add);
+      assessArm(fresh, add, s.inputs?.joints);
     }
 
     assessStages(s.stage_failures, add);
@@ -172,7 +172,7 @@ function assessStereo(fresh, frame, nowMs, sinceStatusMs, sequenceSinceMs, add) 
   }
 }
 
-function assessArm(fresh, add) {
+function assessArm(fresh, add, joints) {
   // Two numbers, both checked against arm_limit_ms: arm_offset_ms is how far the joint sample
   // used for the shown frame is from that frame's capture (what the server's fresh.arm judges);
   // arm_age_ms is how old the newest joint sample was when the status was made (the joint feed
@@ -182,16 +182,21 @@ function assessArm(fresh, add) {
   const offsetMs = fresh.arm_offset_ms;
   const ageMs = fresh.arm_age_ms;
   const over = (ms) => Number.isFinite(ms) && Number.isFinite(limitMs) && ms > limitMs;
+  // The joint feed's own account, when it has one: which encoder went silent, and how.
+  const why = typeof joints?.reason === 'string' && joints.reason !== '' && joints.state !== 'ok' ?
+      ` — ${joints.name ? `${joints.name}: ` : ''}${joints.reason}` :
+      '';
+  const addArm = (level, title, detail, short) => add(level, title, detail + why, short);
   if (over(offsetMs)) {
-    add(Level.STALE, 'STALE', `arm pose ${formatAge(offsetMs)} older than the image`,
+    addArm(Level.STALE, 'STALE', `arm pose ${formatAge(offsetMs)} older than the image`,
         `arm pose ${formatAge(offsetMs)} old`);
   } else if (over(ageMs)) {
-    add(Level.STALE, 'STALE', `arm pose ${formatAge(ageMs)} old`);
+    addArm(Level.STALE, 'STALE', `arm pose ${formatAge(ageMs)} old`);
   } else if (fresh.arm !== true) {
-    add(Level.STALE, 'STALE',
+    addArm(Level.STALE, 'STALE',
         Number.isFinite(ageMs) ? `arm pose ${formatAge(ageMs)} old` : 'no current arm pose');
   } else if (!Number.isFinite(offsetMs) && !Number.isFinite(ageMs)) {
-    add(Level.STALE, 'STALE', 'arm pose age not reported');
+    addArm(Level.STALE, 'STALE', 'arm pose age not reported');
   }
 }
 

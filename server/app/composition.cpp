@@ -3,7 +3,9 @@
 #include <algorithm>
 
 #include "base/log.h"
+#include "sources/can_joint_sources.h"
 #include "sources/dive_workspace.h"
+#include "sources/simulated_arm.h"
 #include "stereo/elas_matcher.h"
 #include "stereo/sgbm_matcher.h"
 
@@ -36,6 +38,31 @@ std::unique_ptr<sources::SyntheticDive> MakeSyntheticDive(
   }
   return std::make_unique<sources::SyntheticDive>(config.rig, config.synthetic_dive, workspace,
                                                   progress);
+}
+
+std::unique_ptr<sources::JointSource> MakeJointSource(const config::RovdepthConfig& config,
+                                                      std::string& error) {
+  switch (config.joints_type) {
+    case config::JointsType::kSimulated:
+      return std::make_unique<sources::SimulatedArm>(config.simulated_arm, config.arm.parameters);
+    case config::JointsType::kCanopen:
+      return std::make_unique<sources::CanopenJointSource>(config.canopen);
+    case config::JointsType::kCandump: {
+      auto log = sources::ReadCandumpLog(config.candump.file);
+      if (auto* why = std::get_if<std::string>(&log)) {
+        error = config.file.string() + ": /joints/file: " + *why;
+        return nullptr;
+      }
+      return std::make_unique<sources::CandumpJointSource>(
+          config.canopen, std::move(std::get<std::vector<sources::CandumpRecord>>(log)),
+          config.candump.file.filename().string(), config.candump.speed, config.candump.loop);
+    }
+    case config::JointsType::kFixed:
+      return std::make_unique<sources::FixedJoints>(config.fixed_joints.q_rad,
+                                                    config.fixed_joints.rate_hz);
+  }
+  error = "unknown joints type";
+  return nullptr;
 }
 
 std::unique_ptr<pipeline::FrameProcessor> MakeFrameProcessor(const config::RovdepthConfig& config) {
@@ -140,8 +167,8 @@ std::unique_ptr<Rig> BuildRig(const config::RovdepthConfig& config, std::string&
     }
   });
   if (!rig->stereo_source) return nullptr;
-  rig->joint_source =
-      std::make_unique<sources::SimulatedArm>(config.simulated_arm, config.arm.parameters);
+  rig->joint_source = MakeJointSource(config, error);
+  if (!rig->joint_source) return nullptr;
   rig->pipeline = std::make_unique<pipeline::Pipeline>(
       *rig->stereo_source, *rig->joint_source, MakeFrameProcessor(config), SettingsOf(config));
   return rig;

@@ -11,7 +11,7 @@
 #include "config/rovdepth_config.h"
 #include "pipeline/frame_processor.h"
 #include "pipeline/pipeline.h"
-#include "sources/simulated_arm.h"
+#include "sources/joint_source.h"
 #include "sources/synthetic_dive.h"
 #include "stereo/matcher.h"
 
@@ -27,6 +27,11 @@ std::unique_ptr<stereo::Matcher> MakeMatcher(const config::RovdepthConfig& confi
 std::unique_ptr<sources::SyntheticDive> MakeSyntheticDive(
     const config::RovdepthConfig& config, std::string& error,
     const std::function<void(double)>& progress = {});
+
+// The joint source `config.joints_type` names (not started). nullptr and `error` when it cannot
+// be made (a candump log that cannot be read or parsed, naming the file and line).
+std::unique_ptr<sources::JointSource> MakeJointSource(const config::RovdepthConfig& config,
+                                                      std::string& error);
 
 std::unique_ptr<pipeline::FrameProcessor> MakeFrameProcessor(const config::RovdepthConfig& config);
 
@@ -45,7 +50,7 @@ struct AppliedChanges {
 struct Rig {
   config::RovdepthConfig config;  // what runs: the config built from, as changed by Apply
   std::unique_ptr<sources::SyntheticDive> stereo_source;
-  std::unique_ptr<sources::SimulatedArm> joint_source;
+  std::unique_ptr<sources::JointSource> joint_source;
   std::unique_ptr<pipeline::Pipeline> pipeline;
 
   void Start();

@@ -183,12 +183,36 @@ nlohmann::json TelemetryFrameJson(const pipeline::PipelineSnapshot& s) {
   return message;
 }
 
+nlohmann::json InputJson(const std::string& name, const std::string& type,
+                         const sources::SourceHealth& health) {
+  using nlohmann::json;
+  json channels = json::array();
+  for (const sources::ChannelHealth& channel : health.channels)
+    channels.push_back({{"name", channel.name},
+                        {"ok", channel.ok},
+                        {"detail", channel.detail},
+                        {"age_ms", channel.age_ms >= 0 ? json(Round(channel.age_ms, 1)) : json()}});
+  const bool started = health.since != sources::SteadyTime{};
+  return {{"name", name},
+          {"type", type},
+          {"state", sources::Name(health.state)},
+          {"reason", health.reason},
+          {"state_age_ms", started ? json(Round(std::chrono::duration<double, std::milli>(
+                                                    std::chrono::steady_clock::now() - health.since)
+                                                    .count(),
+                                                1))
+                                   : json()},
+          {"channels", channels},
+          {"counters", health.counters}};
+}
+
 nlohmann::json StatusJson(const pipeline::PipelineSnapshot& s, double uptime_s) {
   using nlohmann::json;
   constexpr double kDegPerRad = 180.0 / std::numbers::pi;
   json status;
   status["server"] = {{"version", ROVDEPTH_VERSION}, {"uptime_s", Round(uptime_s, 1)}};
   status["source"] = s.source_name;
+  status["inputs"] = {{"joints", InputJson(s.joints_name, s.joints_type, s.joints_health)}};
   status["matcher"] = s.matcher_name;
   status["frame"] = {{"width", s.width},
                      {"height", s.height},

@@ -51,6 +51,11 @@ class PipelineBackend final : public net::Backend {
 // The telemetry frame message (shared/telemetry.schema.json, "type": "frame").
 nlohmann::json TelemetryFrameJson(const pipeline::PipelineSnapshot& snapshot);
 
+// One input's part of the status ("inputs": {"joints": ...}): name, type, health state, reason,
+// how long the state has lasted, per-channel detail and counters.
+nlohmann::json InputJson(const std::string& name, const std::string& type,
+                         const sources::SourceHealth& health);
+
 // The status document (shared/status.example.json) from a pipeline snapshot.
 nlohmann::json StatusJson(const pipeline::PipelineSnapshot& snapshot, double uptime_s);
 

@@ -563,6 +563,62 @@ Enum EnumFromName(const std::string& name, const std::array<Enum, N>& values) {
   return values[0];
 }
 
+// One joint's CANopen mapping (shared/config.schema.json $defs/canopen_joint); omitted fields take
+// the schema's defaults.
+sources::CanopenJointMapping ReadCanopenJoint(const json& entry) {
+  sources::CanopenJointMapping joint;
+  joint.node_id = entry.at("node_id").get<int>();
+  joint.cob_id = entry.value("cob_id", 0u);
+  joint.byte_offset = entry.value("byte_offset", 0);
+  joint.width_bytes = entry.value("width_bytes", 4);
+  joint.big_endian = entry.value("byte_order", std::string("little")) == "big";
+  joint.is_signed = entry.value("signed", false);
+  if (entry.contains("counts_per_revolution"))
+    joint.counts_per_revolution = entry.at("counts_per_revolution").get<uint32_t>();
+  if (entry.contains("revolutions")) joint.revolutions = entry.at("revolutions").get<uint32_t>();
+  joint.zero_offset_counts = entry.value("zero_offset_counts", int64_t{0});
+  joint.direction = entry.value("direction", 1);
+  joint.gear_ratio = entry.value("gear_ratio", 1.0);
+  joint.read_resolution_by_sdo = entry.value("read_resolution_by_sdo", true);
+  return joint;
+}
+
+json WriteCanopenJoint(const sources::CanopenJointMapping& joint) {
+  json entry = {{"node_id", joint.node_id},
+                {"cob_id", joint.position_cob_id()},
+                {"byte_offset", joint.byte_offset},
+                {"width_bytes", joint.width_bytes},
+                {"byte_order", joint.big_endian ? "big" : "little"},
+                {"signed", joint.is_signed},
+                {"zero_offset_counts", joint.zero_offset_counts},
+                {"direction", joint.direction},
+                {"gear_ratio", joint.gear_ratio},
+                {"read_resolution_by_sdo", joint.read_resolution_by_sdo}};
+  if (joint.counts_per_revolution) entry["counts_per_revolution"] = *joint.counts_per_revolution;
+  if (joint.revolutions) entry["revolutions"] = *joint.revolutions;
+  return entry;
+}
+
+// The bus settings and joint mappings of joints.type canopen and candump.
+sources::CanopenOptions ReadCanopen(const json& joints) {
+  sources::CanopenOptions options;
+  options.interface = joints.value("interface", std::string());
+  options.nmt_start = joints.value("nmt_start", false);
+  options.heartbeat_timeout_ms = joints.value("heartbeat_timeout_ms", options.heartbeat_timeout_ms);
+  options.position_timeout_ms = joints.value("position_timeout_ms", options.position_timeout_ms);
+  options.sdo_timeout_ms = joints.value("sdo_timeout_ms", options.sdo_timeout_ms);
+  const json& entries = joints.at("joints");
+  for (size_t i = 0; i < options.joints.size() && i < entries.size(); ++i)
+    options.joints[i] = ReadCanopenJoint(entries.at(i));
+  return options;
+}
+
+json WriteCanopenJoints(const sources::CanopenOptions& options) {
+  json entries = json::array();
+  for (const auto& joint : options.joints) entries.push_back(WriteCanopenJoint(joint));
+  return entries;
+}
+
 // A path from the file, made absolute against the file's folder.
 fs::path BesideFile(const fs::path& file, const std::string& written) {
   const fs::path path(written);
@@ -615,11 +671,41 @@ RovdepthConfig Bind(const json& document, const fs::path& file, Validation valid
   Require(config.synthetic_dive.Check(), where, "/source");
 
   const json& joints = document.at("joints");
-  config.joints_type =
-      EnumFromName(joints.at("type").get<std::string>(), std::array{JointsType::kSimulated});
-  ReadFields(joints, kSimulatedArmFields, {"type"}, config.simulated_arm);
-  Require(config.simulated_arm.Check(), where, "/joints");
-  // The scripted dive must stay inside this arm's joint limits.
+  config.joints_type = EnumFromName(joints.at("type").get<std::string>(),
+                                    std::array{JointsType::kSimulated, JointsType::kCanopen,
+                                               JointsType::kCandump, JointsType::kFixed});
+  switch (config.joints_type) {
+    case JointsType::kSimulated:
+      ReadFields(joints, kSimulatedArmFields, {"type"}, config.simulated_arm);
+      Require(config.simulated_arm.Check(), where, "/joints");
+      break;
+    case JointsType::kCanopen:
+      config.canopen = ReadCanopen(joints);
+      Require(config.canopen.Check(), where, "/joints");
+      break;
+    case JointsType::kCandump: {
+      config.canopen = ReadCanopen(joints);
+      Require(config.canopen.Check(), where, "/joints");
+      config.candump.file_reference = joints.at("file").get<std::string>();
+      config.candump.file = BesideFile(file, config.candump.file_reference);
+      config.candump.speed = joints.value("speed", config.candump.speed);
+      config.candump.loop = joints.value("loop", config.candump.loop);
+      for (size_t i = 0; i < config.canopen.joints.size(); ++i) {
+        if (!config.canopen.joints[i].counts_per_revolution)
+          throw Refusal{where + ": /joints/joints/" + std::to_string(i) +
+                        "/counts_per_revolution is missing: a candump log cannot answer the SDO "
+                        "read of the resolution (0x6501), so the config must give it"};
+      }
+      break;
+    }
+    case JointsType::kFixed:
+      for (size_t i = 0; i < config.fixed_joints.q_rad.size(); ++i)
+        config.fixed_joints.q_rad[i] = Radians(joints.at("q_deg").at(i).get<double>());
+      config.fixed_joints.rate_hz = joints.value("rate_hz", config.fixed_joints.rate_hz);
+      break;
+  }
+  // The scripted dive (and the scene the synthetic camera places at its approach pose) must
+  // stay inside this arm's joint limits.
   Require(config.simulated_arm.CheckAgainst(config.arm.parameters), where, "/joints");
 
   const json& matcher = document.at("matcher");
@@ -721,6 +807,12 @@ std::string_view Name(JointsType type) {
   switch (type) {
     case JointsType::kSimulated:
       return "simulated";
+    case JointsType::kCanopen:
+      return "canopen";
+    case JointsType::kCandump:
+      return "candump";
+    case JointsType::kFixed:
+      return "fixed";
   }
   std::abort();
 }
@@ -824,7 +916,34 @@ json ToJson(const RovdepthConfig& config, ArmInJson arm) {
   elas["preset"] = Name(config.elas_preset);
   json source = WriteFields(kSyntheticDiveFields, config.synthetic_dive);
   source["type"] = Name(config.source_type);
-  json joints = WriteFields(kSimulatedArmFields, config.simulated_arm);
+  json joints;
+  switch (config.joints_type) {
+    case JointsType::kSimulated:
+      joints = WriteFields(kSimulatedArmFields, config.simulated_arm);
+      break;
+    case JointsType::kCanopen:
+      joints = {{"interface", config.canopen.interface},
+                {"nmt_start", config.canopen.nmt_start},
+                {"heartbeat_timeout_ms", config.canopen.heartbeat_timeout_ms},
+                {"position_timeout_ms", config.canopen.position_timeout_ms},
+                {"sdo_timeout_ms", config.canopen.sdo_timeout_ms},
+                {"joints", WriteCanopenJoints(config.canopen)}};
+      break;
+    case JointsType::kCandump:
+      joints = {{"file", config.candump.file_reference},
+                {"speed", config.candump.speed},
+                {"loop", config.candump.loop},
+                {"heartbeat_timeout_ms", config.canopen.heartbeat_timeout_ms},
+                {"position_timeout_ms", config.canopen.position_timeout_ms},
+                {"joints", WriteCanopenJoints(config.canopen)}};
+      break;
+    case JointsType::kFixed: {
+      json q = json::array();
+      for (double value : config.fixed_joints.q_rad) q.push_back(Degrees(value));
+      joints = {{"q_deg", q}, {"rate_hz", config.fixed_joints.rate_hz}};
+      break;
+    }
+  }
   joints["type"] = Name(config.joints_type);
   json overlay = WriteFields(kOverlayFields, config.overlay);
   overlay["colormap"] = depth::Name(config.overlay.colormap);

@@ -23,6 +23,7 @@
 #include "geometry/arm_model.h"
 #include "geometry/rigid_transform.h"
 #include "pipeline/pipeline_options.h"
+#include "sources/canopen.h"
 #include "sources/synthetic_dive_options.h"
 #include "stereo/elas_params.h"
 #include "stereo/sgbm_matcher.h"
@@ -30,11 +31,12 @@
 namespace rovdepth::config {
 
 enum class SourceType { kSynthetic };
-enum class JointsType { kSimulated };
+enum class JointsType { kSimulated, kCanopen, kCandump, kFixed };
 enum class MatcherType { kSgbm, kElas };
 enum class ElasPreset { kRobotics, kMiddlebury };
 
-// The names used in the files ("synthetic", "simulated", "sgbm"/"elas", "robotics"/"middlebury").
+// The names used in the files ("synthetic"; "simulated", "canopen", "candump", "fixed";
+// "sgbm"/"elas"; "robotics"/"middlebury").
 std::string_view Name(SourceType type);
 std::string_view Name(JointsType type);
 std::string_view Name(MatcherType type);
@@ -72,6 +74,20 @@ struct AccessConfig {
   OpenReads open_reads = OpenReads::kLoopback;
 };
 
+// joints.type "candump": a can-utils log replayed through the CANopen decoding.
+struct CandumpConfig {
+  std::string file_reference;  // as written in the config ("dive.log")
+  std::filesystem::path file;  // made absolute against the config file's folder
+  double speed = 1;            // times real time
+  bool loop = true;
+};
+
+// joints.type "fixed": one pose, always current.
+struct FixedJointsConfig {
+  geometry::JointVector q_rad{};
+  double rate_hz = 50;
+};
+
 struct RovdepthConfig {
   std::string name;
   std::filesystem::path file;  // the config file it was read from
@@ -82,7 +98,12 @@ struct RovdepthConfig {
   SourceType source_type = SourceType::kSynthetic;
   sources::SyntheticDiveOptions synthetic_dive;
   JointsType joints_type = JointsType::kSimulated;
+  // Of the simulated arm; with another joints.type, the defaults, which still place the
+  // synthetic dive's scene (its amphora sits at the simulated approach pose).
   sources::SimulatedArmOptions simulated_arm;
+  sources::CanopenOptions canopen;  // joints.type canopen and candump (interface: canopen only)
+  CandumpConfig candump;
+  FixedJointsConfig fixed_joints;
   MatcherType matcher_type = MatcherType::kSgbm;
   stereo::SgbmParams sgbm;
   ElasPreset elas_preset = ElasPreset::kRobotics;

@@ -273,6 +273,9 @@ PipelineSnapshot Pipeline::Snapshot() const {
     if (now - t <= kFpsWindow) ++recent;
   snapshot.fps = recent / std::chrono::duration<double>(kFpsWindow).count();
   snapshot.arm_age_ms = newest_joint ? MsBetween(newest_joint->sample_time, now) : -1;
+  snapshot.joints_name = joints_.name();
+  snapshot.joints_type = joints_.type();
+  snapshot.joints_health = joints_.health();
   snapshot.stereo_age_ms = stats_.has_frame ? MsBetween(last_capture_time_, now) : -1;
   snapshot.stereo_fresh =
       snapshot.has_frame && snapshot.stereo_age_ms <= settings_.staleness.stereo_limit_ms;

@@ -95,6 +95,9 @@ struct PipelineSnapshot {
   std::optional<sources::JointSample> joints;  // used for the newest frame
   double arm_offset_ms = -1;  // |joint sample time - capture time| of that frame; -1 = none
   double arm_age_ms = -1;     // now - newest joint sample; -1 = none
+  // The joint feed itself: what it is and how it is doing (a silent CAN node names itself here).
+  std::string joints_name, joints_type;
+  sources::SourceHealth joints_health;
   std::vector<int> joints_outside_limits;
   geometry::RigidTransform base_from_tool;
   // The kinematic chain of that joint sample (ArmModel::BaseFromChainFrames); none without one.

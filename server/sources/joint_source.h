@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "geometry/arm_model.h"
+#include "sources/source_health.h"
 #include "sources/stereo_source.h"
 
 namespace rovdepth::sources {
@@ -34,11 +35,18 @@ class JointHistory {
   size_t count_ = 0;
 };
 
+// A feed of joint samples with a lifecycle. Start() returns at once (devices are opened and
+// reopened by the source's own thread, so a bus that is not there yet shows in health(), and
+// the source recovers by itself when it comes); Stop() joins within a few tens of ms.
 class JointSource {
  public:
   virtual ~JointSource() = default;
-  virtual std::string name() const = 0;
+  virtual std::string name() const = 0;  // "simulated arm", "CANopen on can0", ...
+  virtual std::string type() const = 0;  // the config's joints.type: "simulated", "canopen", ...
   virtual const JointHistory& history() const = 0;
+  virtual void Start() = 0;
+  virtual void Stop() = 0;
+  virtual SourceHealth health() const = 0;
 };
 
 }  // namespace rovdepth::sources

@@ -51,6 +51,7 @@ void SimulatedArm::Start() {
     std::lock_guard lock(mutex_);
     stop_requested_ = false;
   }
+  board_.Set(HealthState::kOk, "", std::chrono::steady_clock::now());
   thread_ = std::thread([this] { Run(); });
 }
 
@@ -62,6 +63,7 @@ void SimulatedArm::Stop() {
   }
   wake_.notify_all();
   thread_.join();
+  board_.Set(HealthState::kStopped, "", std::chrono::steady_clock::now());
 }
 
 void SimulatedArm::Run() {

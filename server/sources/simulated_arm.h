@@ -34,13 +34,15 @@ class SimulatedArm final : public JointSource {
   SimulatedArm& operator=(const SimulatedArm&) = delete;
 
   std::string name() const override { return "simulated arm"; }
+  std::string type() const override { return "simulated"; }
   const JointHistory& history() const override { return history_; }
+  SourceHealth health() const override { return board_.Get(); }
 
   // Starts the sampling thread (no-op if running). Samples carry sample_time = the steady-clock
   // instant they stand for, on the grid epoch + k / rate_hz, and increasing sequence numbers.
-  void Start();
+  void Start() override;
   // Stops and joins the thread (no-op if stopped); returns within about a millisecond.
-  void Stop();
+  void Stop() override;
   bool running() const { return thread_.joinable(); }
 
   // The trajectory's time origin (steady clock).
@@ -53,6 +55,7 @@ class SimulatedArm final : public JointSource {
 
   SimulatedArmOptions options_;
   JointHistory history_;
+  HealthBoard board_;
   SteadyTime epoch_;
   std::mutex mutex_;
   std::condition_variable wake_;

@@ -195,8 +195,21 @@ test('status figures: every figure of the example status, "—" without one', ()
   assert.equal(failing['stage-failures'].value, 'camera down');
   assert.equal(failing['stage-failures'].bad, true);
   assert.match(failing['stage-failures'].detail, /camera: no frames \(9×\)/);
+  assert.equal(f['joints-input'].value, 'CANopen on can0: ok');
+  assert.equal(f['joints-input'].detail, '');
+  assert.equal(f['joints-input'].bad, false);
+  const joints = structuredClone(example.inputs.joints);
+  joints.state = 'timed out';
+  joints.reason = 'q3 (node 3): no heartbeat for 1.4 s (last: operational) (and 1 more)';
+  Object.assign(joints.channels[2], {ok: false, detail: 'no heartbeat for 1.4 s (last: operational)'});
+  Object.assign(joints.channels[4], {ok: false, detail: 'no position for 0.3 s'});
+  const silent = byKey(statusFigures({status: {...example, inputs: {joints}}}));
+  assert.equal(silent['joints-input'].value, 'CANopen on can0: timed out');
+  assert.equal(silent['joints-input'].bad, true);
+  assert.equal(silent['joints-input'].detail,
+               'q3 (node 3): no heartbeat for 1.4 s (last: operational); q5 (node 5): no position for 0.3 s');
   const none = byKey(statusFigures({status: null}));
-  for (const key of ['fps', 'latency', 'drops', 'valid', 'stereo-age', 'source'])
+  for (const key of ['fps', 'latency', 'drops', 'valid', 'stereo-age', 'source', 'joints-input'])
     assert.equal(none[key].value, '—', key);
   assert.equal(none['stereo-age'].bad, false);
 });

@@ -171,6 +171,23 @@ test('fresh.arm false: STALE with the arm pose age', () => {
       `${verdict.banners[0].title} — ${verdict.banners[0].detail}`, 'STALE — arm pose 0.8 s old');
 });
 
+test('a joint feed that says why it is silent: the banner names the encoder', () => {
+  const {watch, now} = liveWatch({
+    fresh: {arm: false, arm_age_ms: 1412},
+    inputs: {
+      joints: {
+        name: 'CANopen on can0', type: 'canopen', state: 'timed out', state_age_ms: 1200,
+        reason: 'q3 (node 3): no heartbeat for 1.4 s (last: operational)', channels: [], counters: {},
+      },
+    },
+  });
+  const verdict = watch.assess(now + 10);
+  assert.equal(verdict.level, Level.STALE);
+  assert.equal(
+      verdict.banners[0].detail,
+      'arm pose 1.4 s old — CANopen on can0: q3 (node 3): no heartbeat for 1.4 s (last: operational)');
+});
+
 test('an arm offset from the image past the limit is stale even if the flag says fresh', () => {
   const {watch, now} = liveWatch({fresh: {arm: true, arm_offset_ms: 450, arm_limit_ms: 200}});
   const verdict = watch.assess(now + 10);

@@ -25,3 +25,6 @@ add_custom_target(params-schema
 # shared/openapi.json is valid OpenAPI 3.1 and names every route; the response checker the
 # integration tests use (tests/integration/openapi_check.mjs) works. Needs tests/node_modules.
 add_test(NAME config/openapi COMMAND node --test ${CMAKE_CURRENT_SOURCE_DIR}/openapi.test.mjs)
+
+# joints.type canopen, candump and fixed bound, written back and refused (issue 9).
+rovdepth_test(config joints_config_test LABELS can SOURCES joints_config_test.cpp DEPS rovdepth_config)

@@ -6,9 +6,10 @@ if(TARGET rovdepth)
   add_executable(integration_dive_truth dive_truth_main.cpp)
   target_link_libraries(integration_dive_truth PRIVATE rovdepth_app)
   find_program(NODE_EXECUTABLE node REQUIRED)
-  # Every *.test.mjs but live_control.test.mjs, which is its own test below.
+  # Every *.test.mjs but live_control and can_joints, which are tests of their own below.
   file(GLOB http_test_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.test.mjs)
-  list(REMOVE_ITEM http_test_files ${CMAKE_CURRENT_SOURCE_DIR}/live_control.test.mjs)
+  list(REMOVE_ITEM http_test_files ${CMAKE_CURRENT_SOURCE_DIR}/live_control.test.mjs
+                                   ${CMAKE_CURRENT_SOURCE_DIR}/can_joints.test.mjs)
   add_test(NAME integration/http
     COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${http_test_files})
   set_tests_properties(integration/http PROPERTIES
@@ -28,5 +29,15 @@ if(TARGET rovdepth)
     ENVIRONMENT "ROVDEPTH_BIN=$<TARGET_FILE:rovdepth>"
     TIMEOUT 300
     LABELS "integration;timing"
+    RUN_SERIAL TRUE)
+  # Issue 9 §3: CANopen frames on the server's descriptor 3 and a candump log drive the arm pose
+  # in the status; a silent node is named. It prints the CAN latency figures; run alone.
+  add_test(NAME integration/can_joints
+    COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec
+            ${CMAKE_CURRENT_SOURCE_DIR}/can_joints.test.mjs)
+  set_tests_properties(integration/can_joints PROPERTIES
+    ENVIRONMENT "ROVDEPTH_BIN=$<TARGET_FILE:rovdepth>"
+    TIMEOUT 300
+    LABELS "integration;can;replay;timing"
     RUN_SERIAL TRUE)
 endif()

@@ -9,17 +9,18 @@ const START_TIMEOUT_MS = 30_000;
 // while the two cores are shared with a parallel test) before the threads are joined.
 const STOP_TIMEOUT_MS = 2_500;
 
-// Resolves to { baseUrl, host, port, pid, stop, kill, output } once the server printed its URL
-// line. `env` is added to this process's environment (tokens, say); `config` replaces
-// ROVDEPTH_CONFIG.
-export async function startServer({ extraArgs = [], env = {}, config } = {}) {
+// Resolves to { baseUrl, host, port, pid, stop, kill, output, fd3 } once the server printed its
+// URL line. `env` is added to this process's environment (tokens, say); `config` replaces
+// ROVDEPTH_CONFIG; `fd3`: the child gets a stream socket as descriptor 3 (a CAN bus as "fd:3"),
+// whose writable end this process holds.
+export async function startServer({ extraArgs = [], env = {}, config, fd3 = false } = {}) {
   const binary = process.env.ROVDEPTH_BIN;
   assert.ok(binary, 'ROVDEPTH_BIN must name the rovdepth binary');
   const args = ['--port', '0', '--bind', '127.0.0.1', ...extraArgs];
   const configPath = config ?? process.env.ROVDEPTH_CONFIG;
   if (configPath) args.push('--config', configPath);
-  const child = spawn(binary, args,
-                      { stdio: ['ignore', 'pipe', 'pipe'], env: { ...process.env, ...env } });
+  const stdio = fd3 ? ['ignore', 'pipe', 'pipe', 'pipe'] : ['ignore', 'pipe', 'pipe'];
+  const child = spawn(binary, args, { stdio, env: { ...process.env, ...env } });
   const output = { stdout: '', stderr: '' };
   child.stderr.on('data', (chunk) => { output.stderr += chunk; });
 
@@ -66,5 +67,8 @@ export async function startServer({ extraArgs = [], env = {}, config } = {}) {
     await exited;
   }
 
-  return { ...url, baseUrl: `http://${url.host}:${url.port}`, pid: child.pid, stop, kill, output };
+  return {
+    ...url, baseUrl: `http://${url.host}:${url.port}`, pid: child.pid, stop, kill, output,
+    fd3: fd3 ? child.stdio[3] : null,
+  };
 }

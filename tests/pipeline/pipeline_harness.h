@@ -93,7 +93,16 @@ class TestArm final : public sources::JointSource {
     thread_.join();
   }
   std::string name() const override { return "test arm"; }
+  std::string type() const override { return "test"; }
   const sources::JointHistory& history() const override { return history_; }
+  void Start() override {}  // samples from construction
+  void Stop() override {}
+  sources::SourceHealth health() const override {
+    sources::SourceHealth health;
+    health.state = silent ? sources::HealthState::kTimedOut : sources::HealthState::kOk;
+    if (silent) health.reason = "the test silenced it";
+    return health;
+  }
   std::atomic<bool> silent{false};
 
  private:

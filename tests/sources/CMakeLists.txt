@@ -20,3 +20,9 @@ rovdepth_test(sources simulated_arm_timing_test TIMING
 rovdepth_test(sources synthetic_controls_test
   SOURCES synthetic_controls_test.cpp
   DEPS rovdepth_sources nlohmann_json::nlohmann_json)
+# CANopen joints (issue 9 §3): decoding tables, counts to angles, the tracker's health; the
+# channel over a socketpair (kernel receive times), candump logs, the sources' threads.
+rovdepth_test(sources canopen_test LABELS can SOURCES canopen_test.cpp DEPS rovdepth_sources)
+rovdepth_test(sources can_channel_test LABELS can SOURCES can_channel_test.cpp DEPS rovdepth_sources)
+rovdepth_test(sources can_joint_sources_test LABELS can replay
+  SOURCES can_joint_sources_test.cpp DEPS rovdepth_sources)

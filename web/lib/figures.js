@@ -16,6 +16,8 @@ export function statusFigures({status, sinceStatusMs = 0, session, rates, teleme
       drops ? Object.values(drops).reduce((sum, n) => sum + (Number.isFinite(n) ? n : 0), 0) : null;
   const failures = Array.isArray(s.stage_failures) ? s.stage_failures : [];
   const failing = failures.filter((f) => f?.state === 'failing' || f?.state === 'down');
+  const joints = s.inputs?.joints;
+  const jointChannels = Array.isArray(joints?.channels) ? joints.channels : [];
   const figures = [
     {key: 'fps', label: 'fps', value: Number.isFinite(s.fps) ? s.fps.toFixed(1) : dash},
     {key: 'latency', label: 'latency', value: ms(latency.last)},
@@ -58,6 +60,17 @@ export function statusFigures({status, sinceStatusMs = 0, session, rates, teleme
       bad: failing.length > 0,
     },
     {key: 'source', label: 'source', value: typeof s.source === 'string' ? s.source : dash},
+    {
+      // The joint feed: a silent encoder is named here, with its own detail per joint.
+      key: 'joints-input',
+      label: 'joints',
+      value: joints ? `${joints.name ?? joints.type ?? '?'}: ${joints.state ?? '?'}` : dash,
+      // Every failing joint (the reason names only the first), else the reason itself.
+      detail: !joints || joints.state === 'ok' ? '' :
+          jointChannels.filter((c) => c?.ok === false).map((c) => `${c.name}: ${c.detail}`)
+              .join('; ') || (joints.reason ?? ''),
+      bad: joints !== undefined && joints !== null && joints.state !== 'ok',
+    },
     {key: 'matcher', label: 'matcher', value: typeof s.matcher === 'string' ? s.matcher : dash},
     {
       key: 'session',
