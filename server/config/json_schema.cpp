@@ -1,5 +1,6 @@
 #include "config/json_schema.h"
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
 #include <set>
@@ -42,12 +43,139 @@ std::optional<json::json_pointer> LocalRefPointer(const std::string& ref) {
   }
 }
 
+// The object schema a "oneOf" branch stands for: the branch itself, or the schema its "$ref"
+// names. Precondition: the branch passed CheckSchemaNode (a "$ref" in it resolves).
+const json& BranchTarget(const json& branch, const json& document) {
+  if (const auto ref = branch.find("$ref"); ref != branch.end()) {
+    return document.at(*LocalRefPointer(ref->get<std::string>()));
+  }
+  return branch;
+}
+
+// The tag that selects `branch` of a discriminated union: its properties[tag_name].const.
+// Precondition: the union passed CheckDiscriminatedUnion.
+const std::string& BranchTag(const json& branch, const std::string& tag_name,
+                             const json& document) {
+  return BranchTarget(branch, document)
+      .at("properties")
+      .at(tag_name)
+      .at("const")
+      .get_ref<const std::string&>();
+}
+
+// Whether following the schemas that apply to the same value as `node` (its "$ref" target and
+// its "oneOf" branches) from `node` comes back to a schema already on the way: then Validate
+// would never end, as nothing of the instance is used up on the way. `on_path` and `finished`
+// hold the nodes being followed and those known to lead to no such cycle.
+bool LeadsBackInPlace(const json& node, const json& document, std::set<const json*>& on_path,
+                      std::set<const json*>& finished) {
+  if (!node.is_object() || finished.count(&node) != 0) return false;
+  if (!on_path.insert(&node).second) return true;
+  std::vector<const json*> next;
+  if (const auto ref = node.find("$ref"); ref != node.end() && ref->is_string()) {
+    const auto pointer = LocalRefPointer(ref->get<std::string>());
+    if (pointer && document.contains(*pointer)) next.push_back(&document.at(*pointer));
+  }
+  if (const auto branches = node.find("oneOf"); branches != node.end() && branches->is_array()) {
+    for (const json& branch : *branches) next.push_back(&branch);
+  }
+  for (const json* child : next) {
+    if (LeadsBackInPlace(*child, document, on_path, finished)) return true;
+  }
+  on_path.erase(&node);
+  finished.insert(&node);
+  return false;
+}
+
+// "oneOf" and "discriminator" are supported only together, as OpenAPI and ajv define them:
+// each branch an object schema (or a "$ref" to one, nothing but an annotation beside it)
+// whose properties[propertyName] has a string "const", distinct across the branches, and whose
+// "required" lists propertyName. The keywords' own shapes were checked in CheckSchemaNode.
+std::optional<std::string> CheckDiscriminatedUnion(const json& node, const std::string& path,
+                                                   const json& document) {
+  const bool has_one_of = node.contains("oneOf");
+  const bool has_discriminator = node.contains("discriminator");
+  if (!has_one_of && !has_discriminator) return std::nullopt;
+  if (!has_discriminator) {
+    return SchemaWhere(path) +
+           ": \"oneOf\" is supported only with a \"discriminator\" beside it (a discriminated "
+           "union)";
+  }
+  if (!has_one_of) {
+    return SchemaWhere(path) + ": \"discriminator\" needs \"oneOf\" beside it";
+  }
+  const std::string tag_name = node.at("discriminator").at("propertyName").get<std::string>();
+  std::vector<std::string> tags;
+  const json& branches = node.at("oneOf");
+  for (size_t i = 0; i < branches.size(); ++i) {
+    const json& branch = branches[i];
+    const std::string branch_path = JsonPointerAppend(path, "oneOf") + "/" + std::to_string(i);
+    const std::string where = SchemaWhere(branch_path) + ": a branch of a discriminated union ";
+    if (branch.contains("$ref")) {
+      for (const auto& [keyword, value] : branch.items()) {
+        if (keyword != "$ref" && keyword != "title" && keyword != "description") {
+          return where +
+                 "is either an object schema or a \"$ref\" to one, with nothing but "
+                 "\"title\" or \"description\" beside it; found \"" +
+                 keyword + "\"";
+        }
+      }
+    }
+    const json& target = BranchTarget(branch, document);
+    const std::string target_path =
+        branch.contains("$ref") ? branch.at("$ref").get<std::string>() : branch_path;
+    const std::string target_where = where + "(" + target_path + ") ";
+    if (target.value("type", json()) != "object") {
+      return target_where + "must say \"type\": \"object\"";
+    }
+    const auto properties = target.find("properties");
+    if (properties == target.end() || !properties->is_object() || !properties->contains(tag_name)) {
+      return target_where + "must have \"properties\" / \"" + tag_name + "\" (the tag)";
+    }
+    const json& tag_schema = properties->at(tag_name);
+    if (!tag_schema.is_object() || !tag_schema.contains("const") ||
+        !tag_schema.at("const").is_string()) {
+      return target_where + "must give its tag \"" + tag_name + "\" a string \"const\"";
+    }
+    const auto required = target.find("required");
+    if (required == target.end() || !required->is_array() ||
+        std::find(required->begin(), required->end(), json(tag_name)) == required->end()) {
+      return target_where + "must list its tag \"" + tag_name + "\" in \"required\"";
+    }
+    const std::string tag = tag_schema.at("const").get<std::string>();
+    for (size_t j = 0; j < tags.size(); ++j) {
+      if (tags[j] == tag) {
+        return where + "has the tag " + json(tag).dump() + " of branch " + std::to_string(j) +
+               " too: expected a distinct \"const\" for each branch";
+      }
+    }
+    tags.push_back(tag);
+  }
+  std::set<const json*> on_path, finished;
+  if (LeadsBackInPlace(node, document, on_path, finished)) {
+    return SchemaWhere(path) +
+           ": a branch leads back to this union through \"$ref\" or \"oneOf\" (validating "
+           "would never end)";
+  }
+  return std::nullopt;
+}
+
+// What Compile's walk has seen: the pointers of the schemas it checked, and every "$ref"
+// (where it is written, the pointer it names), so that a reference to anything else (a
+// "default" value, the "$defs" object itself) can be refused: Validate trusts every schema it
+// reaches to have been checked.
+struct SchemaWalk {
+  std::set<std::string> checked;
+  std::vector<std::pair<std::string, std::string>> references;
+};
+
 // Compile-time check of one schema object and everything below it.
 std::optional<std::string> CheckSchemaNode(const json& node, const std::string& path,
-                                           const json& document) {
+                                           const json& document, SchemaWalk& walk) {
   if (!node.is_object()) {
     return SchemaWhere(path) + ": a schema must be an object here, got " + node.dump();
   }
+  walk.checked.insert(path);
   for (const auto& [keyword, value] : node.items()) {
     const std::string where = SchemaWhere(path) + ": \"" + keyword + "\" ";
     if (keyword == "$schema" || keyword == "$id" || keyword == "title" ||
@@ -59,7 +187,7 @@ std::optional<std::string> CheckSchemaNode(const json& node, const std::string& 
       if (!value.is_object()) return where + "must be an object of schemas";
       for (const auto& [name, child] : value.items()) {
         const std::string child_path = JsonPointerAppend(JsonPointerAppend(path, keyword), name);
-        if (auto why = CheckSchemaNode(child, child_path, document)) return why;
+        if (auto why = CheckSchemaNode(child, child_path, document, walk)) return why;
       }
     } else if (keyword == "$ref") {
       if (!value.is_string()) return where + "must be a string";
@@ -68,6 +196,7 @@ std::optional<std::string> CheckSchemaNode(const json& node, const std::string& 
       if (!document.contains(*pointer) || !document.at(*pointer).is_object()) {
         return where + value.dump() + " does not name a schema in this document";
       }
+      walk.references.emplace_back(where + value.dump(), pointer->to_string());
       // A chain of references that returns to itself would never finish validating.
       std::set<std::string> seen = {path};
       const json* target = &node;
@@ -105,7 +234,7 @@ std::optional<std::string> CheckSchemaNode(const json& node, const std::string& 
     } else if (keyword == "additionalProperties") {
       if (!value.is_boolean()) return where + "must be true or false (schemas are not supported)";
     } else if (keyword == "items") {
-      if (auto why = CheckSchemaNode(value, JsonPointerAppend(path, "items"), document)) {
+      if (auto why = CheckSchemaNode(value, JsonPointerAppend(path, "items"), document, walk)) {
         return why;
       }
     } else if (keyword == "minItems" || keyword == "maxItems" || keyword == "minLength") {
@@ -115,11 +244,36 @@ std::optional<std::string> CheckSchemaNode(const json& node, const std::string& 
       if (!value.is_number()) return where + "must be a number";
     } else if (keyword == "enum") {
       if (!value.is_array() || value.empty()) return where + "must be a non-empty list";
+    } else if (keyword == "const") {
+      // Any JSON value: the instance must equal it.
+    } else if (keyword == "oneOf") {
+      if (!value.is_array() || value.empty()) return where + "must be a non-empty list of schemas";
+      for (size_t i = 0; i < value.size(); ++i) {
+        const std::string branch_path = JsonPointerAppend(path, "oneOf") + "/" + std::to_string(i);
+        if (auto why = CheckSchemaNode(value[i], branch_path, document, walk)) return why;
+      }
+    } else if (keyword == "discriminator") {
+      if (!value.is_object()) return where + "must be an object {\"propertyName\": ...}";
+      for (const auto& [key, setting] : value.items()) {
+        if (key == "propertyName") {
+          if (!setting.is_string() || setting.get_ref<const std::string&>().empty()) {
+            return where + "needs \"propertyName\": a non-empty string";
+          }
+        } else if (key == "mapping") {
+          return where +
+                 "has \"mapping\", which is not supported: each branch names its own "
+                 "tag with a \"const\"";
+        } else {
+          return where + "has an unknown setting \"" + key + "\"";
+        }
+      }
+      if (!value.contains("propertyName")) return where + "needs \"propertyName\"";
     } else {
       return SchemaWhere(path) + ": unknown keyword \"" + keyword +
              "\" (this validator supports only the subset listed in config/json_schema.h)";
     }
   }
+  if (auto why = CheckDiscriminatedUnion(node, path, document)) return why;
   // With no additional properties allowed, a required key missing from "properties" could
   // never be satisfied.
   if (node.contains("required") && node.value("additionalProperties", true) == false) {
@@ -199,7 +353,15 @@ std::string SchemaViolation::ToString() const {
 }
 
 std::variant<JsonSchema, std::string> JsonSchema::Compile(json document) {
-  if (auto why = CheckSchemaNode(document, "", document)) return *why;
+  SchemaWalk walk;
+  if (auto why = CheckSchemaNode(document, "", document, walk)) return *why;
+  for (const auto& [where, target] : walk.references) {
+    if (walk.checked.count(target) == 0) {
+      return where +
+             " names no schema position (a schema under \"properties\", \"$defs\", "
+             "\"items\" or \"oneOf\", or the root)";
+    }
+  }
   return JsonSchema(std::move(document));
 }
 
@@ -262,6 +424,10 @@ void JsonSchema::ValidateNode(const json& schema, const json& instance,
       }
       violation(instance_path, "enum", words);
     }
+  }
+
+  if (const auto value = schema.find("const"); value != schema.end() && *value != instance) {
+    violation(instance_path, "const", "exactly " + ShortDump(*value));
   }
 
   if (instance.is_number()) {
@@ -336,7 +502,35 @@ void JsonSchema::ValidateNode(const json& schema, const json& instance,
             "no such key here (allowed: " + (allowed.empty() ? "none" : allowed) + ")"});
       }
     }
+    if (schema.contains("discriminator")) ValidateUnion(schema, instance, instance_path, out);
   }
+}
+
+void JsonSchema::ValidateUnion(const json& schema, const json& instance,
+                               const std::string& instance_path,
+                               std::vector<SchemaViolation>& out) const {
+  // Compile made sure of "oneOf" beside it, a string const per branch and distinct tags.
+  const std::string& tag_name =
+      schema.at("discriminator").at("propertyName").get_ref<const std::string&>();
+  const json& branches = schema.at("oneOf");
+  std::string tags = "one of ";
+  for (size_t i = 0; i < branches.size(); ++i) {
+    tags += (i == 0 ? "" : ", ") + json(BranchTag(branches[i], tag_name, document_)).dump();
+  }
+  const auto tag = instance.find(tag_name);
+  if (tag == instance.end() || !tag->is_string()) {
+    out.push_back(SchemaViolation{instance_path, "discriminator", ShortDump(instance),
+                                  "`" + tag_name + "`, " + tags});
+    return;
+  }
+  for (const json& branch : branches) {
+    if (BranchTag(branch, tag_name, document_) == tag->get_ref<const std::string&>()) {
+      ValidateNode(branch, instance, instance_path, out);  // that branch alone
+      return;
+    }
+  }
+  out.push_back(SchemaViolation{JsonPointerAppend(instance_path, tag_name), "discriminator",
+                                ShortDump(*tag), tags});
 }
 
 }  // namespace rovdepth::config

@@ -4,11 +4,22 @@
 //   $schema $id $defs $ref(local "#/..." only) title description default(an annotation)
 //   type (string or array of: object array string number integer boolean null)
 //   properties required additionalProperties(true/false only) items minItems maxItems
-//   minimum maximum exclusiveMinimum exclusiveMaximum minLength enum
+//   minimum maximum exclusiveMinimum exclusiveMaximum minLength enum const
+//   oneOf + discriminator, only together: a discriminated union as OpenAPI and ajv define it
 // Keywords apply as the standard says: object keywords only to objects, numeric keywords only to
 // numbers, and so on; $ref applies alongside its sibling keywords. A schema that uses anything
 // else is refused by Compile (a programmer error: the schema is ours), so the validator can
 // never silently ignore a constraint that a second validator (ajv, in the tests) would enforce.
+//
+// A discriminated union, {"discriminator": {"propertyName": "type"}, "oneOf": [branch, ...]}:
+// each branch an object schema ("type": "object", written inline or a local $ref with at most
+// title/description beside it) whose properties.type has a string "const", distinct across the
+// branches, and whose "required" lists "type"; Compile refuses anything else ("mapping"
+// included). On an object the tag picks the one branch that applies, and only its violations
+// are reported; a missing or non-string tag is one "discriminator" violation at the object, an
+// unknown one a "discriminator" violation at the tag (…/type). Other values meet only the
+// sibling keywords. ajv 8 with {discriminator: true} reports the same (path, keyword) pairs,
+// its unknown-tag error being at the object (tests/config/schema.test.mjs compares the two).
 
 #include <nlohmann/json.hpp>
 #include <string>
@@ -47,6 +58,9 @@ class JsonSchema {
   explicit JsonSchema(nlohmann::json document) : document_(std::move(document)) {}
   void ValidateNode(const nlohmann::json& schema, const nlohmann::json& instance,
                     const std::string& instance_path, std::vector<SchemaViolation>& out) const;
+  // "oneOf" with a "discriminator" (schema has both), applied to an object instance.
+  void ValidateUnion(const nlohmann::json& schema, const nlohmann::json& instance,
+                     const std::string& instance_path, std::vector<SchemaViolation>& out) const;
 
   nlohmann::json document_;
 };

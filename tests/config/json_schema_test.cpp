@@ -50,7 +50,7 @@ TEST(JsonSchemaCompile, RefusesUnknownKeywordNamingItAndWhere) {
 }
 
 TEST(JsonSchemaCompile, RefusesKeywordsOutsideTheSubset) {
-  for (const char* keyword : {"oneOf", "anyOf", "allOf", "pattern", "const", "format", "if"}) {
+  for (const char* keyword : {"anyOf", "allOf", "pattern", "format", "if", "not"}) {
     json schema = {{keyword, json::array()}};
     EXPECT_NE(CompileError(schema).find("unknown keyword"), std::string::npos) << keyword;
   }
@@ -78,12 +78,226 @@ TEST(JsonSchemaCompile, RefusesReferencesItCannotFollow) {
                                                "b": {"$ref": "#/$defs/a"}},
                                      "$ref": "#/$defs/a"})");
   EXPECT_NE(CompileError(cycle).find("cycle"), std::string::npos) << CompileError(cycle);
+  // An object that Compile never checked as a schema (a default value, the $defs object).
+  const json into_default = json::parse(R"({"properties": {
+    "a": {"default": {"minimum": "x"}}, "b": {"$ref": "#/properties/a/default"}}})");
+  const std::string why = CompileError(into_default);
+  EXPECT_NE(why.find("schema /properties/b: \"$ref\" \"#/properties/a/default\" names no schema "
+                     "position"),
+            std::string::npos)
+      << why;
+  EXPECT_NE(
+      CompileError({{"$defs", json::object()}, {"$ref", "#/$defs"}}).find("no schema position"),
+      std::string::npos);
+  EXPECT_EQ(CompileError(json::parse(R"({"properties": {"a": {"$ref": "#"}}})")), "");
+  EXPECT_EQ(CompileError(json::parse(R"({"items": {}, "properties": {"a": {"$ref": "#/items"}}})")),
+            "");
 }
 
 TEST(JsonSchemaCompile, RefusesARequiredKeyThatIsNotAllowed) {
   const json schema = json::parse(
       R"({"properties": {"a": {}}, "required": ["a", "b"], "additionalProperties": false})");
   EXPECT_NE(CompileError(schema).find("requires \"b\""), std::string::npos) << CompileError(schema);
+}
+
+// A discriminated union of two branches, "a" by $ref and "b" inline, at /properties/j.
+json UnionSchema() {
+  return json::parse(R"({
+    "type": "object",
+    "properties": {
+      "j": {"type": "object", "discriminator": {"propertyName": "type"},
+            "oneOf": [{"$ref": "#/$defs/a", "description": "branch a"},
+                      {"type": "object",
+                       "properties": {"type": {"const": "b"}, "y": {"type": "string"}},
+                       "required": ["type", "y"], "additionalProperties": false}]}
+    },
+    "$defs": {
+      "a": {"type": "object",
+            "properties": {"type": {"const": "a"}, "x": {"type": "number", "maximum": 3}},
+            "required": ["type"], "additionalProperties": false}
+    }})");
+}
+
+// UnionSchema() with `edit` applied to it.
+json EditedUnion(const std::function<void(json&)>& edit) {
+  json schema = UnionSchema();
+  edit(schema);
+  return schema;
+}
+
+TEST(JsonSchemaCompile, AcceptsADiscriminatedUnion) { EXPECT_EQ(CompileError(UnionSchema()), ""); }
+
+TEST(JsonSchemaCompile, RefusesOneOfAndDiscriminatorApart) {
+  const std::string alone =
+      CompileError(EditedUnion([](json& s) { s["properties"]["j"].erase("discriminator"); }));
+  EXPECT_NE(alone.find("\"oneOf\" is supported only with a \"discriminator\""), std::string::npos)
+      << alone;
+  EXPECT_NE(alone.find("schema /properties/j"), std::string::npos) << alone;
+  const std::string lone =
+      CompileError(EditedUnion([](json& s) { s["properties"]["j"].erase("oneOf"); }));
+  EXPECT_NE(lone.find("\"discriminator\" needs \"oneOf\""), std::string::npos) << lone;
+  EXPECT_NE(lone.find("schema /properties/j"), std::string::npos) << lone;
+}
+
+TEST(JsonSchemaCompile, RefusesMalformedDiscriminators) {
+  const auto with_discriminator = [](json discriminator) {
+    return CompileError(
+        EditedUnion([&](json& s) { s["properties"]["j"]["discriminator"] = discriminator; }));
+  };
+  const std::pair<json, const char*> cases[] = {
+      {"type", "must be an object"},
+      {json::object(), "needs \"propertyName\""},
+      {{{"propertyName", 3}}, "non-empty string"},
+      {{{"propertyName", ""}}, "non-empty string"},
+      {{{"propertyName", "type"}, {"mapping", {{"a", "#/$defs/a"}}}}, "\"mapping\", which is not"},
+      {{{"propertyName", "type"}, {"tagName", "x"}}, "unknown setting \"tagName\""},
+  };
+  for (const auto& [discriminator, words] : cases) {
+    const std::string why = with_discriminator(discriminator);
+    EXPECT_NE(why.find(words), std::string::npos) << discriminator.dump() << ": " << why;
+    EXPECT_NE(why.find("schema /properties/j: \"discriminator\""), std::string::npos) << why;
+  }
+}
+
+TEST(JsonSchemaCompile, RefusesMalformedOneOfLists) {
+  for (const json& branches : {json("x"), json::array(), json::object()}) {
+    const std::string why =
+        CompileError(EditedUnion([&](json& s) { s["properties"]["j"]["oneOf"] = branches; }));
+    EXPECT_NE(why.find("\"oneOf\" must be a non-empty list"), std::string::npos) << why;
+  }
+  const std::string not_a_schema =
+      CompileError(EditedUnion([](json& s) { s["properties"]["j"]["oneOf"][1] = 7; }));
+  EXPECT_NE(not_a_schema.find("schema /properties/j/oneOf/1: a schema must be an object"),
+            std::string::npos)
+      << not_a_schema;
+  // A branch is checked like any schema, and named by its path.
+  const std::string inside = CompileError(EditedUnion(
+      [](json& s) { s["properties"]["j"]["oneOf"][1]["properties"]["y"]["pattren"] = 1; }));
+  EXPECT_NE(inside.find("schema /properties/j/oneOf/1/properties/y: unknown keyword \"pattren\""),
+            std::string::npos)
+      << inside;
+}
+
+TEST(JsonSchemaCompile, RefusesBranchesThatDoNotNameTheirTag) {
+  const std::pair<std::function<void(json&)>, const char*> cases[] = {
+      // A $ref branch with a rule beside it (ajv would then not follow the $ref to the tag).
+      {[](json& s) { s["properties"]["j"]["oneOf"][0]["type"] = "object"; },
+       "/properties/j/oneOf/0: a branch of a discriminated union is either an object schema or "
+       "a \"$ref\" to one"},
+      {[](json& s) { s["$defs"]["a"].erase("type"); },
+       "/properties/j/oneOf/0: a branch of a discriminated union (#/$defs/a) must say \"type\": "
+       "\"object\""},
+      {[](json& s) {
+         s["properties"]["j"]["oneOf"][1]["type"] = {"object", "null"};
+       },
+       "/properties/j/oneOf/1: a branch of a discriminated union (/properties/j/oneOf/1) must say "
+       "\"type\": \"object\""},
+      {[](json& s) {
+         s["$defs"]["a"]["properties"].erase("type");
+         s["$defs"]["a"]["additionalProperties"] = true;  // so that "required" may name it
+       },
+       "(#/$defs/a) must have \"properties\" / \"type\" (the tag)"},
+      {[](json& s) {
+         s["$defs"]["a"]["properties"]["type"] = {{"enum", {"a"}}};
+       },
+       "(#/$defs/a) must give its tag \"type\" a string \"const\""},
+      {[](json& s) {
+         s["$defs"]["a"]["properties"]["type"] = {{"const", 1}};
+       },
+       "(#/$defs/a) must give its tag \"type\" a string \"const\""},
+      {[](json& s) { s["$defs"]["a"]["required"] = json::array(); },
+       "(#/$defs/a) must list its tag \"type\" in \"required\""},
+      {[](json& s) { s["$defs"]["a"].erase("required"); },
+       "(#/$defs/a) must list its tag \"type\" in \"required\""},
+      {[](json& s) { s["properties"]["j"]["oneOf"][1]["properties"]["type"]["const"] = "a"; },
+       "/properties/j/oneOf/1: a branch of a discriminated union has the tag \"a\" of branch 0 "
+       "too"},
+  };
+  for (const auto& [edit, words] : cases) {
+    const std::string why = CompileError(EditedUnion(edit));
+    EXPECT_NE(why.find(words), std::string::npos) << why;
+  }
+}
+
+TEST(JsonSchemaCompile, RefusesAUnionWhoseBranchLeadsBackToIt) {
+  // The branch is the union itself (it names its own tag): validating would never end.
+  const json self = json::parse(R"({"properties": {"j": {
+    "type": "object", "discriminator": {"propertyName": "type"},
+    "oneOf": [{"$ref": "#/properties/j"}],
+    "properties": {"type": {"const": "a"}}, "required": ["type"]}}})");
+  const std::string why = CompileError(self);
+  EXPECT_NE(why.find("schema /properties/j: a branch leads back to this union"), std::string::npos)
+      << why;
+  // The same through a branch whose own $ref returns to the union.
+  const json around = EditedUnion([](json& s) { s["$defs"]["a"]["$ref"] = "#/properties/j"; });
+  EXPECT_NE(CompileError(around).find("leads back to this union"), std::string::npos)
+      << CompileError(around);
+}
+
+TEST(JsonSchemaValidate, Const) {
+  const JsonSchema text = MustCompile({{"const", "synthetic"}});
+  EXPECT_EQ(Violations(text, "synthetic"), Strings{});
+  EXPECT_EQ(Violations(text, "Synthetic"), Strings{" const"});
+  EXPECT_EQ(Violations(text, 3), Strings{" const"});
+  const std::vector<SchemaViolation> v = text.Validate("canopen");
+  ASSERT_EQ(v.size(), 1u);
+  EXPECT_EQ(v[0].ToString(), "(document) = \"canopen\": expected exactly \"synthetic\"");
+  const JsonSchema number = MustCompile({{"const", 3}});
+  EXPECT_EQ(Violations(number, 3.0), Strings{});  // the same number
+  EXPECT_EQ(Violations(number, 3.5), Strings{" const"});
+  const JsonSchema structured = MustCompile(json::parse(R"({"const": {"a": [1, null]}})"));
+  EXPECT_EQ(Violations(structured, json::parse(R"({"a": [1, null]})")), Strings{});
+  EXPECT_EQ(Violations(structured, json::parse(R"({"a": [1]})")), Strings{" const"});
+  EXPECT_EQ(Violations(MustCompile({{"const", nullptr}}), nullptr), Strings{});
+  EXPECT_EQ(Violations(MustCompile({{"const", nullptr}}), false), Strings{" const"});
+}
+
+TEST(JsonSchemaValidate, DiscriminatedUnionAppliesTheTaggedBranchAlone) {
+  const JsonSchema schema = MustCompile(UnionSchema());
+  EXPECT_EQ(Violations(schema, json::parse(R"({"j": {"type": "a", "x": 1}})")), Strings{});
+  EXPECT_EQ(Violations(schema, json::parse(R"({"j": {"type": "b", "y": "s"}})")), Strings{});
+  // A field of the other branch, a bad value and a missing key in the chosen one: that branch's
+  // violations only.
+  EXPECT_EQ(Violations(schema, json::parse(R"({"j": {"type": "a", "y": "s"}})")),
+            Strings{"/j/y additionalProperties"});
+  EXPECT_EQ(Violations(schema, json::parse(R"({"j": {"type": "a", "x": 5}})")),
+            Strings{"/j/x maximum"});
+  EXPECT_EQ(Violations(schema, json::parse(R"({"j": {"type": "b"}})")), Strings{"/j/y required"});
+  // Not an object: only the sibling keywords apply.
+  EXPECT_EQ(Violations(schema, json::parse(R"({"j": 5})")), Strings{"/j type"});
+  EXPECT_EQ(Violations(schema, json::parse(R"({"j": []})")), Strings{"/j type"});
+}
+
+TEST(JsonSchemaValidate, DiscriminatedUnionNamesAMissingOrUnknownTag) {
+  const JsonSchema schema = MustCompile(UnionSchema());
+  for (const char* instance : {R"({"j": {}})", R"({"j": {"type": 3, "x": 1}})"}) {
+    const std::vector<SchemaViolation> v = schema.Validate(json::parse(instance));
+    ASSERT_EQ(v.size(), 1u) << instance;
+    EXPECT_EQ(v[0].instance_path, "/j");
+    EXPECT_EQ(v[0].keyword, "discriminator");
+    EXPECT_EQ(v[0].expected, "`type`, one of \"a\", \"b\"");
+  }
+  const std::vector<SchemaViolation> unknown =
+      schema.Validate(json::parse(R"({"j": {"type": "c", "x": "not even a number"}})"));
+  ASSERT_EQ(unknown.size(), 1u);
+  EXPECT_EQ(unknown[0].instance_path, "/j/type");
+  EXPECT_EQ(unknown[0].keyword, "discriminator");
+  EXPECT_EQ(unknown[0].ToString(), "/j/type = \"c\": expected one of \"a\", \"b\"");
+  // Names of Object.prototype are tags like any other (ajv looks them up in a plain object).
+  EXPECT_EQ(Violations(schema, json::parse(R"({"j": {"type": "toString"}})")),
+            Strings{"/j/type discriminator"});
+}
+
+TEST(JsonSchemaValidate, DiscriminatedUnionKeepsItsSiblingKeywords) {
+  const JsonSchema schema =
+      MustCompile(EditedUnion([](json& s) { s["properties"]["j"]["required"] = {"z"}; }));
+  EXPECT_EQ(Violations(schema, json::parse(R"({"j": {"type": "a", "x": 9}})")),
+            (Strings{"/j/z required", "/j/x maximum"}));
+  EXPECT_EQ(Violations(schema, json::parse(R"({"j": {"type": "c"}})")),
+            (Strings{"/j/z required", "/j/type discriminator"}));
+  // A union validated on its own, through its schema pointer.
+  EXPECT_EQ(Violations(MustCompile(UnionSchema()), json{{"type", "a"}}, "/properties/j"),
+            Strings{});
 }
 
 TEST(JsonSchemaValidate, TypeOfEachKind) {
@@ -266,6 +480,14 @@ TEST(ShippedSchema, CompilesAndEveryFieldIsDescribedAndEveryObjectClosed) {
       }
     }
     if (node.contains("items")) walk(node.at("items"), path + "/items");
+    // The branches of a union: one that is only a $ref is walked where it is defined ($defs).
+    if (node.contains("oneOf")) {
+      for (size_t i = 0; i < node.at("oneOf").size(); ++i) {
+        const json& branch = node.at("oneOf")[i];
+        if (branch.size() == 1 && branch.contains("$ref")) continue;
+        walk(branch, path + "/oneOf/" + std::to_string(i));
+      }
+    }
   };
   walk(document, "");
   EXPECT_EQ(problems, Strings{});
