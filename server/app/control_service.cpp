@@ -218,7 +218,12 @@ json ControlService::Params() {
   return accepted_document_;
 }
 
-json ControlService::ParamsSchema() { return config::ParamsSchema(); }
+// The schema of the document Params() serves (and PATCH changes): its source and joints are
+// written as the branches its "type"s select.
+json ControlService::ParamsSchema() {
+  std::lock_guard lock(mutex_);
+  return config::ParamsSchema(accepted_document_);
+}
 
 json ControlService::ParamsHistory() {
   std::lock_guard lock(mutex_);

@@ -663,18 +663,52 @@ bool HoldsParameters(const std::string& pointer) {
   return false;
 }
 
-void Annotate(json& node, const std::string& pointer, const json& document) {
+// Writes a discriminated union ("oneOf" + "discriminator") out as the one branch that `value`'s
+// tag selects: that branch's schema, $ref followed, with the union's other keywords beside it
+// (its description wins, as a sibling of a $ref does). The browser's widget generator then
+// sees a plain object schema. A value without a tag the union knows leaves nothing to choose:
+// the union becomes a read-only object without properties.
+void SelectBranch(json& node, const json* value, const json& schema_document) {
+  if (!node.is_object() || !node.contains("discriminator")) return;
+  const std::string tag_name = node.at("discriminator").at("propertyName").get<std::string>();
+  const json* tag = value != nullptr && value->is_object() && value->contains(tag_name)
+                        ? &value->at(tag_name)
+                        : nullptr;
+  json selected = {{"type", "object"}, {"readOnly", true}};
+  for (const json& branch : node.at("oneOf")) {
+    json candidate = branch;
+    InlineReference(candidate, schema_document);
+    if (tag != nullptr && candidate.at("properties").at(tag_name).at("const") == *tag) {
+      selected = std::move(candidate);
+      break;
+    }
+  }
+  for (auto keyword = node.begin(); keyword != node.end(); ++keyword) {
+    if (keyword.key() != "oneOf" && keyword.key() != "discriminator") {
+      selected[keyword.key()] = keyword.value();
+    }
+  }
+  node = std::move(selected);
+}
+
+// `value`: what `running_document` holds at `pointer` (nullptr when nothing).
+void Annotate(json& node, const std::string& pointer, const json* value, const json& document) {
   InlineReference(node, document);
   if (!node.contains("properties")) return;
   for (auto property = node["properties"].begin(); property != node["properties"].end();
        ++property) {
     const std::string child_pointer = JsonPointerAppend(pointer, property.key());
     json& child = property.value();
+    const json* child_value =
+        value != nullptr && value->is_object() && value->contains(property.key())
+            ? &value->at(property.key())
+            : nullptr;
+    SelectBranch(child, child_value, document);
     if (const Parameter* parameter = FindParameter(child_pointer)) {
       child["x-effect"] = Name(parameter->effect);
       if (!parameter->unit.empty()) child["x-unit"] = parameter->unit;
-    } else if (HoldsParameters(child_pointer)) {
-      Annotate(child, child_pointer, document);
+    } else if (HoldsParameters(child_pointer) && !child.value("readOnly", false)) {
+      Annotate(child, child_pointer, child_value, document);
     } else {
       child["readOnly"] = true;
     }
@@ -758,7 +792,7 @@ std::vector<RuleViolation> CheckRules(const json& document,
   return violations;
 }
 
-json ParamsSchema() {
+json ParamsSchema(const json& running_document) {
   const json& config_schema = ConfigSchema().document();
   json schema = config_schema;
   schema["$id"] = "urn:rovdepth:params.schema.json";
@@ -768,8 +802,9 @@ json ParamsSchema() {
       "(shared/config.schema.json), the arm written inline. PATCH changes the parameters that "
       "carry x-effect (live: from the next frame; rebuild: once the component is rebuilt, at a "
       "frame boundary; restart: saved, used from the next start); readOnly parts cannot be "
-      "changed here. x-unit: the unit of a value.";
-  Annotate(schema, "", config_schema);
+      "changed here. x-unit: the unit of a value. source and joints are written as the kind "
+      "the running configuration uses (its \"type\").";
+  Annotate(schema, "", &running_document, config_schema);
   return schema;
 }
 

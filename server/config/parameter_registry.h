@@ -74,7 +74,12 @@ std::vector<RuleViolation> CheckRules(const nlohmann::json& document,
 
 // GET /api/v1/params/schema: shared/config.schema.json with the $refs on the way to each
 // parameter written out, each parameter annotated "x-effect" and "x-unit", and everything that
-// holds no parameter "readOnly": true.
-nlohmann::json ParamsSchema();
+// holds no parameter "readOnly": true. Each discriminated union on the way (source, joints) is
+// written out as the one branch that `running_document`'s tag ("type") selects: a plain object
+// schema with that branch's properties, required and additionalProperties, so that the
+// browser's widget generator meets no oneOf. `running_document`: the params document the
+// schema describes (GET /api/v1/params); a union whose tag it does not hold, or holds with a
+// value no branch has, becomes a read-only object without properties.
+nlohmann::json ParamsSchema(const nlohmann::json& running_document);
 
 }  // namespace rovdepth::config

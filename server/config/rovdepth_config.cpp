@@ -608,6 +608,8 @@ RovdepthConfig Bind(const json& document, const fs::path& file, Validation valid
                                              "/housing_from_camera", where, config.notes);
   config.rig = ReadRig(document.at("rig"), where, config.notes);
 
+  // source and joints are discriminated unions in the schema: "type" picks the branch whose
+  // fields follow.
   const json& source = document.at("source");
   config.source_type =
       EnumFromName(source.at("type").get<std::string>(), std::array{SourceType::kSynthetic});
@@ -615,8 +617,16 @@ RovdepthConfig Bind(const json& document, const fs::path& file, Validation valid
   Require(config.synthetic_dive.Check(), where, "/source");
 
   const json& joints = document.at("joints");
-  config.joints_type =
-      EnumFromName(joints.at("type").get<std::string>(), std::array{JointsType::kSimulated});
+  const std::string joints_type = joints.at("type").get<std::string>();
+  // The one place where joint types that the schema admits (canopen, candump, fixed: see
+  // $defs/joints_* in shared/config.schema.json) are not bound yet: they are refused here,
+  // before their fields are read.
+  if (joints_type != Name(JointsType::kSimulated)) {
+    throw Refusal{where + ": joints.type " + json(joints_type).dump() +
+                  " is not supported by this server yet: expected \"simulated\" (the canopen, "
+                  "candump and fixed joint sources are described by the schema but not bound)"};
+  }
+  config.joints_type = JointsType::kSimulated;
   ReadFields(joints, kSimulatedArmFields, {"type"}, config.simulated_arm);
   Require(config.simulated_arm.Check(), where, "/joints");
   // The scripted dive must stay inside this arm's joint limits.

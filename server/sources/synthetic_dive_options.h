@@ -32,7 +32,7 @@ struct SyntheticDiveOptions {
   double vignetting = 0.3;       // relative brightness loss at the image corners, 0 .. 0.9
 
   // Why these settings are unusable (naming the field, its value and the allowed range), or
-  // nullopt. The ranges are shared/config.schema.json's (/properties/source), held equal to
+  // nullopt. The ranges are shared/config.schema.json's (/$defs/source_synthetic), held equal to
   // this Check() by config/parameter_registry_test.
   std::optional<std::string> Check() const;
   bool operator==(const SyntheticDiveOptions&) const = default;

@@ -18,7 +18,7 @@ rovdepth_test(config parameter_registry_test SOURCES parameter_registry_test.cpp
 add_executable(print_params_schema print_params_schema_main.cpp)
 target_link_libraries(print_params_schema PRIVATE rovdepth_config)
 add_custom_target(params-schema
-  COMMAND print_params_schema > ${CMAKE_BINARY_DIR}/params.schema.json
+  COMMAND print_params_schema ${ROVDEPTH_SOURCE_ROOT}/config/synthetic-dive.json > ${CMAKE_BINARY_DIR}/params.schema.json
   BYPRODUCTS ${CMAKE_BINARY_DIR}/params.schema.json
   COMMENT "Writing ${CMAKE_BINARY_DIR}/params.schema.json")
 

@@ -141,6 +141,8 @@ test('responseValidator accepts documented answers and refuses others', async ()
   const config = readJson(`${sourceDir}config/synthetic-dive.json`);
   ok({ method: 'GET', route: '/api/v1/params', status: 200, contentType: json, body: config });
   bad({ method: 'GET', route: '/api/v1/params', status: 200, contentType: json, body: { ...config, colour: 1 } });
+  bad({ method: 'GET', route: '/api/v1/params', status: 200, contentType: json,
+        body: { ...config, joints: { type: 'can' } } }, /discriminator|oneOf/);
   ok({ method: 'PATCH', route: '/api/v1/params', status: 200, contentType: json,
        body: { params: config, applies_from_frame: 12, changed: ['/overlay/max_distance_mm'], restart_required: [] } });
   bad({ method: 'PATCH', route: '/api/v1/params', status: 200, contentType: json,

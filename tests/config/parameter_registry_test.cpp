@@ -24,27 +24,50 @@ namespace fs = std::filesystem;
 
 const fs::path kShippedConfig = fs::path(ROVDEPTH_SOURCE_DIR) / "config" / "synthetic-dive.json";
 
-// The schema that describes the value at `pointer` of a config document ($refs followed).
-// The registry's pointers have no escaped characters.
-const json* SchemaAt(const json& schema, const std::string& pointer) {
-  const auto resolve = [&](const json* node) {
-    while (node->contains("$ref") && !node->contains("properties") && !node->contains("type") &&
-           !node->contains("enum")) {
+// `node` with its $refs followed and, for a discriminated union, the branch that `value`'s
+// tag selects (nullptr when it selects none).
+const json* Resolve(const json& schema, const json* node, const json* value) {
+  while (node != nullptr) {
+    if (node->contains("$ref") && !node->contains("properties") && !node->contains("type") &&
+        !node->contains("enum")) {
       node = &schema.at(json::json_pointer(node->at("$ref").get<std::string>().substr(1)));
+    } else if (node->contains("discriminator")) {
+      const std::string tag = node->at("discriminator").at("propertyName").get<std::string>();
+      const json* branch = nullptr;
+      for (const json& candidate : node->at("oneOf")) {
+        const json* target = Resolve(schema, &candidate, nullptr);
+        if (value != nullptr && value->is_object() && value->contains(tag) &&
+            target->at("properties").at(tag).at("const") == value->at(tag)) {
+          branch = target;
+        }
+      }
+      node = branch;
+    } else {
+      return node;
     }
-    return node;
-  };
+  }
+  return nullptr;
+}
+
+// The schema that describes the value at `pointer` of the config document `document` ($refs
+// followed, and in each union the branch that `document` selects). The registry's pointers
+// have no escaped characters.
+const json* SchemaAt(const json& schema, const std::string& pointer, const json& document) {
   const json* node = &schema;
+  const json* value = &document;
   size_t start = 1;
   while (start <= pointer.size()) {
     const size_t end = std::min(pointer.find('/', start), pointer.size());
     const std::string key = pointer.substr(start, end - start);
-    node = resolve(node);
+    node = Resolve(schema, node, value);
+    if (node == nullptr) return nullptr;
     if (!node->contains("properties") || !node->at("properties").contains(key)) return nullptr;
     node = &node->at("properties").at(key);
+    value =
+        value != nullptr && value->is_object() && value->contains(key) ? &value->at(key) : nullptr;
     start = end + 1;
   }
-  return resolve(node);
+  return Resolve(schema, node, value);
 }
 
 json ShippedDocument() {
@@ -55,13 +78,16 @@ json ShippedDocument() {
 
 std::string LastKey(std::string_view path) { return std::string(path.substr(path.rfind('/') + 1)); }
 
+// The registry's parameters live in the branches the shipped config uses (/source/fps in the
+// synthetic source's).
 TEST(ParameterRegistry, EveryParameterMatchesTheSchema) {
   const json& schema = ConfigSchema().document();
+  const json document = ShippedDocument();
   std::set<std::string_view> seen;
   for (const Parameter& parameter : Parameters()) {
     SCOPED_TRACE(std::string(parameter.path));
     EXPECT_TRUE(seen.insert(parameter.path).second) << "declared twice";
-    const json* node = SchemaAt(schema, std::string(parameter.path));
+    const json* node = SchemaAt(schema, std::string(parameter.path), document);
     ASSERT_NE(node, nullptr) << "no schema at this path";
     if (parameter.type == ParameterType::kEnum) {
       ASSERT_TRUE(node->contains("enum"));
@@ -182,18 +208,19 @@ TEST(ParameterRegistry, ChecksAcceptEachBoundAndRefuseJustBeyondIt) {
   EXPECT_GT(bounds_tested, 80);
 }
 
-// Every bounded scalar number of the config schema (a parameter or not): the pointer and its
-// schema, walking properties and $refs.
+// Every bounded scalar number of the config schema (a parameter or not) that applies to
+// `value` (the part of a config document at `pointer`): the pointer and its schema, walking
+// properties, $refs and the branches the document selects.
 void CollectBoundedNumbers(const json& schema, const json& node, const std::string& pointer,
-                           std::vector<std::pair<std::string, json>>& out) {
-  const json* resolved = &node;
-  while (resolved->contains("$ref") && !resolved->contains("properties") &&
-         !resolved->contains("type")) {
-    resolved = &schema.at(json::json_pointer(resolved->at("$ref").get<std::string>().substr(1)));
-  }
+                           const json* value, std::vector<std::pair<std::string, json>>& out) {
+  const json* resolved = Resolve(schema, &node, value);
+  if (resolved == nullptr) return;
   if (resolved->contains("properties")) {
     for (const auto& [key, child] : resolved->at("properties").items()) {
-      CollectBoundedNumbers(schema, child, JsonPointerAppend(pointer, key), out);
+      const json* child_value = value != nullptr && value->is_object() && value->contains(key)
+                                    ? &value->at(key)
+                                    : nullptr;
+      CollectBoundedNumbers(schema, child, JsonPointerAppend(pointer, key), child_value, out);
     }
     return;
   }
@@ -218,7 +245,7 @@ TEST(ParameterRegistry, ChecksHoldTheSchemasBoundsOfTheOtherOptionsToo) {
   };
   const json& schema = ConfigSchema().document();
   std::vector<std::pair<std::string, json>> numbers;
-  CollectBoundedNumbers(schema, schema, "", numbers);
+  CollectBoundedNumbers(schema, schema, "", &base, numbers);
   int tested = 0;
   for (const auto& [pointer, node] : numbers) {
     if (FindParameter(pointer) != nullptr || !is_options(pointer)) continue;
@@ -307,8 +334,22 @@ void ExpectEveryLeafClassified(const json& node, const std::string& pointer, boo
   EXPECT_TRUE(read_only) << pointer << " is neither a parameter nor read-only";
 }
 
+// Anywhere in `node`: a "oneOf" or "discriminator" key (their pointers).
+void CollectUnions(const json& node, const std::string& pointer, std::vector<std::string>& out) {
+  if (node.is_object()) {
+    for (const auto& [key, child] : node.items()) {
+      if (key == "oneOf" || key == "discriminator") out.push_back(JsonPointerAppend(pointer, key));
+      CollectUnions(child, JsonPointerAppend(pointer, key), out);
+    }
+  } else if (node.is_array()) {
+    for (size_t i = 0; i < node.size(); ++i) {
+      CollectUnions(node[i], pointer + "/" + std::to_string(i), out);
+    }
+  }
+}
+
 TEST(ParameterRegistry, ParamsSchemaMarksEffectsUnitsAndReadOnlyParts) {
-  const json schema = ParamsSchema();
+  const json schema = ParamsSchema(ShippedDocument());
   int parameters = 0;
   ExpectEveryLeafClassified(schema, "", false, parameters);
   EXPECT_EQ(parameters, static_cast<int>(Parameters().size()));
@@ -335,6 +376,55 @@ TEST(ParameterRegistry, ParamsSchemaMarksEffectsUnitsAndReadOnlyParts) {
   EXPECT_TRUE(properties.at("state").at("readOnly").get<bool>());
   // The config schema itself is unchanged (the annotations are on a copy).
   EXPECT_FALSE(ConfigSchema().document().at("properties").at("arm").contains("readOnly"));
+}
+
+// The unions are written out as the branches the running document selects: plain object
+// schemas, as the browser's widgets expect.
+TEST(ParameterRegistry, ParamsSchemaWritesEachUnionAsTheRunningBranch) {
+  const json document = ShippedDocument();
+  const json schema = ParamsSchema(document);
+  std::vector<std::string> unions;
+  CollectUnions(schema, "", unions);
+  EXPECT_EQ(unions, std::vector<std::string>{});
+  const json& source = schema.at("properties").at("source");
+  const json& synthetic = ConfigSchema().document().at("$defs").at("source_synthetic");
+  EXPECT_EQ(source.at("type"), "object");
+  EXPECT_EQ(source.at("additionalProperties"), false);
+  EXPECT_EQ(source.at("required"), synthetic.at("required"));
+  EXPECT_EQ(source.at("description"),
+            ConfigSchema().document().at("properties").at("source").at("description"));
+  EXPECT_FALSE(source.contains("readOnly"));
+  std::set<std::string> keys;
+  for (const auto& [key, child] : source.at("properties").items()) keys.insert(key);
+  std::set<std::string> branch_keys;
+  for (const auto& [key, child] : synthetic.at("properties").items()) branch_keys.insert(key);
+  EXPECT_EQ(keys, branch_keys);
+  EXPECT_EQ(source.at("properties").at("fps").at("x-effect"), "live");
+  EXPECT_EQ(source.at("properties").at("fps").at("x-unit"), "Hz");
+  EXPECT_TRUE(source.at("properties").at("type").at("readOnly").get<bool>());
+  EXPECT_EQ(source.at("properties").at("type").at("const"), "synthetic");
+  const json& joints = schema.at("properties").at("joints");
+  EXPECT_TRUE(joints.at("readOnly").get<bool>());  // holds no parameter
+  EXPECT_EQ(joints.at("properties").at("type").at("const"), "simulated");
+  EXPECT_TRUE(joints.at("properties").contains("period_s"));
+  EXPECT_EQ(joints.at("additionalProperties"), false);
+
+  // Another document, another branch.
+  json fixed = document;
+  fixed["joints"] = {{"type", "fixed"}, {"q_deg", {0, 0, 0, 0, 0}}};
+  const json fixed_joints = ParamsSchema(fixed).at("properties").at("joints");
+  EXPECT_EQ(fixed_joints.at("properties").at("type").at("const"), "fixed");
+  EXPECT_FALSE(fixed_joints.at("properties").contains("period_s"));
+  EXPECT_EQ(fixed_joints.at("required"), json({"type", "q_deg"}));
+  EXPECT_TRUE(fixed_joints.at("readOnly").get<bool>());
+
+  // No tag to choose by: a read-only object, its parameters not offered.
+  json untagged = document;
+  untagged["source"].erase("type");
+  const json untagged_source = ParamsSchema(untagged).at("properties").at("source");
+  EXPECT_TRUE(untagged_source.at("readOnly").get<bool>());
+  EXPECT_FALSE(untagged_source.contains("properties"));
+  EXPECT_FALSE(untagged_source.contains("oneOf"));
 }
 
 }  // namespace

@@ -177,8 +177,9 @@ TEST(ShippedConfig, ToJsonWritesExactlyTheSchemasFields) {
     return keys(schema.at(json::json_pointer(pointer)).at("properties"));
   };
   EXPECT_EQ(keys(effective), schema_keys(""));
-  EXPECT_EQ(keys(effective["source"]), schema_keys("/properties/source"));
-  EXPECT_EQ(keys(effective["joints"]), schema_keys("/properties/joints"));
+  // source and joints: the branches of their unions that the shipped config's tags select.
+  EXPECT_EQ(keys(effective["source"]), schema_keys("/$defs/source_synthetic"));
+  EXPECT_EQ(keys(effective["joints"]), schema_keys("/$defs/joints_simulated"));
   EXPECT_EQ(keys(effective["matcher"]["sgbm"]), schema_keys("/$defs/sgbm"));
   EXPECT_EQ(keys(effective["matcher"]["elas"]), schema_keys("/$defs/elas"));
   EXPECT_EQ(keys(effective["overlay"]), schema_keys("/properties/overlay"));
@@ -380,6 +381,46 @@ TEST_F(ConfigFiles, RefusesABadEnumValue) {
   config_["matcher"]["type"] = "bm";
   EXPECT_TRUE(
       Contains(Refusal(), "dive.json: /matcher/type = \"bm\": expected one of \"sgbm\", \"elas\""));
+}
+
+TEST_F(ConfigFiles, RefusesAnUnknownSourceOrJointsTypeNamingTheTypes) {
+  config_["joints"]["type"] = "can";
+  EXPECT_TRUE(Contains(Refusal(),
+                       "dive.json: /joints/type = \"can\": expected one of "
+                       "\"simulated\", \"canopen\", \"candump\", \"fixed\""));
+  config_["joints"].erase("type");
+  EXPECT_TRUE(Contains(Refusal(), "dive.json: /joints = {"));
+  EXPECT_TRUE(Contains(Refusal(), "expected `type`, one of \"simulated\", \"canopen\""));
+  config_["joints"]["type"] = "simulated";
+  config_["source"]["type"] = "camera";
+  EXPECT_TRUE(
+      Contains(Refusal(), "dive.json: /source/type = \"camera\": expected one of \"synthetic\""));
+  // A field of another branch is unknown in this one.
+  config_["source"]["type"] = "synthetic";
+  config_["joints"]["interface"] = "can0";
+  EXPECT_TRUE(Contains(Refusal(), "dive.json: /joints/interface = \"can0\": expected no such key"));
+}
+
+// canopen, candump and fixed pass the schema, but nothing binds them yet: binding refuses them
+// by name (rovdepth_config.cpp, Bind), with or without the schema.
+TEST_F(ConfigFiles, RefusesTheJointTypesThatAreNotBoundYet) {
+  json encoders = json::array();
+  for (int node = 1; node <= 5; ++node) encoders.push_back({{"node_id", node}});
+  const json sections[] = {
+      {{"type", "canopen"}, {"interface", "can0"}, {"joints", encoders}},
+      {{"type", "candump"}, {"file", "dive.log"}, {"joints", encoders}},
+      {{"type", "fixed"}, {"q_deg", {0, 10, 20, 30, 40}}},
+  };
+  for (const json& joints : sections) {
+    const std::string type = joints.at("type").get<std::string>();
+    SCOPED_TRACE(type);
+    config_["joints"] = joints;
+    EXPECT_TRUE(ConfigSchema().Validate(config_).empty()) << "the schema admits it";
+    EXPECT_TRUE(Contains(Refusal(), "dive.json: joints.type \"" + type + "\" is not supported"));
+    const LoadResult unchecked = ConfigFromJson(config_, config_file(), Validation::kChecksOnly);
+    ASSERT_FALSE(unchecked.ok());
+    EXPECT_TRUE(Contains(unchecked.error, "joints.type \"" + type + "\""));
+  }
 }
 
 // The paper's printed ᶜ′T_C (§5.2) has det ≈ −1.03: a proper rotation with its third row

@@ -9,6 +9,7 @@ import { spawnSync } from "node:child_process";
 import { mkdtempSync, readFileSync, rmSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
+import { pathToFileURL } from "node:url";
 import Ajv2020 from "ajv/dist/2020.js";
 
 const sourceDir = process.env.ROVDEPTH_SOURCE_DIR;
@@ -24,15 +25,18 @@ const shippedConfig = readJson(join(sourceDir, "config", "synthetic-dive.json"))
 const shippedArm = readJson(join(sourceDir, "config", "comas-arm.json"));
 
 // strict: unknown keywords or misplaced ones are errors in ajv too, not warnings.
-const ajv = new Ajv2020({ allErrors: true, strict: true, allowUnionTypes: true });
+// discriminator: the OpenAPI keyword beside "oneOf" (source and joints), which ajv checks at
+// compile time (a string const per branch, distinct, required) and uses to pick one branch.
+const ajv = new Ajv2020({ discriminator: true, strict: true, allErrors: true, allowUnionTypes: true });
 ajv.addSchema(schema);
 const validateConfig = ajv.getSchema(schema.$id);
 const validateArm = ajv.getSchema(`${schema.$id}#/$defs/arm_file`);
 
 const escapeKey = (key) => key.replace(/~/g, "~0").replace(/\//g, "~1");
 
-// ajv's errors as "path keyword", with the path of the key itself for required and
-// additionalProperties (as our validator reports them).
+// ajv's errors as "path keyword", with the path of the key itself for required,
+// additionalProperties and a discriminator's unknown tag (error "mapping"; a missing or
+// non-string tag, error "tag", stays at the object), as our validator reports them.
 function ajvViolations(validate, instance) {
   if (validate(instance)) return [];
   const out = new Set();
@@ -41,6 +45,9 @@ function ajvViolations(validate, instance) {
     if (error.keyword === "required") path += `/${escapeKey(error.params.missingProperty)}`;
     if (error.keyword === "additionalProperties") {
       path += `/${escapeKey(error.params.additionalProperty)}`;
+    }
+    if (error.keyword === "discriminator" && error.params.error === "mapping") {
+      path += `/${escapeKey(error.params.tag)}`;
     }
     out.add(`${path} ${error.keyword}`);
   }
@@ -72,6 +79,38 @@ test("ajv accepts the shipped configs", () => {
   assert.deepEqual(ajvViolations(validateConfig, inline), []);
 });
 
+// Encoders of the five joints, the fewest keys and every key.
+const canopenJoints = () => [
+  { node_id: 1 },
+  { node_id: 2, cob_id: 0x182, byte_offset: 0, width_bytes: 4, byte_order: "little", signed: false,
+    counts_per_revolution: 262144, revolutions: 4096, zero_offset_counts: -2147483648, direction: -1,
+    gear_ratio: 1.5, read_resolution_by_sdo: false },
+  { node_id: 3, width_bytes: 2, byte_order: "big", signed: true, zero_offset_counts: 4294967295 },
+  { node_id: 4, counts_per_revolution: 2147483648, revolutions: 65536 },
+  { node_id: 127, cob_id: 2047, byte_offset: 7, width_bytes: 1 },
+];
+// A valid joints section of each type but the shipped one.
+const jointsOfEachType = {
+  canopen: () => ({ type: "canopen", interface: "can0", joints: canopenJoints() }),
+  canopenEveryKey: () => ({
+    type: "canopen", interface: "fd:3", nmt_start: true, heartbeat_timeout_ms: 0,
+    position_timeout_ms: 50, sdo_timeout_ms: 10000, joints: canopenJoints(),
+  }),
+  candump: () => ({
+    type: "candump", file: "dive.log", speed: 100, loop: false, heartbeat_timeout_ms: 60000,
+    position_timeout_ms: 60000, joints: canopenJoints(),
+  }),
+  fixed: () => ({ type: "fixed", q_deg: [0, 10, -20, 30, 360], rate_hz: 1000 }),
+};
+
+test("ajv accepts a joints section of each type", () => {
+  for (const [name, joints] of Object.entries(jointsOfEachType)) {
+    const config = clone(shippedConfig);
+    config.joints = joints();
+    assert.deepEqual(ajvViolations(validateConfig, config), [], name);
+  }
+});
+
 // Each case: [name, schema pointer, function making the bad document].
 const badConfigs = [
   ["unknown key", (c) => { c.matcher.sgbm.blok_size = 7; }],
@@ -96,6 +135,28 @@ const badConfigs = [
     c.matcher.elas.ipol_gap_width = 100001; c.nearest_surface.closest_pixels = 0; c.extra = {};
   }],
   ["document not an object", () => [1, 2, 3]],
+  // The discriminated unions (source, joints): the tag picks the one branch that applies.
+  ["unknown source type", (c) => { c.source.type = "camera"; c.source.fps = -1; }],
+  ["unknown joints type", (c) => { c.joints.type = "CANopen"; }],
+  ["missing joints type", (c) => { delete c.joints.type; }],
+  ["joints type not a string", (c) => { c.joints.type = 5; }],
+  ["joints not an object", (c) => { c.joints = "simulated"; }],
+  ["a field of another branch", (c) => { c.joints.interface = "can0"; c.source.file = "x.log"; }],
+  ["a simulated field in fixed", (c) => { c.joints = { type: "fixed", q_deg: [0, 0, 0, 0, 0], period_s: 3 }; }],
+  ["bad values inside canopen", (c) => {
+    c.joints = jointsOfEachType.canopenEveryKey();
+    c.joints.nmt_start = "yes"; c.joints.sdo_timeout_ms = 0; c.joints.heartbeat_timeout_ms = -1;
+    c.joints.joints[0].node_id = 128; c.joints.joints[1].cob_id = 2048;
+    c.joints.joints[2].direction = 0; c.joints.joints[3].byte_order = "middle";
+    c.joints.joints[4].counts_per_revolution = 0; c.joints.joints[4].gear = 2;
+  }],
+  ["canopen without interface or joints", (c) => { c.joints = { type: "canopen" }; }],
+  ["canopen with four joints", (c) => { c.joints = jointsOfEachType.canopen(); c.joints.joints.pop(); }],
+  ["canopen joint without node_id", (c) => { c.joints = jointsOfEachType.canopen(); delete c.joints.joints[2].node_id; }],
+  ["candump bad values", (c) => {
+    c.joints = jointsOfEachType.candump(); c.joints.file = ""; c.joints.speed = 0; c.joints.loop = 1;
+  }],
+  ["fixed without q_deg, too fast", (c) => { c.joints = { type: "fixed", rate_hz: 1001 }; }],
 ].map(([name, edit]) => [name, "", edit, shippedConfig]);
 
 const badArms = [
@@ -120,6 +181,11 @@ test("ajv and our validator find the same violations in bad files", () => {
       assert.deepEqual(ourViolations(pointer, instance, folder, `case${index}`), expected, name);
     });
     assert.deepEqual(ourViolations("", shippedConfig, folder, "shipped"), []);
+    for (const [name, joints] of Object.entries(jointsOfEachType)) {
+      const config = clone(shippedConfig);
+      config.joints = joints();
+      assert.deepEqual(ourViolations("", config, folder, `joints-${name}`), [], name);
+    }
     assert.deepEqual(ourViolations("/$defs/arm_file", shippedArm, folder, "shipped-arm"), []);
   } finally {
     rmSync(folder, { recursive: true, force: true });
@@ -128,8 +194,11 @@ test("ajv and our validator find the same violations in bad files", () => {
 
 // The generated REST schema (GET /api/v1/params/schema) is a strict 2020-12 schema once its two
 // annotation keywords are declared, and the params document (the config, arm inline) passes it.
+// Its unions are written out as the branch the document's tags select (no discriminator: the
+// ajv below has not even the option).
 test("ajv compiles the REST params schema and accepts the params document", () => {
-  const run = spawnSync(printParamsSchema, [], { encoding: "utf8" });
+  const run = spawnSync(printParamsSchema, [join(sourceDir, "config", "synthetic-dive.json")],
+                        { encoding: "utf8" });
   assert.equal(run.status, 0, run.stderr);
   const paramsSchema = JSON.parse(run.stdout);
   const strictAjv = new Ajv2020({
@@ -144,4 +213,32 @@ test("ajv compiles the REST params schema and accepts the params document", () =
   assert.equal(validateParams(tooBright), false);
   assert.equal(paramsSchema.properties.overlay.properties.alpha["x-effect"], "live");
   assert.equal(paramsSchema.properties.arm.readOnly, true);
+  const { source, joints } = paramsSchema.properties;
+  assert.equal(source.properties.fps["x-effect"], "live");
+  assert.equal(source.properties.type.const, "synthetic");
+  assert.equal(source.additionalProperties, false);
+  assert.equal(joints.readOnly, true);
+  assert.equal(joints.properties.type.const, "simulated");
+  assert.ok(!("oneOf" in source) && !("oneOf" in joints) && !("discriminator" in joints));
+  const otherJoints = clone(inline);
+  otherJoints.joints = jointsOfEachType.fixed();
+  assert.equal(validateParams(otherJoints), false, "the params schema is the simulated branch's");
+});
+
+// The browser's widget generator (web/lib/widgets.js) reads the written-out branches as it read
+// the plain objects before: the synthetic source's parameters get their widgets.
+test("the browser's widgets come from the REST params schema", async () => {
+  const { widgetsFromSchema, Kind } = await import(
+    pathToFileURL(join(sourceDir, "web", "lib", "widgets.js")).href);
+  const run = spawnSync(printParamsSchema, [join(sourceDir, "config", "synthetic-dive.json")],
+                        { encoding: "utf8" });
+  assert.equal(run.status, 0, run.stderr);
+  const result = widgetsFromSchema(JSON.parse(run.stdout));
+  assert.ok(result.ok, result.error);
+  assert.deepEqual(result.problems, []);
+  const byPointer = new Map(result.widgets.map((widget) => [widget.pointer, widget]));
+  assert.equal(byPointer.get("/source/fps").kind, Kind.SLIDER);
+  assert.equal(byPointer.get("/source/marine_snow").kind, Kind.TOGGLE);
+  assert.equal(byPointer.get("/source/type").kind, Kind.READ_ONLY);
+  assert.equal(byPointer.get("/joints").kind, Kind.READ_ONLY);
 });

@@ -34,7 +34,8 @@ function contentKeyFor(content, type) {
 
 export async function responseValidator() {
   const document = readJson('openapi.json');
-  const ajv = new Ajv2020({ strict: false, allErrors: true, allowUnionTypes: true });
+  // discriminator: config.schema.json's unions (source, joints) are oneOf + discriminator.
+  const ajv = new Ajv2020({ strict: false, allErrors: true, allowUnionTypes: true, discriminator: true });
   // Each shared schema under the URL it has on the server (their own $id would not be found
   // from the document's /shared/… references).
   for (const name of ['status.schema.json', 'config.schema.json', 'layout.schema.json'])
