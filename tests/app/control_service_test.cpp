@@ -149,7 +149,15 @@ TEST_F(ControlServiceTest, ParamsIsTheEffectiveConfigWithTheArmInline) {
   EXPECT_EQ(params, config::ToJson(file_config_));
   EXPECT_TRUE(params.at("arm").is_object());
   EXPECT_TRUE(config::ConfigSchema().Validate(params).empty());
-  EXPECT_EQ(service->ParamsSchema().at("$id"), "urn:rovdepth:params.schema.json");
+  const json schema = service->ParamsSchema();
+  EXPECT_EQ(schema.at("$id"), "urn:rovdepth:params.schema.json");
+  // source and joints as the branches the document's types select (config::ParamsSchema).
+  const json& source = schema.at("properties").at("source");
+  EXPECT_FALSE(source.contains("oneOf"));
+  EXPECT_EQ(source.at("properties").at("type").at("const"), params.at("source").at("type"));
+  EXPECT_EQ(source.at("properties").at("fps").at("x-effect"), "live");
+  EXPECT_EQ(schema.at("properties").at("joints").at("properties").at("type").at("const"),
+            params.at("joints").at("type"));
   EXPECT_EQ(service->revision(), 0u);
 }
 
