@@ -664,6 +664,8 @@ RovdepthConfig Bind(const json& document, const fs::path& file, Validation valid
                                              "/housing_from_camera", where, config.notes);
   config.rig = ReadRig(document.at("rig"), where, config.notes);
 
+  // source and joints are discriminated unions in the schema: "type" picks the branch whose
+  // fields follow.
   const json& source = document.at("source");
   config.source_type =
       EnumFromName(source.at("type").get<std::string>(), std::array{SourceType::kSynthetic});
