@@ -16,9 +16,15 @@ if(TARGET rovdepth_stereo AND TARGET rovdepth_sources)
   else()
     target_compile_definitions(rovdepth-bench PRIVATE ROVDEPTH_BENCH_MATCH_TOOL="")
   endif()
+  # The CANopen joint reader: frames/s and frame-to-pose latency (issue 9).
+  add_executable(rovdepth-can-bench can_bench_main.cpp)
+  target_include_directories(rovdepth-can-bench PRIVATE ${ROVDEPTH_SOURCE_ROOT}/tests)
+  target_link_libraries(rovdepth-can-bench PRIVATE rovdepth_sources rovdepth_command_line)
+  set_target_properties(rovdepth-can-bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
   add_custom_target(bench
     COMMAND rovdepth-bench --out ${CMAKE_BINARY_DIR}/artifacts/bench
-    DEPENDS rovdepth-bench
+    COMMAND rovdepth-can-bench
+    DEPENDS rovdepth-bench rovdepth-can-bench
     USES_TERMINAL
     COMMENT "Timing ELAS and SGBM at 1280x960")
   add_test(NAME bench/quick

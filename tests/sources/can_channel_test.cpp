@@ -15,10 +15,13 @@
 
 #include <gtest/gtest.h>
 
+#include "sources/can_testing.h"
+
 namespace rovdepth::sources {
 namespace {
 
 using namespace std::chrono_literals;
+using testing::Frame;
 using Clock = std::chrono::steady_clock;
 
 struct SocketPair {
@@ -33,15 +36,6 @@ struct SocketPair {
     if (theirs >= 0) close(theirs);
   }
 };
-
-can_frame Frame(canid_t id, std::initializer_list<uint8_t> data) {
-  can_frame frame{};
-  frame.can_id = id;
-  frame.len = static_cast<uint8_t>(data.size());
-  size_t i = 0;
-  for (uint8_t byte : data) frame.data[i++] = byte;
-  return frame;
-}
 
 TEST(CanChannel, ReadsFramesWithTheKernelsReceiveTime) {
   SocketPair pair;

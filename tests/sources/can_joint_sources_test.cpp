@@ -18,10 +18,14 @@
 
 #include <gtest/gtest.h>
 
+#include "sources/can_testing.h"
+
 namespace rovdepth::sources {
 namespace {
 
 using namespace std::chrono_literals;
+using testing::Frame;
+using testing::Position;
 using Clock = std::chrono::steady_clock;
 constexpr double kPi = std::numbers::pi;
 
@@ -36,21 +40,6 @@ CanopenOptions FiveEncoders() {
     options.joints[i].counts_per_revolution = 4096;
   }
   return options;
-}
-
-can_frame Frame(canid_t id, std::initializer_list<uint8_t> data) {
-  can_frame frame{};
-  frame.can_id = id;
-  frame.len = static_cast<uint8_t>(data.size());
-  size_t i = 0;
-  for (uint8_t byte : data) frame.data[i++] = byte;
-  return frame;
-}
-
-can_frame Position(int node, uint32_t counts) {
-  return Frame(0x180 + static_cast<canid_t>(node),
-               {static_cast<uint8_t>(counts), static_cast<uint8_t>(counts >> 8),
-                static_cast<uint8_t>(counts >> 16), static_cast<uint8_t>(counts >> 24)});
 }
 
 // Five encoders on the far end of a socketpair at 100 Hz, with a heartbeat every 100 ms; a node

@@ -11,20 +11,15 @@
 
 #include <gtest/gtest.h>
 
+#include "sources/can_testing.h"
+
 namespace rovdepth::sources {
 namespace {
 
 using namespace std::chrono_literals;
+using testing::Frame;
+using testing::Position;
 constexpr double kPi = std::numbers::pi;
-
-can_frame Frame(canid_t id, std::initializer_list<uint8_t> data) {
-  can_frame frame{};
-  frame.can_id = id;
-  frame.len = static_cast<uint8_t>(data.size());
-  size_t i = 0;
-  for (uint8_t byte : data) frame.data[i++] = byte;
-  return frame;
-}
 
 // Five AR-63-like single-turn encoders, nodes 1..5, 4096 counts per revolution, TPDO1 default.
 CanopenOptions FiveEncoders() {
@@ -36,12 +31,6 @@ CanopenOptions FiveEncoders() {
     options.joints[static_cast<size_t>(i)].read_resolution_by_sdo = false;
   }
   return options;
-}
-
-can_frame Position(int node, uint32_t counts) {
-  return Frame(0x180 + static_cast<canid_t>(node),
-               {static_cast<uint8_t>(counts), static_cast<uint8_t>(counts >> 8),
-                static_cast<uint8_t>(counts >> 16), static_cast<uint8_t>(counts >> 24)});
 }
 
 can_frame Heartbeat(int node, uint8_t state = 0x05) {
