@@ -265,13 +265,14 @@ test('the proximity alarm shows when its threshold is above the current distance
   try {
     await patchParams({nearest_surface: {alarm_distance_mm: 5000}});
     // Read in one task: on a loaded machine a reading may stop being current (and the alarm
-    // with it, rightly) between two reads.
+    // with it, rightly) between two reads. The new threshold's alarm: the default one (50 mm)
+    // may already be on while the tool is near the amphora.
     const shown = await page.waitForFunction(() => {
       const root = document.querySelector('[data-window="overlay"]');
       const banner = root.querySelector('.vw-alarm-banner');
       const line = document.getElementById('distance-alarm').textContent;
       const border = parseFloat(getComputedStyle(root.querySelector('.vw-stage')).borderTopWidth);
-      return root.classList.contains('alarm') && !banner.hidden ?
+      return root.classList.contains('alarm') && !banner.hidden && line.endsWith('under 5000 mm') ?
           {line, banner: banner.textContent, border, number: document.getElementById('distance-number').textContent} :
           null;
     }, null, {timeout: 30000}).then((handle) => handle.jsonValue());

@@ -511,14 +511,17 @@ describe('server B: a small dive restarted on one state dir', () => {
   });
 
   it('kill -9 at random moments while patching: a restart serves a value that was sent', async () => {
-    let value = 200;
+    // Values walk round 150..499, below this config's max_distance_mm (600), so that a fast
+    // machine's many patches never reach the range's other end; consecutive ones always differ.
+    let sent = 0;
+    const nextValue = () => 150 + (++sent % 350);
     for (let cycle = 0; cycle < 6; cycle++) {
       let acknowledged = (await call('GET', '/api/v1/params')).body.overlay.min_distance_mm;
       let inFlight = acknowledged;
       let killed = false;
       const patching = (async () => {
         while (!killed) {
-          inFlight = ++value;
+          inFlight = nextValue();
           try {
             const answer = await patch({ overlay: { min_distance_mm: inFlight } });
             assert.equal(answer.status, 200, JSON.stringify(answer.body));
