@@ -17,6 +17,6 @@ rovdepth_test(sources simulated_arm_timing_test TIMING
   SOURCES simulated_arm_timing_test.cpp
   DEPS rovdepth_sources nlohmann_json::nlohmann_json)
 # Camera controls while running (issue 8): noise, haze, marine snow, measured from the frames.
-rovdepth_test(sources synthetic_controls_test
+rovdepth_test(sources synthetic_controls_test TIMING
   SOURCES synthetic_controls_test.cpp
   DEPS rovdepth_sources nlohmann_json::nlohmann_json)

@@ -71,7 +71,9 @@ TEST(SyntheticControls, NoiseSigmaShowsFromTheReturnedFrameOn) {
   controls.noise_sigma_dn = 8;
   const auto start = Clock::now();
   const uint64_t applies_from_frame = d.dive->SetControls(controls);
-  EXPECT_LT(Clock::now() - start, 5ms) << "SetControls waited for the work";
+  // Returns at once, the worker doing the work. 5 ms was missed by 0.9 ms beside a parallel
+  // test on CI's two cores: the bound is generous and the binary a "timing" one, run alone.
+  EXPECT_LT(Clock::now() - start, 20ms) << "SetControls waited for the work";
   EXPECT_GT(applies_from_frame, frame.sequence);
   int frames_before = 0;
   for (uint64_t sequence = applies_from_frame; sequence < applies_from_frame + 3; ++sequence) {
@@ -96,7 +98,7 @@ TEST(SyntheticControls, HazeRerendersOffTheCaptureThread) {
   controls.haze = 0.05;
   const auto start = Clock::now();
   const uint64_t applies_from_frame = d.dive->SetControls(controls);
-  EXPECT_LT(Clock::now() - start, 5ms) << "SetControls waited for the render";
+  EXPECT_LT(Clock::now() - start, 20ms) << "SetControls waited for the render";
   int frames_before = 0;
   frame = d.GrabFrom(applies_from_frame, &frames_before);
   EXPECT_GT(frames_before, 0) << "frames stopped while the dive re-rendered";
