@@ -12,6 +12,7 @@
 // within the limit; a decoded body never exceeds the limit; a JSON refusal is 400 with its byte
 // inside the body.
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -92,7 +93,10 @@ void CheckBody(const std::vector<std::string_view>& fields, std::string_view bod
     if (!fields[5].empty()) {
       FUZZ_CHECK(fields[5].find_first_not_of("0123456789") == std::string_view::npos,
                  "accepted a Content-Length that is not a number");
-      FUZZ_CHECK(fields[5].size() <= 3 && std::stoul(std::string(fields[5])) <= kLimit,
+      // Leading zeros are allowed (RFC 9110: 1*DIGIT): "0000" is 0.
+      const size_t first_digit = std::min(fields[5].find_first_not_of('0'), fields[5].size());
+      const std::string_view digits = fields[5].substr(first_digit);
+      FUZZ_CHECK(digits.size() <= 3 && (digits.empty() || std::stoul(std::string(digits)) <= kLimit),
                  "accepted a Content-Length over the limit");
     }
   }
