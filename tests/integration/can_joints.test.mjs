@@ -149,7 +149,8 @@ describe('a candump log replays to the angles it encodes', () => {
   const pose = [10, 30, 20, 90, 45];
   before(async () => {
     folder = mkdtempSync(path.join(tmpdir(), 'rovdepth-candump-'));
-    // 6 s at 100 Hz, as `candump -l` writes it, with heartbeats every 100 ms.
+    // 6 s at 100 Hz, as `candump -l` writes it, with heartbeats every 100 ms: 3000 positions
+    // and 300 heartbeats.
     const lines = [];
     for (let k = 0; k < 600; ++k) {
       const t = (1436509052 + k * 0.01).toFixed(6);
@@ -180,7 +181,7 @@ describe('a candump log replays to the angles it encodes', () => {
     const { status: ended } = await statusWhen(
         server, (st) => st.inputs.joints.state === 'timed out' && st.fresh.arm === false,
         'the end of the log', 20000);
-    assert.match(ended.inputs.joints.reason, /^the log joints\.log ended \(3600 frames\); /);
+    assert.match(ended.inputs.joints.reason, /^the log joints\.log ended \(3300 frames\); /);
   });
 });
 
