@@ -59,6 +59,7 @@ void CanopenJointSource::Stop() {
 }
 
 void CanopenJointSource::Run() {
+  std::string logged_failure;  // a bus that stays away is logged once, not every second
   while (!stop_.requested()) {
     auto opened = open_();
     if (auto* error = std::get_if<std::string>(&opened)) {
@@ -67,7 +68,7 @@ void CanopenJointSource::Run() {
       continue;
     }
     std::unique_ptr<CanChannel> channel = std::move(std::get<std::unique_ptr<CanChannel>>(opened));
-    log::Info("can", "reading joints on ", channel->name());
+    if (logged_failure.empty()) log::Info("can", "reading joints on ", channel->name());
     CanopenJointTracker tracker(options_, /*sdo_possible=*/true, std::chrono::steady_clock::now());
     SendAll(*channel, tracker.StartupFrames(std::chrono::steady_clock::now()), tracker);
     auto next_report = std::chrono::steady_clock::now();
@@ -78,6 +79,10 @@ void CanopenJointSource::Run() {
       const auto now = std::chrono::steady_clock::now();
       const CanRead result = channel->Read(received, std::min(next_report, now + kReportPeriod), error);
       if (result == CanRead::kFrame) {
+        if (!logged_failure.empty()) {
+          log::Info("can", "frames again on ", channel->name());
+          logged_failure.clear();
+        }
         if (auto sample = tracker.Accept(received.frame, received.receive_time))
           history_.Push(*sample);
         SendAll(*channel, tracker.TakeOutgoing(), tracker);
@@ -96,7 +101,8 @@ void CanopenJointSource::Run() {
       }
     }
     if (failure.empty()) return;  // stopped
-    log::Warning("can", failure, "; reopening in 1 s");
+    if (failure != logged_failure) log::Warning("can", failure, "; reopening every second");
+    logged_failure = failure;
     board_.Set(HealthState::kNoDevice, failure, std::chrono::steady_clock::now());
     if (stop_.WaitFor(kReopenDelay)) return;
   }
