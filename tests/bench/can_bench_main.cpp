@@ -43,6 +43,15 @@ CanopenOptions FiveEncoders() {
   return options;
 }
 
+// Opens `fd` once (the bench's bus does not come back).
+CanopenJointSource::Opener OnceOnly(int fd) {
+  return [fd, opened = false]() mutable -> std::variant<std::unique_ptr<CanChannel>, std::string> {
+    if (opened) return std::string("bench bus: once only");
+    opened = true;
+    return CanChannel::FromDescriptor(fd, "bench bus");
+  };
+}
+
 double Percentile(std::vector<double> values, double p) {
   if (values.empty()) return 0;
   std::sort(values.begin(), values.end());
@@ -81,12 +90,7 @@ int main(int argc, char** argv) {
     int fds[2];
     if (socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0, fds) != 0) return 1;
     const int far_end = fds[1];
-    bool opened = false;
-    CanopenJointSource source(FiveEncoders(), [&]() -> std::variant<std::unique_ptr<CanChannel>, std::string> {
-      if (opened) return std::string("bench bus: once only");
-      opened = true;
-      return CanChannel::FromDescriptor(fds[0], "bench bus");
-    });
+    CanopenJointSource source(FiveEncoders(), OnceOnly(fds[0]));
     source.Start();
     std::atomic<bool> writing{true};
     std::atomic<uint64_t> written{0};
@@ -115,12 +119,7 @@ int main(int argc, char** argv) {
   {
     int fds[2];
     if (socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0, fds) != 0) return 1;
-    bool opened = false;
-    CanopenJointSource source(FiveEncoders(), [&]() -> std::variant<std::unique_ptr<CanChannel>, std::string> {
-      if (opened) return std::string("bench bus: once only");
-      opened = true;
-      return CanChannel::FromDescriptor(fds[0], "bench bus");
-    });
+    CanopenJointSource source(FiveEncoders(), OnceOnly(fds[0]));
     source.Start();
     std::vector<double> latencies_us;
     uint64_t last_sequence = UINT64_MAX;

@@ -172,14 +172,24 @@ TEST(CanopenJointSource, FramesOnTheBusBecomeJointSamplesWithTheirAngles) {
   EXPECT_EQ(source.health().state, HealthState::kStopped);
 }
 
-TEST(CanopenJointSource, ASilentNodeMakesTheSourceSayWhichAndSamplesStop) {
+// A source on a fake bus at 100 Hz, the configured resolutions taken (no SDO), running and ok.
+struct SourceOnFakeBus {
   FakeBus bus;
-  CanopenOptions options = FiveEncoders();
-  for (auto& joint : options.joints) joint.read_resolution_by_sdo = false;
-  CanopenJointSource source(options, bus.opener());
-  source.Start();
-  bus.StartSending();
-  ASSERT_TRUE(WaitFor([&] { return source.health().state == HealthState::kOk; }));
+  std::unique_ptr<CanopenJointSource> source;
+  SourceOnFakeBus() {
+    CanopenOptions options = FiveEncoders();
+    for (auto& joint : options.joints) joint.read_resolution_by_sdo = false;
+    source = std::make_unique<CanopenJointSource>(options, bus.opener());
+    source->Start();
+    bus.StartSending();
+    EXPECT_TRUE(WaitFor([&] { return source->health().state == HealthState::kOk; }));
+  }
+};
+
+TEST(CanopenJointSource, ASilentNodeMakesTheSourceSayWhichAndSamplesStop) {
+  SourceOnFakeBus running;
+  FakeBus& bus = running.bus;
+  CanopenJointSource& source = *running.source;
   bus.Silence(3);
   const auto silenced = Clock::now();
   ASSERT_TRUE(WaitFor([&] { return source.health().state == HealthState::kTimedOut; }));
@@ -187,7 +197,7 @@ TEST(CanopenJointSource, ASilentNodeMakesTheSourceSayWhichAndSamplesStop) {
   EXPECT_LT(noticed, 1s) << "position_timeout_ms is 100";
   EXPECT_EQ(source.health().reason.rfind("q3 (node 3): no position for", 0), 0u)
       << source.health().reason;
-  // No sample after the silence is older than... there is none: the arm goes stale.
+  // No sample comes after the silence: the newest is from before it, and the arm goes stale.
   std::this_thread::sleep_for(200ms);
   EXPECT_GT(Clock::now() - source.history().Latest()->sample_time, 150ms);
   ASSERT_TRUE(WaitFor([&] { return source.health().reason.find("no heartbeat") != std::string::npos; }));
@@ -197,13 +207,9 @@ TEST(CanopenJointSource, ASilentNodeMakesTheSourceSayWhichAndSamplesStop) {
 }
 
 TEST(CanopenJointSource, ABusThatGoesAwayIsReopenedWhenItReturns) {
-  FakeBus bus;
-  CanopenOptions options = FiveEncoders();
-  for (auto& joint : options.joints) joint.read_resolution_by_sdo = false;
-  CanopenJointSource source(options, bus.opener());
-  source.Start();
-  bus.StartSending();
-  ASSERT_TRUE(WaitFor([&] { return source.health().state == HealthState::kOk; }));
+  SourceOnFakeBus running;
+  FakeBus& bus = running.bus;
+  CanopenJointSource& source = *running.source;
   bus.Unplug();
   ASSERT_TRUE(WaitFor([&] { return source.health().state == HealthState::kNoDevice; }));
   const std::string reason = source.health().reason;
