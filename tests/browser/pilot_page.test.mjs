@@ -120,7 +120,11 @@ test('the page shows the live video, the legend range, the distance and the fram
       Math.abs(shown.headerMm - shown.telemetryMm) <= 0.051,
       `frame ${shown.sequence}: header ${shown.headerMm} mm, telemetry ${shown.telemetryMm} mm`);
   assert.match(await text('[data-window="overlay"] .vw-fps'), /^\d+\.\d fps$/);
-  assert.notEqual(await text('#alert-title'), 'CONNECTION LOST');
+  // Connected: waited for, not read once (one status answer past the page's 1 s limit on a busy
+  // machine rightly shows CONNECTION LOST until the next; a full run on CI's cores saw it).
+  await page.waitForFunction(
+      () => document.getElementById('alert-title').textContent !== 'CONNECTION LOST', null,
+      {timeout: 10000});
   await screenshot('pilot.png');
 });
 
