@@ -121,7 +121,7 @@ test('the page shows the live video, the legend range, the distance and the fram
       `frame ${shown.sequence}: header ${shown.headerMm} mm, telemetry ${shown.telemetryMm} mm`);
   assert.match(await text('[data-window="overlay"] .vw-fps'), /^\d+\.\d fps$/);
   // Connected: waited for, not read once (one status answer past the page's 1 s limit on a busy
-  // machine rightly shows CONNECTION LOST until the next; a full run on CI's cores saw it).
+  // machine rightly shows CONNECTION LOST until the next one).
   await page.waitForFunction(
       () => document.getElementById('alert-title').textContent !== 'CONNECTION LOST', null,
       {timeout: 10000});
