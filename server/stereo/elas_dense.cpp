@@ -254,8 +254,8 @@ inline void MatchDenseRowsBody(const DenseMatchInputs& in, int row_begin, int ro
   const int step = in.step;
   // Candidate disparities and their priors: the grid list plus the plane range.
   std::vector<int32_t>& candidates = *in.scratch;
-  const int capacity = kMaxDisparityRange + 2 * kMaxPriorRadius + 1 + kArgminPadding;
-  candidates.resize(2 * capacity);
+  const int capacity = static_cast<int>(kDenseScratchInts / 2);
+  candidates.resize(kDenseScratchInts);
   int32_t* disparities = candidates.data();
   int32_t* zero_bonus = disparities + capacity;
   int32_t plane_energies[2 * kMaxPriorRadius + 1 + kRangeLanes];

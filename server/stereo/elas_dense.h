@@ -28,6 +28,9 @@ inline constexpr int kFaintMinTexture = 1;
 // smaller i. The arrays must be valid up to the next multiple of 8 past count (the AVX2 kernel
 // reads whole chunks of 8; repeats of the last candidate never change the result).
 inline constexpr int kArgminPadding = 7;  // pad to the next multiple of 8
+// Ints of DenseMatchInputs::scratch a band needs: candidate disparities and their priors.
+inline constexpr size_t kDenseScratchInts =
+    2 * (kMaxDisparityRange + 2 * kMaxPriorRadius + 1 + kArgminPadding);
 struct Minimum {
   int energy = 0;
   int index = -1;

@@ -219,6 +219,10 @@ bool ElasMatcher::Run(const cv::Mat& left, const cv::Mat& right, bool want_right
       band.linear[k].Reserve(width, kRowsPerTask);
       band.companded[k].Reserve(width, kRowsPerTask);
     }
+    // Here, not on a worker's first task: a worker the pool gives no task in the first frames
+    // would otherwise allocate in a later one (a fresh-clone test run saw "heap allocations during
+    // one frame").
+    band.candidates.resize(elas::kDenseScratchInts);
   }
   const int tasks = (out_size.height + kRowsPerTask - 1) / kRowsPerTask;
   pool_.Run(tasks, [&](int task, int worker) {
