@@ -247,15 +247,19 @@ test('the canvas shows the cloud and draws every point decoded', async () => {
 });
 
 test('the arm comes from telemetry (or the cloud header, said so); the line is the distance', async () => {
-  await page.waitForFunction(() => /Nearest surface point: \d+ mm \(frame \d+\)/.test(
-      document.querySelector('[data-window="cloud"] .cloud-legend')?.textContent ?? ''), null, {timeout: 30000});
-  const shown = await page.evaluate(() => {
-    const legend = document.querySelector('[data-window="cloud"] .cloud-legend').textContent;
-    const [, lengthMm, sequence] = legend.match(/Nearest surface point: (\d+) mm \(frame (\d+)\)/);
-    const frame = window.rovdepth.ctx.frameBySequence(Number(sequence));
-    return {legend, lengthMm: Number(lengthMm), frame,
+  // Read in one go, inside the page, once the frame the legend names is still in the page's
+  // history: on a loaded machine a drawn cloud can be seconds behind telemetry (CI measured 0.29
+  // clouds drawn per second), and a later lookup could find its frame already dropped.
+  const handle = await page.waitForFunction(() => {
+    const legend = document.querySelector('[data-window="cloud"] .cloud-legend')?.textContent ?? '';
+    const found = legend.match(/Nearest surface point: (\d+) mm \(frame (\d+)\)/);
+    if (!found) return null;
+    const frame = window.rovdepth.ctx.frameBySequence(Number(found[2]));
+    if (!frame) return null;
+    return {legend, lengthMm: Number(found[1]), frame,
             note: document.querySelector('[data-window="cloud"] .cloud-note').textContent};
-  });
+  }, null, {timeout: 60000, polling: 100});
+  const shown = await handle.jsonValue();
   assert.ok(shown.frame, 'the frame the view names is one the page received');
   if (shown.frame.arm?.frames?.length >= 2 && shown.frame.camera) {
     assert.match(shown.legend, /Arm links and joints/);

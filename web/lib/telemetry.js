@@ -5,7 +5,9 @@
 
 export const TELEMETRY_PATH = 'ws/v1/telemetry';
 export const RATE_HZ = Object.freeze({normal: 30, thin: 2});
-export const FRAMES_KEPT = 64;
+// Enough for a cloud drawn seconds late (a software renderer on a loaded machine) to find its
+// frame: ~20 s at the dive's rate, a few hundred kB.
+export const FRAMES_KEPT = 256;
 const RECONNECT_MIN_MS = 500;
 const RECONNECT_MAX_MS = 5000;
 
