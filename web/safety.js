@@ -133,7 +133,7 @@ export class StatusWatch {
       add(Level.NO_SIGNAL, 'STATUS INCOMPLETE', 'the server does not report how fresh its data is',
           'freshness not reported');
     } else {
-      assessStereo(fresh, s.frame, nowMs, sinceStatusMs, this.sequenceSinceMs, add);
+      assessStereo(fresh, s.frame, nowMs, sinceStatusMs, this.sequenceSinceMs, add, s.inputs?.stereo);
       assessArm(fresh, add, s.inputs?.joints);
     }
 
@@ -151,7 +151,17 @@ export class StatusWatch {
   }
 }
 
-function assessStereo(fresh, frame, nowMs, sinceStatusMs, sequenceSinceMs, add) {
+/** " — name: reason" of an input (status inputs.stereo / inputs.joints) that reports a fault. */
+function inputFault(input) {
+  return typeof input?.reason === 'string' && input.reason !== '' && input.state !== 'ok' ?
+      ` — ${input.name ? `${input.name}: ` : ''}${input.reason}` :
+      '';
+}
+
+function assessStereo(fresh, frame, nowMs, sinceStatusMs, sequenceSinceMs, addBanner, stereo) {
+  // The camera pair's own account, when it has one: which camera was lost, and since when.
+  const why = inputFault(stereo);
+  const add = (level, title, detail, short) => addBanner(level, title, detail + why, short);
   const limitMs =
       Number.isFinite(fresh.stereo_limit_ms) ? fresh.stereo_limit_ms : STATUS_MAX_AGE_MS;
   // The frame has aged since the server measured it: add the time the status has been here.
@@ -183,9 +193,7 @@ function assessArm(fresh, add, joints) {
   const ageMs = fresh.arm_age_ms;
   const over = (ms) => Number.isFinite(ms) && Number.isFinite(limitMs) && ms > limitMs;
   // The joint feed's own account, when it has one: which encoder went silent, and how.
-  const why = typeof joints?.reason === 'string' && joints.reason !== '' && joints.state !== 'ok' ?
-      ` — ${joints.name ? `${joints.name}: ` : ''}${joints.reason}` :
-      '';
+  const why = inputFault(joints);
   const addArm = (level, title, detail, short) => add(level, title, detail + why, short);
   if (over(offsetMs)) {
     addArm(Level.STALE, 'STALE', `arm pose ${formatAge(offsetMs)} older than the image`,

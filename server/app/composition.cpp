@@ -40,6 +40,50 @@ std::unique_ptr<sources::SyntheticDive> MakeSyntheticDive(
                                                   progress);
 }
 
+namespace {
+
+sources::SyntheticDiveControls ControlsOf(const sources::SyntheticDiveOptions& options) {
+  return {options.fps, options.noise_sigma_dn, options.haze, options.marine_snow};
+}
+
+class SyntheticControls final : public CameraControls {
+ public:
+  explicit SyntheticControls(sources::SyntheticDive& dive) : dive_(dive) {}
+  bool Differ(const config::RovdepthConfig& running,
+              const config::RovdepthConfig& next) const override {
+    return !(ControlsOf(running.synthetic_dive) == ControlsOf(next.synthetic_dive));
+  }
+  uint64_t Apply(const config::RovdepthConfig& next) override {
+    return dive_.SetControls(ControlsOf(next.synthetic_dive));
+  }
+  void Adopt(const config::RovdepthConfig& next, config::RovdepthConfig& running) const override {
+    running.synthetic_dive.fps = next.synthetic_dive.fps;
+    running.synthetic_dive.noise_sigma_dn = next.synthetic_dive.noise_sigma_dn;
+    running.synthetic_dive.haze = next.synthetic_dive.haze;
+    running.synthetic_dive.marine_snow = next.synthetic_dive.marine_snow;
+  }
+
+ private:
+  sources::SyntheticDive& dive_;
+};
+
+}  // namespace
+
+StereoInput MakeStereoSource(const config::RovdepthConfig& config, std::string& error,
+                             const std::function<void(double)>& progress) {
+  StereoInput input;
+  switch (config.source_type) {
+    case config::SourceType::kSynthetic: {
+      auto dive = MakeSyntheticDive(config, error, progress);
+      if (!dive) return {};
+      input.controls = std::make_unique<SyntheticControls>(*dive);
+      input.source = std::move(dive);
+      break;
+    }
+  }
+  return input;
+}
+
 std::unique_ptr<sources::JointSource> MakeJointSource(const config::RovdepthConfig& config,
                                                       std::string& error) {
   switch (config.joints_type) {
@@ -89,10 +133,6 @@ bool MatcherChanged(const config::RovdepthConfig& running, const config::Rovdept
   return !(running.sgbm == next.sgbm);
 }
 
-sources::SyntheticDiveControls ControlsOf(const sources::SyntheticDiveOptions& options) {
-  return {options.fps, options.noise_sigma_dn, options.haze, options.marine_snow};
-}
-
 }  // namespace
 
 uint64_t Rig::Apply(const config::RovdepthConfig& next) {
@@ -101,8 +141,7 @@ uint64_t Rig::Apply(const config::RovdepthConfig& next) {
   changes.live_settings = !(SettingsOf(config) == SettingsOf(next));
   changes.rectifier = !(config.rectification == next.rectification);
   changes.matcher = MatcherChanged(config, next);
-  const sources::SyntheticDiveControls controls = ControlsOf(next.synthetic_dive);
-  changes.camera_controls = !(ControlsOf(config.synthetic_dive) == controls);
+  changes.camera_controls = camera_controls->Differ(config, next);
 
   uint64_t applies_from_frame = 0;
   if (changes.live_settings || changes.rectifier || changes.matcher) {
@@ -115,7 +154,7 @@ uint64_t Rig::Apply(const config::RovdepthConfig& next) {
         pipeline->Apply(SettingsOf(next), std::move(rectifier), std::move(matcher));
   }
   if (changes.camera_controls)
-    applies_from_frame = std::max(applies_from_frame, stereo_source->SetControls(controls));
+    applies_from_frame = std::max(applies_from_frame, camera_controls->Apply(next));
 
   // Only what Apply acts on is taken over: the rest keeps describing what runs.
   config.rectification = next.rectification;
@@ -127,10 +166,7 @@ uint64_t Rig::Apply(const config::RovdepthConfig& next) {
   config.nearest_surface = next.nearest_surface;
   config.staleness = next.staleness;
   config.streams = next.streams;
-  config.synthetic_dive.fps = controls.fps;
-  config.synthetic_dive.noise_sigma_dn = controls.noise_sigma_dn;
-  config.synthetic_dive.haze = controls.haze;
-  config.synthetic_dive.marine_snow = controls.marine_snow;
+  camera_controls->Adopt(next, config);
   changes.applies_from_frame = applies_from_frame;
   last_applied_ = changes;
   if (changes.any())
@@ -146,6 +182,7 @@ AppliedChanges Rig::last_applied() const {
 }
 
 void Rig::Start() {
+  stereo_source->Start();
   joint_source->Start();
   pipeline->Start();
 }
@@ -153,20 +190,23 @@ void Rig::Start() {
 void Rig::Stop() {
   pipeline->Stop();
   joint_source->Stop();
+  stereo_source->Stop();
 }
 
 std::unique_ptr<Rig> BuildRig(const config::RovdepthConfig& config, std::string& error) {
   auto rig = std::make_unique<Rig>();
   rig->config = config;
   int last_percent = -1;
-  rig->stereo_source = MakeSyntheticDive(config, error, [&](double fraction) {
+  StereoInput input = MakeStereoSource(config, error, [&](double fraction) {
     const int percent = static_cast<int>(fraction * 100);
     if (percent / 10 != last_percent / 10) {
       log::Info("dive", "rendering the synthetic dive ", percent, " %");
       last_percent = percent;
     }
   });
-  if (!rig->stereo_source) return nullptr;
+  if (!input.source) return nullptr;
+  rig->stereo_source = std::move(input.source);
+  rig->camera_controls = std::move(input.controls);
   rig->joint_source = MakeJointSource(config, error);
   if (!rig->joint_source) return nullptr;
   rig->pipeline = std::make_unique<pipeline::Pipeline>(

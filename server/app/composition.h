@@ -12,6 +12,7 @@
 #include "pipeline/frame_processor.h"
 #include "pipeline/pipeline.h"
 #include "sources/joint_source.h"
+#include "sources/stereo_source.h"
 #include "sources/synthetic_dive.h"
 #include "stereo/matcher.h"
 
@@ -28,6 +29,33 @@ std::unique_ptr<sources::SyntheticDive> MakeSyntheticDive(
     const config::RovdepthConfig& config, std::string& error,
     const std::function<void(double)>& progress = {});
 
+// The live controls of one source type (the registry's /source/... parameters of that type),
+// bound to the source MakeStereoSource made. Rig::Apply uses them without knowing the type.
+class CameraControls {
+ public:
+  virtual ~CameraControls() = default;
+  // Whether `next` sets other controls than `running`.
+  virtual bool Differ(const config::RovdepthConfig& running,
+                      const config::RovdepthConfig& next) const = 0;
+  // Sends next's controls to the source; returns the first frame sequence that has them all (0:
+  // the next frame grabbed). Precondition: `next` passed validation.
+  virtual uint64_t Apply(const config::RovdepthConfig& next) = 0;
+  // Copies next's controls, and only those, into `running`.
+  virtual void Adopt(const config::RovdepthConfig& next, config::RovdepthConfig& running) const = 0;
+};
+
+// A stereo source and its controls (not started).
+struct StereoInput {
+  std::unique_ptr<sources::StereoSource> source;
+  std::unique_ptr<CameraControls> controls;
+};
+
+// The stereo source `config.source_type` names. {} and `error` when it cannot be made (the
+// dive cannot be hosted by the arm, a file that cannot be read), naming the config's field.
+// The synthetic dive renders here (a second or two): `progress` gets 0 .. 1.
+StereoInput MakeStereoSource(const config::RovdepthConfig& config, std::string& error,
+                             const std::function<void(double)>& progress = {});
+
 // The joint source `config.joints_type` names (not started). nullptr and `error` when it cannot
 // be made (a candump log that cannot be read or parsed, naming the file and line).
 std::unique_ptr<sources::JointSource> MakeJointSource(const config::RovdepthConfig& config,
@@ -42,14 +70,15 @@ struct AppliedChanges {
   bool live_settings = false;    // overlay, nearest surface, staleness, streams
   bool rectifier = false;        // rebuilt: rectification options
   bool matcher = false;          // rebuilt: matcher type, ELAS preset or parameters, SGBM ones
-  bool camera_controls = false;  // the synthetic camera's fps, noise, haze, marine snow
+  bool camera_controls = false;  // the source's (synthetic: fps, noise, haze, marine snow)
   uint64_t applies_from_frame = 0;
   bool any() const { return live_settings || rectifier || matcher || camera_controls; }
 };
 
 struct Rig {
   config::RovdepthConfig config;  // what runs: the config built from, as changed by Apply
-  std::unique_ptr<sources::SyntheticDive> stereo_source;
+  std::unique_ptr<sources::StereoSource> stereo_source;
+  std::unique_ptr<CameraControls> camera_controls;
   std::unique_ptr<sources::JointSource> joint_source;
   std::unique_ptr<pipeline::Pipeline> pipeline;
 

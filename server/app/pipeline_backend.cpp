@@ -212,7 +212,8 @@ nlohmann::json StatusJson(const pipeline::PipelineSnapshot& s, double uptime_s) 
   json status;
   status["server"] = {{"version", ROVDEPTH_VERSION}, {"uptime_s", Round(uptime_s, 1)}};
   status["source"] = s.source_name;
-  status["inputs"] = {{"joints", InputJson(s.joints_name, s.joints_type, s.joints_health)}};
+  status["inputs"] = {{"stereo", InputJson(s.source_name, s.stereo_type, s.stereo_health)},
+                      {"joints", InputJson(s.joints_name, s.joints_type, s.joints_health)}};
   status["matcher"] = s.matcher_name;
   status["frame"] = {{"width", s.width},
                      {"height", s.height},

@@ -119,6 +119,7 @@ Pipeline::~Pipeline() { Stop(); }
 
 void Pipeline::Start() {
   stopping_ = false;
+  started_at_ = Clock::now();
   capture_thread_ = std::thread([this] { CaptureLoop(); });
   match_thread_ = std::thread([this] { MatchLoop(); });
   depth_thread_ = std::thread([this] { DepthLoop(); });
@@ -276,6 +277,8 @@ PipelineSnapshot Pipeline::Snapshot() const {
   snapshot.joints_name = joints_.name();
   snapshot.joints_type = joints_.type();
   snapshot.joints_health = joints_.health();
+  snapshot.stereo_type = source_.type();
+  snapshot.stereo_health = source_.health();
   snapshot.stereo_age_ms = stats_.has_frame ? MsBetween(last_capture_time_, now) : -1;
   snapshot.stereo_fresh =
       snapshot.has_frame && snapshot.stereo_age_ms <= settings_.staleness.stereo_limit_ms;
@@ -453,11 +456,17 @@ void Pipeline::MatchLoop() {
   }
 }
 
+std::string Pipeline::StereoFault() const {
+  const sources::SourceHealth health = source_.health();
+  if (health.state == sources::HealthState::kOk || health.reason.empty()) return {};
+  return " - " + health.reason;
+}
+
 std::string Pipeline::StalenessBanner(const MatchedFrame& frame, const StalenessOptions& limits,
                                       sources::SteadyTime now) const {
   const double stereo_age_ms = MsBetween(frame.capture_time, now);
   if (stereo_age_ms > limits.stereo_limit_ms)
-    return "NO SIGNAL: stereo frame " + SecondsText(stereo_age_ms) + " old";
+    return "NO SIGNAL: stereo frame " + SecondsText(stereo_age_ms) + " old" + StereoFault();
   if (!frame.joints) return "NO ARM POSE: no joint samples - distances unknown";
   const double arm_offset_ms = std::abs(MsBetween(frame.joints->sample_time, frame.capture_time));
   if (arm_offset_ms > limits.arm_limit_ms)
@@ -723,8 +732,13 @@ void Pipeline::RefreshWhileWaiting(DepthState& state, bool encode_wanted,
   if ((!encode_wanted && !videos_wanted) || now - state.last_refresh < kBannerRefresh) return;
   state.last_refresh = now;
   if (!state.have_frame) {
-    // Nothing was ever matched: a failing stage says why on a dark picture.
-    const std::string banner = StageErrorBanner(now);
+    // Nothing was ever matched: a failing stage, or a camera that never sent a frame, says why
+    // on a dark picture.
+    std::string banner = StageErrorBanner(now);
+    const double waited_ms = MsBetween(started_at_, now);
+    if (banner.empty() && waited_ms > settings.staleness.stereo_limit_ms &&
+        last_grabbed_sequence_.load() < 0)
+      banner = "NO SIGNAL: no stereo frame in " + SecondsText(waited_ms) + StereoFault();
     if (!banner.empty() && encode_wanted) PublishNoFrame(banner);
     return;
   }

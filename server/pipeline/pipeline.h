@@ -98,6 +98,9 @@ struct PipelineSnapshot {
   // The joint feed itself: what it is and how it is doing (a silent CAN node names itself here).
   std::string joints_name, joints_type;
   sources::SourceHealth joints_health;
+  // The stereo feed likewise (a lost camera names itself here; its name is source_name).
+  std::string stereo_type;
+  sources::SourceHealth stereo_health;
   std::vector<int> joints_outside_limits;
   geometry::RigidTransform base_from_tool;
   // The kinematic chain of that joint sample (ArmModel::BaseFromChainFrames); none without one.
@@ -230,6 +233,8 @@ class Pipeline {
                             const PipelineSettings& settings);
   // True (and the time noted) when `key` may be published at `max_fps` now.
   bool DueForPublication(const ProductKey& key, double max_fps, sources::SteadyTime now);
+  // " - <the source's reason>" when the stereo source reports a fault, else empty.
+  std::string StereoFault() const;
   std::string StalenessBanner(const MatchedFrame& frame, const StalenessOptions& limits,
                               sources::SteadyTime now) const;
   // The banner of the first stage that failed in the last few seconds, or empty.
@@ -245,6 +250,7 @@ class Pipeline {
   void BackOff(Stage stage);
 
   sources::StereoSource& source_;
+  sources::SteadyTime started_at_{};  // of the newest Start()
   const sources::JointSource& joints_;
   std::unique_ptr<FrameProcessor> processor_;
 

@@ -10,7 +10,7 @@
 #include <string_view>
 #include <vector>
 
-#include "sources/stereo_source.h"
+#include "sources/steady_time.h"
 
 namespace rovdepth::sources {
 

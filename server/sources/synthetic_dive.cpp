@@ -550,6 +550,15 @@ void SyntheticDive::DrawMarineSnow(double time_s, cv::Mat& left, cv::Mat& right)
   }
 }
 
+void SyntheticDive::Start() {
+  board_.Set(HealthState::kOk, "", std::chrono::steady_clock::now());
+  board_.SetChannels({{"left", true, "rendered", -1}, {"right", true, "rendered", -1}});
+}
+
+void SyntheticDive::Stop() {
+  board_.Set(HealthState::kStopped, "", std::chrono::steady_clock::now());
+}
+
 bool SyntheticDive::Grab(StereoFrame& frame, SteadyTime deadline) {
   if (TakeLookOrHold()) {
     std::this_thread::sleep_until(deadline);
@@ -578,6 +587,7 @@ bool SyntheticDive::Grab(StereoFrame& frame, SteadyTime deadline) {
     DrawMarineSnow(SnowTime(frame), frame.left, frame.right);
   }
   frame.sequence = sequence_++;
+  board_.Count("frames");
   next_frame_time_ += period;
   first_frame_ = false;
   return true;

@@ -62,6 +62,12 @@ class SyntheticDive final : public StereoSource {
   SyntheticDive& operator=(const SyntheticDive&) = delete;
 
   std::string name() const override { return "synthetic dive"; }
+  std::string type() const override { return "synthetic"; }
+  // The scene is rendered at construction: Start() and Stop() only mark the feed (frames come
+  // whenever Grab() is called).
+  void Start() override;
+  void Stop() override;
+  SourceHealth health() const override { return board_.Get(); }
   const camera::StereoRig& rig() const override { return rig_; }
   // Waits for the next frame time (1/fps after the previous frame; the first frame is
   // immediate; a late caller is not given a burst of frames to catch up), then fills `frame`
@@ -106,6 +112,7 @@ class SyntheticDive final : public StereoSource {
   double render_seconds() const { return render_seconds_; }
 
  private:
+  HealthBoard board_;
   struct Speck {  // one particle of marine snow
     Eigen::Vector3d start_in_camera_mm, velocity_mm_per_s;
     double radius_mm = 0, brightness = 0;

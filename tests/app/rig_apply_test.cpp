@@ -133,7 +133,8 @@ TEST(RigApply, ActsByComponentAndTheStatusShowsItFromTheReturnedFrame) {
   done = rig->last_applied();
   EXPECT_TRUE(done.camera_controls);
   EXPECT_FALSE(done.live_settings || done.matcher || done.rectifier);
-  EXPECT_EQ(rig->stereo_source->controls().noise_sigma_dn, 5);
+  EXPECT_EQ(dynamic_cast<sources::SyntheticDive&>(*rig->stereo_source).controls().noise_sigma_dn,
+            5);
   StatusFrom(*rig, from);
 
   // Restart-only fields are not Apply's: ignored, and the running config keeps its values.

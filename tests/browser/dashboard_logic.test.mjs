@@ -208,8 +208,17 @@ test('status figures: every figure of the example status, "—" without one', ()
   assert.equal(silent['joints-input'].bad, true);
   assert.equal(silent['joints-input'].detail,
                'q3 (node 3): no heartbeat for 1.4 s (last: operational); q5 (node 5): no position for 0.3 s');
+  assert.equal(f['stereo-input'].value, 'GigE Aravis-ROVL + Aravis-ROVR: ok');
+  assert.equal(f['stereo-input'].bad, false);
+  const stereo = structuredClone(example.inputs.stereo);
+  Object.assign(stereo, {state: 'no device', reason: 'right camera Aravis-ROVR: not found'});
+  Object.assign(stereo.channels[1], {ok: false, detail: 'Aravis-ROVR: not found (3 tries)'});
+  const lost = byKey(statusFigures({status: {...example, inputs: {stereo, joints: example.inputs.joints}}}));
+  assert.equal(lost['stereo-input'].value, 'GigE Aravis-ROVL + Aravis-ROVR: no device');
+  assert.equal(lost['stereo-input'].bad, true);
+  assert.equal(lost['stereo-input'].detail, 'right: Aravis-ROVR: not found (3 tries)');
   const none = byKey(statusFigures({status: null}));
-  for (const key of ['fps', 'latency', 'drops', 'valid', 'stereo-age', 'source', 'joints-input'])
+  for (const key of ['fps', 'latency', 'drops', 'valid', 'stereo-age', 'source', 'stereo-input', 'joints-input'])
     assert.equal(none[key].value, '—', key);
   assert.equal(none['stereo-age'].bad, false);
 });

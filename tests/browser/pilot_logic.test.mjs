@@ -188,6 +188,26 @@ test('a joint feed that says why it is silent: the banner names the encoder', ()
       'arm pose 1.4 s old — CANopen on can0: q3 (node 3): no heartbeat for 1.4 s (last: operational)');
 });
 
+test('a camera pair that says why there is no signal: the banner names the camera', () => {
+  const {watch, now} = liveWatch({
+    fresh: {stereo: false, stereo_age_ms: 2300},
+    inputs: {
+      stereo: {
+        name: 'GigE Aravis-ROVL + Aravis-ROVR', type: 'gige', state: 'no device', state_age_ms: 2100,
+        reason: 'right camera Aravis-ROVR: not found', channels: [], counters: {},
+      },
+    },
+  });
+  const verdict = watch.assess(now + 10);
+  assert.equal(verdict.level, Level.NO_SIGNAL);
+  assert.equal(verdict.banners[0].detail,
+               'stereo frame 2.3 s old — GigE Aravis-ROVL + Aravis-ROVR: right camera Aravis-ROVR: not found');
+  // A healthy pair adds nothing to a stale frame's banner (the reason is the age itself).
+  const ok = liveWatch({fresh: {stereo: false, stereo_age_ms: 2300},
+                        inputs: {stereo: {name: 'synthetic dive', state: 'ok', reason: ''}}});
+  assert.equal(ok.watch.assess(ok.now + 10).banners[0].detail, 'stereo frame 2.3 s old');
+});
+
 test('an arm offset from the image past the limit is stale even if the flag says fresh', () => {
   const {watch, now} = liveWatch({fresh: {arm: true, arm_offset_ms: 450, arm_limit_ms: 200}});
   const verdict = watch.assess(now + 10);

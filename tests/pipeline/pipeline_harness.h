@@ -44,6 +44,10 @@ class PlaneSource final : public sources::StereoSource {
   }
   std::string name() const override { return "plane"; }
   const camera::StereoRig& rig() const override { return rig_; }
+  std::string type() const override { return "test"; }
+  void Start() override {}
+  void Stop() override {}
+  sources::SourceHealth health() const override { return {}; }
   bool Grab(sources::StereoFrame& frame, sources::SteadyTime deadline) override {
     const auto next = last_ + 20ms;
     if (next > deadline) {

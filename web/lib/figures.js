@@ -6,6 +6,21 @@ import {formatRate} from './meter.js';
 const dash = '—';
 const ms = (value) => (Number.isFinite(value) ? `${Math.round(value)} ms` : dash);
 
+/** One input of status `inputs`: its name and state; when failing, every failing channel. */
+function inputFigure(key, label, input) {
+  const channels = Array.isArray(input?.channels) ? input.channels : [];
+  return {
+    key,
+    label,
+    value: input ? `${input.name ?? input.type ?? '?'}: ${input.state ?? '?'}` : dash,
+    // Every failing channel (the reason names only the first), else the reason itself.
+    detail: !input || input.state === 'ok' ? '' :
+        channels.filter((c) => c?.ok === false).map((c) => `${c.name}: ${c.detail}`).join('; ') ||
+            (input.reason ?? ''),
+    bad: input !== undefined && input !== null && input.state !== 'ok',
+  };
+}
+
 export function statusFigures({status, sinceStatusMs = 0, session, rates, telemetryState, thin}) {
   const s = status ?? {};
   const fresh = s.fresh ?? {};
@@ -16,8 +31,6 @@ export function statusFigures({status, sinceStatusMs = 0, session, rates, teleme
       drops ? Object.values(drops).reduce((sum, n) => sum + (Number.isFinite(n) ? n : 0), 0) : null;
   const failures = Array.isArray(s.stage_failures) ? s.stage_failures : [];
   const failing = failures.filter((f) => f?.state === 'failing' || f?.state === 'down');
-  const joints = s.inputs?.joints;
-  const jointChannels = Array.isArray(joints?.channels) ? joints.channels : [];
   const figures = [
     {key: 'fps', label: 'fps', value: Number.isFinite(s.fps) ? s.fps.toFixed(1) : dash},
     {key: 'latency', label: 'latency', value: ms(latency.last)},
@@ -60,17 +73,9 @@ export function statusFigures({status, sinceStatusMs = 0, session, rates, teleme
       bad: failing.length > 0,
     },
     {key: 'source', label: 'source', value: typeof s.source === 'string' ? s.source : dash},
-    {
-      // The joint feed: a silent encoder is named here, with its own detail per joint.
-      key: 'joints-input',
-      label: 'joints',
-      value: joints ? `${joints.name ?? joints.type ?? '?'}: ${joints.state ?? '?'}` : dash,
-      // Every failing joint (the reason names only the first), else the reason itself.
-      detail: !joints || joints.state === 'ok' ? '' :
-          jointChannels.filter((c) => c?.ok === false).map((c) => `${c.name}: ${c.detail}`)
-              .join('; ') || (joints.reason ?? ''),
-      bad: joints !== undefined && joints !== null && joints.state !== 'ok',
-    },
+    // The camera pair (a lost camera named here) and the joint feed (a silent encoder).
+    inputFigure('stereo-input', 'cameras', s.inputs?.stereo),
+    inputFigure('joints-input', 'joints', s.inputs?.joints),
     {key: 'matcher', label: 'matcher', value: typeof s.matcher === 'string' ? s.matcher : dash},
     {
       key: 'session',
