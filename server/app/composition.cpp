@@ -5,6 +5,7 @@
 #include "base/log.h"
 #include "sources/can_joint_sources.h"
 #include "sources/dive_workspace.h"
+#include "sources/file_stereo.h"
 #include "sources/simulated_arm.h"
 #include "stereo/elas_matcher.h"
 #include "stereo/sgbm_matcher.h"
@@ -46,6 +47,16 @@ sources::SyntheticDiveControls ControlsOf(const sources::SyntheticDiveOptions& o
   return {options.fps, options.noise_sigma_dn, options.haze, options.marine_snow};
 }
 
+// Sources whose frames are what they are (files, a recording, a camera without controls here).
+class NoControls final : public CameraControls {
+ public:
+  bool Differ(const config::RovdepthConfig&, const config::RovdepthConfig&) const override {
+    return false;
+  }
+  uint64_t Apply(const config::RovdepthConfig&) override { return 0; }
+  void Adopt(const config::RovdepthConfig&, config::RovdepthConfig&) const override {}
+};
+
 class SyntheticControls final : public CameraControls {
  public:
   explicit SyntheticControls(sources::SyntheticDive& dive) : dive_(dive) {}
@@ -80,13 +91,50 @@ StereoInput MakeStereoSource(const config::RovdepthConfig& config, std::string& 
       input.source = std::move(dive);
       break;
     }
+    case config::SourceType::kFiles:
+      input.source = std::make_unique<sources::FileStereoSource>(config.rig, config.files.options);
+      input.controls = std::make_unique<NoControls>();
+      break;
+    case config::SourceType::kV4l2:
+      input.source = std::make_unique<sources::V4l2StereoSource>(config.rig, config.v4l2);
+      input.controls = std::make_unique<NoControls>();
+      break;
+    case config::SourceType::kRecording: {
+      auto recording = sources::Recording::Read(config.recording.folder, error);
+      if (!recording) {
+        error = config.file.string() + ": /source/folder: " + error;
+        return {};
+      }
+      const auto size = recording->manifest.value("/config/rig/image_width_px"_json_pointer, 0);
+      const auto height = recording->manifest.value("/config/rig/image_height_px"_json_pointer, 0);
+      if (size != config.rig.image_size.width || height != config.rig.image_size.height) {
+        error = config.file.string() + ": /source/folder: the recording's frames are " +
+                std::to_string(size) + "x" + std::to_string(height) + " px, this rig's " +
+                std::to_string(config.rig.image_size.width) + "x" +
+                std::to_string(config.rig.image_size.height) +
+                " px (replay it with the config it was recorded with: manifest.json's \"config\")";
+        return {};
+      }
+      input.replay = sources::RecordingReplay::Make(std::move(*recording), config.recording.replay);
+      input.source = input.replay->MakeStereoSource(config.rig);
+      input.controls = std::make_unique<NoControls>();
+      break;
+    }
   }
   return input;
 }
 
 std::unique_ptr<sources::JointSource> MakeJointSource(const config::RovdepthConfig& config,
-                                                      std::string& error) {
+                                                      std::string& error,
+                                                      const StereoInput* stereo) {
   switch (config.joints_type) {
+    case config::JointsType::kRecording:
+      if (stereo == nullptr || !stereo->replay) {
+        error = config.file.string() +
+                ": /joints/type = \"recording\" needs source.type \"recording\" beside it";
+        return nullptr;
+      }
+      return stereo->replay->MakeJointSource();
     case config::JointsType::kSimulated:
       return std::make_unique<sources::SimulatedArm>(config.simulated_arm, config.arm.parameters);
     case config::JointsType::kCanopen:
@@ -176,6 +224,11 @@ uint64_t Rig::Apply(const config::RovdepthConfig& next) {
   return applies_from_frame;
 }
 
+config::RovdepthConfig Rig::running_config() const {
+  std::lock_guard lock(apply_mutex_);
+  return config;
+}
+
 AppliedChanges Rig::last_applied() const {
   std::lock_guard lock(apply_mutex_);
   return last_applied_;
@@ -205,9 +258,9 @@ std::unique_ptr<Rig> BuildRig(const config::RovdepthConfig& config, std::string&
     }
   });
   if (!input.source) return nullptr;
+  rig->joint_source = MakeJointSource(config, error, &input);
   rig->stereo_source = std::move(input.source);
   rig->camera_controls = std::move(input.controls);
-  rig->joint_source = MakeJointSource(config, error);
   if (!rig->joint_source) return nullptr;
   rig->pipeline = std::make_unique<pipeline::Pipeline>(
       *rig->stereo_source, *rig->joint_source, MakeFrameProcessor(config), SettingsOf(config));

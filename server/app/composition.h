@@ -12,6 +12,7 @@
 #include "pipeline/frame_processor.h"
 #include "pipeline/pipeline.h"
 #include "sources/joint_source.h"
+#include "sources/recording.h"
 #include "sources/stereo_source.h"
 #include "sources/synthetic_dive.h"
 #include "stereo/matcher.h"
@@ -48,6 +49,8 @@ class CameraControls {
 struct StereoInput {
   std::unique_ptr<sources::StereoSource> source;
   std::unique_ptr<CameraControls> controls;
+  // source.type recording: the replay, whose joint samples joints.type recording plays.
+  std::shared_ptr<sources::RecordingReplay> replay;
 };
 
 // The stereo source `config.source_type` names. {} and `error` when it cannot be made (the
@@ -58,8 +61,10 @@ StereoInput MakeStereoSource(const config::RovdepthConfig& config, std::string& 
 
 // The joint source `config.joints_type` names (not started). nullptr and `error` when it cannot
 // be made (a candump log that cannot be read or parsed, naming the file and line).
+// joints.type recording takes its samples from `stereo`'s replay (required then).
 std::unique_ptr<sources::JointSource> MakeJointSource(const config::RovdepthConfig& config,
-                                                      std::string& error);
+                                                      std::string& error,
+                                                      const StereoInput* stereo = nullptr);
 
 std::unique_ptr<pipeline::FrameProcessor> MakeFrameProcessor(const config::RovdepthConfig& config);
 
@@ -104,6 +109,8 @@ struct Rig {
   // them). Thread-safe; calls are serialised.
   uint64_t Apply(const config::RovdepthConfig& next);
   AppliedChanges last_applied() const;
+  // A copy of `config`, safe beside Apply on another thread.
+  config::RovdepthConfig running_config() const;
 
  private:
   mutable std::mutex apply_mutex_;

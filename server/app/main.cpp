@@ -19,6 +19,7 @@
 #include "app/control_service.h"
 #include "app/layout_store.h"
 #include "app/pipeline_backend.h"
+#include "app/recorder.h"
 #include "base/log.h"
 #include "config/rovdepth_config.h"
 #include "net/access.h"
@@ -161,7 +162,11 @@ int main(int argc, char** argv) {
   }
   // The dashboard layouts the pilot saves, beside the parameters (layouts.json).
   app::LayoutStore layouts(control.state_directory());
-  net::HttpServer server(server_options, backend, &control, &layouts);
+  // Recordings of the dive (POST /api/v1/recording), beside the state.
+  app::Recorder recorder(control.state_directory() / "recordings", *rig->pipeline,
+                         &rig->joint_source->history(),
+                         [&rig] { return config::ToJson(rig->running_config()); });
+  net::HttpServer server(server_options, backend, &control, &layouts, &recorder);
   if (auto why = server.Start()) {
     log::Error("rovdepth", *why);
     return 1;

@@ -667,15 +667,47 @@ RovdepthConfig Bind(const json& document, const fs::path& file, Validation valid
   // source and joints are discriminated unions in the schema: "type" picks the branch whose
   // fields follow.
   const json& source = document.at("source");
-  config.source_type =
-      EnumFromName(source.at("type").get<std::string>(), std::array{SourceType::kSynthetic});
-  ReadFields(source, kSyntheticDiveFields, {"type"}, config.synthetic_dive);
+  config.source_type = EnumFromName(source.at("type").get<std::string>(),
+                                    std::array{SourceType::kSynthetic, SourceType::kFiles,
+                                               SourceType::kV4l2, SourceType::kRecording});
+  switch (config.source_type) {
+    case SourceType::kSynthetic:
+      ReadFields(source, kSyntheticDiveFields, {"type"}, config.synthetic_dive);
+      break;
+    case SourceType::kFiles: {
+      FilesSourceConfig& files = config.files;
+      const auto path = [&](const char* key, std::string& reference) {
+        reference = source.value(key, "");
+        return reference.empty() ? std::filesystem::path() : BesideFile(file, reference);
+      };
+      files.options.left = path("left", files.left_reference);
+      files.options.right = path("right", files.right_reference);
+      files.options.side_by_side = path("side_by_side", files.side_by_side_reference);
+      files.options.fps = source.value("fps", files.options.fps);
+      files.options.loop = source.value("loop", files.options.loop);
+      Require(files.options.Check(), where, "/source");
+      break;
+    }
+    case SourceType::kV4l2:
+      config.v4l2.device = source.value("device", config.v4l2.device);
+      config.v4l2.fps = source.value("fps", config.v4l2.fps);
+      Require(config.v4l2.Check(), where, "/source");
+      break;
+    case SourceType::kRecording:
+      config.recording.folder_reference = source.at("folder").get<std::string>();
+      config.recording.folder = BesideFile(file, config.recording.folder_reference);
+      config.recording.replay.speed = source.value("speed", config.recording.replay.speed);
+      config.recording.replay.loop = source.value("loop", config.recording.replay.loop);
+      Require(config.recording.replay.Check(), where, "/source");
+      break;
+  }
   Require(config.synthetic_dive.Check(), where, "/source");
 
   const json& joints = document.at("joints");
-  config.joints_type = EnumFromName(joints.at("type").get<std::string>(),
-                                    std::array{JointsType::kSimulated, JointsType::kCanopen,
-                                               JointsType::kCandump, JointsType::kFixed});
+  config.joints_type =
+      EnumFromName(joints.at("type").get<std::string>(),
+                   std::array{JointsType::kSimulated, JointsType::kCanopen, JointsType::kCandump,
+                              JointsType::kFixed, JointsType::kRecording});
   switch (config.joints_type) {
     case JointsType::kSimulated:
       ReadFields(joints, kSimulatedArmFields, {"type"}, config.simulated_arm);
@@ -700,6 +732,12 @@ RovdepthConfig Bind(const json& document, const fs::path& file, Validation valid
       }
       break;
     }
+    case JointsType::kRecording:
+      if (config.source_type != SourceType::kRecording)
+        throw Refusal{where +
+                      ": /joints/type = \"recording\": expected source.type \"recording\" "
+                      "as well (the joint samples come from the recording the source replays)"};
+      break;
     case JointsType::kFixed:
       for (size_t i = 0; i < config.fixed_joints.q_rad.size(); ++i)
         config.fixed_joints.q_rad[i] = Radians(joints.at("q_deg").at(i).get<double>());
@@ -801,6 +839,12 @@ std::string_view Name(SourceType type) {
   switch (type) {
     case SourceType::kSynthetic:
       return "synthetic";
+    case SourceType::kFiles:
+      return "files";
+    case SourceType::kV4l2:
+      return "v4l2";
+    case SourceType::kRecording:
+      return "recording";
   }
   std::abort();
 }
@@ -815,6 +859,8 @@ std::string_view Name(JointsType type) {
       return "candump";
     case JointsType::kFixed:
       return "fixed";
+    case JointsType::kRecording:
+      return "recording";
   }
   std::abort();
 }
@@ -916,7 +962,30 @@ json ToJson(const RovdepthConfig& config, ArmInJson arm) {
   json sgbm = WriteFields(kSgbmFields, config.sgbm);
   json elas = WriteFields(kElasFields, config.elas);
   elas["preset"] = Name(config.elas_preset);
-  json source = WriteFields(kSyntheticDiveFields, config.synthetic_dive);
+  json source;
+  switch (config.source_type) {
+    case SourceType::kSynthetic:
+      source = WriteFields(kSyntheticDiveFields, config.synthetic_dive);
+      break;
+    case SourceType::kFiles: {
+      const FilesSourceConfig& files = config.files;
+      if (!files.left_reference.empty()) source["left"] = files.left_reference;
+      if (!files.right_reference.empty()) source["right"] = files.right_reference;
+      if (!files.side_by_side_reference.empty())
+        source["side_by_side"] = files.side_by_side_reference;
+      source["fps"] = files.options.fps;
+      source["loop"] = files.options.loop;
+      break;
+    }
+    case SourceType::kV4l2:
+      source = {{"device", config.v4l2.device}, {"fps", config.v4l2.fps}};
+      break;
+    case SourceType::kRecording:
+      source = {{"folder", config.recording.folder_reference},
+                {"speed", config.recording.replay.speed},
+                {"loop", config.recording.replay.loop}};
+      break;
+  }
   source["type"] = Name(config.source_type);
   json joints;
   switch (config.joints_type) {
@@ -938,6 +1007,9 @@ json ToJson(const RovdepthConfig& config, ArmInJson arm) {
                 {"heartbeat_timeout_ms", config.canopen.heartbeat_timeout_ms},
                 {"position_timeout_ms", config.canopen.position_timeout_ms},
                 {"joints", WriteCanopenJoints(config.canopen)}};
+      break;
+    case JointsType::kRecording:
+      joints = json::object();
       break;
     case JointsType::kFixed: {
       json q = json::array();

@@ -24,18 +24,21 @@
 #include "geometry/rigid_transform.h"
 #include "pipeline/pipeline_options.h"
 #include "sources/canopen.h"
+#include "sources/file_stereo.h"
+#include "sources/recording.h"
 #include "sources/synthetic_dive_options.h"
 #include "stereo/elas_params.h"
 #include "stereo/sgbm_matcher.h"
 
 namespace rovdepth::config {
 
-enum class SourceType { kSynthetic };
-enum class JointsType { kSimulated, kCanopen, kCandump, kFixed };
+enum class SourceType { kSynthetic, kFiles, kV4l2, kRecording };
+enum class JointsType { kSimulated, kCanopen, kCandump, kFixed, kRecording };
 enum class MatcherType { kSgbm, kElas };
 enum class ElasPreset { kRobotics, kMiddlebury };
 
-// The names used in the files ("synthetic"; "simulated", "canopen", "candump", "fixed";
+// The names used in the files ("synthetic", "files", "v4l2", "recording"; "simulated",
+// "canopen", "candump", "fixed", "recording";
 // "sgbm"/"elas"; "robotics"/"middlebury").
 std::string_view Name(SourceType type);
 std::string_view Name(JointsType type);
@@ -82,6 +85,20 @@ struct CandumpConfig {
   bool loop = true;
 };
 
+// source.type "files": paths as written, and made absolute against the config file's folder.
+struct FilesSourceConfig {
+  std::string left_reference, right_reference, side_by_side_reference;
+  sources::FileStereoOptions options;
+};
+
+// source.type "recording": a folder RecordingWriter wrote, replayed in sync; joints.type
+// "recording" takes that recording's joint samples.
+struct RecordingSourceConfig {
+  std::string folder_reference;
+  std::filesystem::path folder;
+  sources::RecordingReplayOptions replay;
+};
+
 // joints.type "fixed": one pose, always current.
 struct FixedJointsConfig {
   geometry::JointVector q_rad{};
@@ -97,6 +114,9 @@ struct RovdepthConfig {
   camera::StereoRig rig;
   SourceType source_type = SourceType::kSynthetic;
   sources::SyntheticDiveOptions synthetic_dive;
+  FilesSourceConfig files;
+  sources::V4l2StereoOptions v4l2;
+  RecordingSourceConfig recording;
   JointsType joints_type = JointsType::kSimulated;
   // Of the simulated arm; with another joints.type, the defaults, which still place the
   // synthetic dive's scene (its amphora sits at the simulated approach pose).

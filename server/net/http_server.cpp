@@ -333,11 +333,13 @@ const char* NameOf(SnapshotKind kind) {
 
 class HttpServer::Impl {
  public:
-  Impl(const ServerOptions& options, Backend& backend, ParameterApi* parameters, LayoutApi* layouts)
+  Impl(const ServerOptions& options, Backend& backend, ParameterApi* parameters, LayoutApi* layouts,
+       RecordingApi* recordings)
       : options_(options),
         backend_(backend),
         parameters_(parameters),
         layouts_(layouts),
+        recordings_(recordings),
         access_(options.access),
         wake_target_(std::make_shared<WakeTarget>()),
         websockets_(backend, WebSocketOptions{static_cast<size_t>(options.write_chunk_bytes),
@@ -403,6 +405,7 @@ class HttpServer::Impl {
   void Dispatch(Session& session, std::string_view rest, const nlohmann::json* body);
   void ServeParameterRoute(Session& session, const nlohmann::json* body);
   void ServeLayoutRoute(Session& session, const nlohmann::json* body);
+  void ServeRecordingRoute(Session& session, const nlohmann::json* body);
   void ServeSession(Session& session, const nlohmann::json* body);
 
   // Responses.
@@ -443,6 +446,7 @@ class HttpServer::Impl {
   Backend& backend_;
   ParameterApi* const parameters_;  // may be nullptr
   LayoutApi* const layouts_;        // may be nullptr
+  RecordingApi* const recordings_;  // may be nullptr
   AccessControl access_;
   std::shared_ptr<WakeTarget> wake_target_;
   std::atomic<bool> stop_requested_{false};
@@ -666,6 +670,11 @@ int HttpServer::Impl::OnRequest(lws* wsi, PerSessionData* data, std::string_view
     RespondError(session, 404, "not_found", "no layout store on this server");
     return 0;
   }
+  if (decision.handler == RouteHandler::kRecording && !recordings_) {
+    session.close_after = session.close_after || body_unread;
+    RespondError(session, 404, "not_found", "no recording on this server");
+    return 0;
+  }
   if (decision.body_type.empty()) {
     Dispatch(session, decision.rest, nullptr);
     return 0;
@@ -798,6 +807,9 @@ void HttpServer::Impl::Dispatch(Session& session, std::string_view rest,
     case RouteHandler::kLayout:
       ServeLayoutRoute(session, body);
       break;
+    case RouteHandler::kRecording:
+      ServeRecordingRoute(session, body);
+      break;
   }
 }
 
@@ -875,6 +887,25 @@ void HttpServer::Impl::ServeLayoutRoute(Session& session, const nlohmann::json* 
                      std::string("the layout store failed: ") + error.what());
   }
   RespondError(session, 500, "internal_error", "the layout store failed (see the server log)");
+}
+
+void HttpServer::Impl::ServeRecordingRoute(Session& session, const nlohmann::json* body) {
+  const Role role = session.role.value_or(Role::kObserver);
+  static const nlohmann::json kNoBody = nlohmann::json::object();
+  // An exception from the implementation is its bug: a 500 for this request, the server goes on.
+  try {
+    if (session.method == Method::kPost) {
+      const ApiAnswer answer = recordings_->Control(body ? *body : kNoBody, role);
+      RespondAnswer(session, answer);
+    } else {
+      RespondJson(session, 200, recordings_->Recording());
+    }
+    return;
+  } catch (const std::exception& error) {
+    error_log_.Write(log::Level::kError, "net",
+                     std::string("the recorder failed: ") + error.what());
+  }
+  RespondError(session, 500, "internal_error", "the recorder failed (see the server log)");
 }
 
 void HttpServer::Impl::ServeSession(Session& session, const nlohmann::json* body) {
@@ -1471,8 +1502,8 @@ std::optional<std::string> ServerOptions::Check() const {
 }
 
 HttpServer::HttpServer(const ServerOptions& options, Backend& backend, ParameterApi* parameters,
-                       LayoutApi* layouts)
-    : impl_(std::make_unique<Impl>(options, backend, parameters, layouts)) {}
+                       LayoutApi* layouts, RecordingApi* recordings)
+    : impl_(std::make_unique<Impl>(options, backend, parameters, layouts, recordings)) {}
 HttpServer::~HttpServer() = default;
 std::optional<std::string> HttpServer::Start() { return impl_->Start(); }
 int HttpServer::port() const { return impl_->port(); }

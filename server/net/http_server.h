@@ -17,6 +17,7 @@
 #include "net/backend.h"
 #include "net/layout_api.h"
 #include "net/parameter_api.h"
+#include "net/recording_api.h"
 
 namespace rovdepth::net {
 
@@ -45,7 +46,7 @@ class HttpServer {
   // `parameters` (may be nullptr: /api/v1/params* and /api/v1/presets* then answer 404) and
   // `layouts` (may be nullptr: /api/v1/layouts* answer 404) must outlive the server.
   HttpServer(const ServerOptions& options, Backend& backend, ParameterApi* parameters = nullptr,
-             LayoutApi* layouts = nullptr);
+             LayoutApi* layouts = nullptr, RecordingApi* recordings = nullptr);
   // Closes every connection (the backend sees SetOverlayViewers(0)); call after Run returned.
   ~HttpServer();
   HttpServer(const HttpServer&) = delete;

@@ -40,6 +40,7 @@ enum class RouteHandler {
   kOpenApi,        // GET /api/v1/openapi.json (shared/openapi.json)
   kLayouts,        // GET /api/v1/layouts
   kLayout,         // GET, PUT, DELETE /api/v1/layouts/{name}
+  kRecording,      // GET, POST /api/v1/recording
 };
 
 // Whether a query fragment ("name=value" as lws splits the query at '&') carries a credential:

@@ -259,6 +259,11 @@ PipelineSettings Pipeline::settings() const {
   return settings_;
 }
 
+void Pipeline::SetFrameTap(FrameTap tap) {
+  std::lock_guard lock(tap_mutex_);
+  tap_ = std::move(tap);
+}
+
 PipelineSnapshot Pipeline::Snapshot() const {
   const auto now = Clock::now();
   const std::optional<sources::JointSample> newest_joint = joints_.history().Latest();
@@ -409,6 +414,10 @@ void Pipeline::CaptureLoop() {
     Guarded(Stage::kCapture, [&] {
       if (!source_.Grab(captured.raw, Clock::now() + kPollInterval)) return;
       last_grabbed_sequence_.store(static_cast<int64_t>(captured.raw.sequence));
+      {
+        std::lock_guard tap_lock(tap_mutex_);
+        if (tap_) tap_(captured.raw);
+      }
       captured.rectified.parts = processor_->parts();
       const auto grabbed = Clock::now();
       captured.capture_ms = MsBetween(captured.raw.capture_time, grabbed);

@@ -171,6 +171,10 @@ class Pipeline {
     FrameMeasurement measurement;  // of that frame, at full size (the PNG is never scaled)
   };
   std::shared_ptr<const DistanceImage> LatestDistance() const;
+  // Called on the capture thread with every frame the source delivers, before any stage (a
+  // recording's writer: it must only copy, never wait on a disk). Empty: none. Any thread.
+  using FrameTap = std::function<void(const sources::StereoFrame&)>;
+  void SetFrameTap(FrameTap tap);
   PipelineSnapshot Snapshot() const;
 
   PipelineSettings settings() const;
@@ -250,6 +254,8 @@ class Pipeline {
   void BackOff(Stage stage);
 
   sources::StereoSource& source_;
+  std::mutex tap_mutex_;
+  FrameTap tap_;
   sources::SteadyTime started_at_{};  // of the newest Start()
   const sources::JointSource& joints_;
   std::unique_ptr<FrameProcessor> processor_;

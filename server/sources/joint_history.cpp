@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cassert>
 #include <cstdlib>
 
@@ -12,6 +13,17 @@ void JointHistory::Push(const JointSample& sample) {
   ring_[next_] = sample;
   next_ = (next_ + 1) % ring_.size();
   if (count_ < ring_.size()) ++count_;
+  ++pushed_;
+}
+
+uint64_t JointHistory::CopySince(uint64_t& cursor, std::vector<JointSample>& out) const {
+  std::lock_guard lock(mutex_);
+  const uint64_t waiting = pushed_ - std::min(cursor, pushed_);
+  const uint64_t kept = std::min<uint64_t>(waiting, count_);
+  for (uint64_t i = kept; i > 0; --i)
+    out.push_back(ring_[(next_ + ring_.size() - i) % ring_.size()]);
+  cursor = pushed_;
+  return waiting - kept;
 }
 
 std::optional<JointSample> JointHistory::Latest() const {

@@ -27,12 +27,16 @@ class JointHistory {
   std::optional<JointSample> Latest() const;
   // The sample whose time is nearest `t` (ties: the later one); nullopt when empty.
   std::optional<JointSample> Nearest(SteadyTime t) const;
+  // Appends to `out` the samples pushed since `cursor` (a count of pushes, 0 at first), oldest
+  // first, and moves `cursor` on; returns how many were pushed since but already overwritten.
+  uint64_t CopySince(uint64_t& cursor, std::vector<JointSample>& out) const;
 
  private:
   mutable std::mutex mutex_;
   std::vector<JointSample> ring_;
   size_t next_ = 0;
   size_t count_ = 0;
+  uint64_t pushed_ = 0;
 };
 
 // A feed of joint samples with a lifecycle. Start() returns at once (devices are opened and

@@ -6,10 +6,11 @@ if(TARGET rovdepth)
   add_executable(integration_dive_truth dive_truth_main.cpp)
   target_link_libraries(integration_dive_truth PRIVATE rovdepth_app)
   find_program(NODE_EXECUTABLE node REQUIRED)
-  # Every *.test.mjs but live_control and can_joints, which are tests of their own below.
+  # Every *.test.mjs but live_control, can_joints and recording, which are tests of their own.
   file(GLOB http_test_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.test.mjs)
   list(REMOVE_ITEM http_test_files ${CMAKE_CURRENT_SOURCE_DIR}/live_control.test.mjs
-                                   ${CMAKE_CURRENT_SOURCE_DIR}/can_joints.test.mjs)
+                                   ${CMAKE_CURRENT_SOURCE_DIR}/can_joints.test.mjs
+                                   ${CMAKE_CURRENT_SOURCE_DIR}/recording.test.mjs)
   add_test(NAME integration/http
     COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${http_test_files})
   set_tests_properties(integration/http PROPERTIES
@@ -39,5 +40,14 @@ if(TARGET rovdepth)
     ENVIRONMENT "ROVDEPTH_BIN=$<TARGET_FILE:rovdepth>"
     TIMEOUT 300
     LABELS "integration;can;replay;timing"
+    RUN_SERIAL TRUE)
+  # Issue 9 §4: the dive recorded over REST and replayed to the same distances, frame by frame.
+  add_test(NAME integration/recording
+    COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec
+            ${CMAKE_CURRENT_SOURCE_DIR}/recording.test.mjs)
+  set_tests_properties(integration/recording PROPERTIES
+    ENVIRONMENT "ROVDEPTH_BIN=$<TARGET_FILE:rovdepth>"
+    TIMEOUT 300
+    LABELS "integration;replay;timing"
     RUN_SERIAL TRUE)
 endif()

@@ -26,3 +26,7 @@ rovdepth_test(sources canopen_test LABELS can SOURCES canopen_test.cpp DEPS rovd
 rovdepth_test(sources can_channel_test LABELS can SOURCES can_channel_test.cpp DEPS rovdepth_sources)
 rovdepth_test(sources can_joint_sources_test LABELS can replay
   SOURCES can_joint_sources_test.cpp DEPS rovdepth_sources)
+# Recorded dives, files and V4L2 (issue 9 §4): the writer read back, its stops, the replay clock.
+rovdepth_test(sources recording_test LABELS replay
+  SOURCES recording_test.cpp
+  DEPS rovdepth_sources opencv_imgcodecs opencv_videoio nlohmann_json::nlohmann_json)

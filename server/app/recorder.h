@@ -1,0 +1,54 @@
+#pragma once
+// Recording the running rig (issue 9 §4): net::RecordingApi over a sources::RecordingWriter fed
+// by the pipeline's frame tap and the joint source's history. Recordings go to
+// <state directory>/recordings/<name>/ (sources/recording.h has the layout); the config the rig
+// runs is in each manifest, so `source.type: recording` with that config replays it.
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "net/recording_api.h"
+#include "pipeline/pipeline.h"
+#include "sources/joint_source.h"
+#include "sources/recording.h"
+
+namespace rovdepth::app {
+
+// The progress as the API and the status write it.
+nlohmann::json ProgressJson(const sources::RecordingProgress& progress);
+
+class Recorder final : public net::RecordingApi {
+ public:
+  using ConfigDocument = std::function<nlohmann::json()>;  // the config the rig runs now
+  Recorder(std::filesystem::path recordings_folder, pipeline::Pipeline& pipeline,
+           const sources::JointHistory* joints, ConfigDocument config_document);
+  ~Recorder() override;  // stops a recording that runs
+
+  // Starts a recording named `name` (1-64 of [A-Za-z0-9._-]; empty: dive-YYYYMMDD-HHMMSS).
+  // The progress, or the error envelope's status and message.
+  net::ApiAnswer Start(const std::string& name, uint64_t min_free_bytes);
+  net::ApiAnswer Stop();
+
+  nlohmann::json Recording() override;
+  net::ApiAnswer Control(const nlohmann::json& body, net::Role role) override;
+
+ private:
+  void RetireIfStopped();  // a writer that stopped itself (disk full) becomes the last one
+
+  const std::filesystem::path folder_;
+  pipeline::Pipeline& pipeline_;
+  const sources::JointHistory* joints_;
+  ConfigDocument config_document_;
+  std::mutex mutex_;
+  std::unique_ptr<sources::RecordingWriter> writer_;
+  std::optional<sources::RecordingProgress> last_;
+};
+
+}  // namespace rovdepth::app

@@ -1,0 +1,207 @@
+// Issue 9 §4 against the real server: the pilot records the synthetic dive over REST, the
+// recording holds every pair and the joint samples, and a second server replaying it
+// (source.type recording, joints.type recording, the config from the manifest) measures the same
+// nearest-surface distance for every frame both runs measured, compared frame by frame through
+// the telemetry; an observer may not record; a bad body is named.
+
+import { after, before, describe, it } from 'node:test';
+import assert from 'node:assert/strict';
+import { existsSync, mkdtempSync, readFileSync, readdirSync, rmSync, writeFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+import WebSocket from 'ws';
+
+import { startServer } from './server.mjs';
+
+const PILOT = 'pilot-token-for-recording-tests-0123456789';
+const OBSERVER = 'observer-token-for-recording-tests-0123456789';
+const TOKENS = { ROVDEPTH_PILOT_TOKEN: PILOT, ROVDEPTH_OBSERVER_TOKEN: OBSERVER };
+const HERE = path.dirname(fileURLToPath(import.meta.url));
+const DIVE_CONFIG = path.resolve(HERE, '../../config/synthetic-dive.json');
+const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
+
+// The dive at a quarter of the size (as live_control's server B): renders in < 1 s, and its
+// frames are small enough that recording them does not starve the matcher on two cores.
+function smallDiveConfig(dir) {
+  const config = JSON.parse(readFileSync(DIVE_CONFIG, 'utf8'));
+  config.arm = path.resolve(path.dirname(DIVE_CONFIG), config.arm);
+  const rig = config.rig;
+  rig.image_width_px /= 4;
+  rig.image_height_px /= 4;
+  for (const camera of [rig.left, rig.right])
+    for (const key of ['fx_px', 'fy_px', 'cx_px', 'cy_px']) camera[key] /= 4;
+  config.matcher.elas.disp_max = 63;
+  config.matcher.sgbm.disp_max = 63;
+  const file = path.join(dir, 'config.json');
+  writeFileSync(file, JSON.stringify(config, null, 1));
+  return file;
+}
+
+async function call(server, method, route, { token = PILOT, body } = {}) {
+  const headers = {};
+  if (token) headers.authorization = `Bearer ${token}`;
+  if (body !== undefined) headers['content-type'] = 'application/json';
+  const response = await fetch(`${server.baseUrl}${route}`, {
+    method, headers, body: body === undefined ? undefined : JSON.stringify(body),
+  });
+  const text = await response.text();
+  return { status: response.status, body: text ? JSON.parse(text) : null };
+}
+
+// Every telemetry frame's nearest surface, by frame sequence, until stop() is called.
+function watchDistances(server) {
+  const bySequence = new Map();
+  const socket = new WebSocket(`ws://${server.host}:${server.port}/ws/v1/telemetry`,
+                               { headers: { authorization: `Bearer ${PILOT}` } });
+  socket.on('message', (data) => {
+    const message = JSON.parse(data.toString());
+    if (message.type !== 'frame' || message.nearest_surface?.distance_mm == null) return;
+    bySequence.set(message.sequence, {
+      distanceMm: message.nearest_surface.distance_mm,
+      jointsDeg: message.joints_deg,
+    });
+  });
+  const opened = new Promise((resolve, reject) => {
+    socket.once('open', resolve);
+    socket.once('error', reject);
+  });
+  return { bySequence, opened, stop: () => socket.close() };
+}
+
+describe('recording the dive and replaying it', () => {
+  let dir;
+  let live;
+  let replay;
+  let recording;
+  const liveDistances = new Map();
+
+  before(async () => {
+    dir = mkdtempSync(path.join(tmpdir(), 'rovdepth-recording-'));
+    live = await startServer({ extraArgs: ['--state-dir', path.join(dir, 'state')], env: TOKENS,
+                               config: smallDiveConfig(dir) });
+  });
+  after(async () => {
+    if (live) await live.stop();
+    if (replay) await replay.stop();
+    rmSync(dir, { recursive: true, force: true });
+  });
+
+  it('refuses an observer, a bad action and a bad name, and a stop with nothing to stop', async () => {
+    const observer = await call(live, 'POST', '/api/v1/recording',
+                                { token: OBSERVER, body: { action: 'start' } });
+    assert.equal(observer.status, 403);
+    const bad = await call(live, 'POST', '/api/v1/recording', { body: { action: 'pause' } });
+    assert.equal(bad.status, 422);
+    assert.match(bad.body.error.message, /\/action = "pause": expected "start" or "stop"/);
+    const name = await call(live, 'POST', '/api/v1/recording',
+                            { body: { action: 'start', name: '../etc' } });
+    assert.equal(name.status, 422);
+    assert.match(name.body.error.message, /expected 1-64 of/);
+    const stop = await call(live, 'POST', '/api/v1/recording', { body: { action: 'stop' } });
+    assert.equal(stop.status, 409);
+    const full = await call(live, 'POST', '/api/v1/recording',
+                            { body: { action: 'start', min_free_mb: 9e6 } });
+    assert.equal(full.status, 507, JSON.stringify(full.body));
+    assert.match(full.body.error.message, /disk full/);
+    const state = await call(live, 'GET', '/api/v1/recording', { token: OBSERVER });
+    assert.equal(state.status, 200);
+    assert.equal(state.body.recording, false);
+  });
+
+  it('records a few seconds of the dive: every pair written, the joints beside them', async () => {
+    const watcher = watchDistances(live);
+    await watcher.opened;
+    await sleep(1000);  // the first frames measured
+    const started = await call(live, 'POST', '/api/v1/recording',
+                               { body: { action: 'start', name: 'dive-test' } });
+    assert.equal(started.status, 201, JSON.stringify(started.body));
+    assert.equal(started.body.state, 'recording');
+    const again = await call(live, 'POST', '/api/v1/recording', { body: { action: 'start' } });
+    assert.equal(again.status, 409);
+    await sleep(4000);
+    const during = await call(live, 'GET', '/api/v1/recording');
+    assert.equal(during.body.recording, true);
+    assert.ok(during.body.current.frames > 0, JSON.stringify(during.body));
+    const stopped = await call(live, 'POST', '/api/v1/recording', { body: { action: 'stop' } });
+    assert.equal(stopped.status, 200, JSON.stringify(stopped.body));
+    watcher.stop();
+    recording = stopped.body;
+    assert.equal(recording.state, 'complete');
+    assert.ok(recording.frames >= 20, `${recording.frames} frames in 4 s at 10 fps`);
+    assert.ok(recording.dropped_frames <= recording.frames / 10,
+              `${recording.dropped_frames} of ${recording.frames} dropped`);
+    assert.ok(recording.joint_samples >= 4 * 50, `${recording.joint_samples} joint samples`);
+    for (const [sequence, value] of watcher.bySequence) liveDistances.set(sequence, value);
+
+    const folder = recording.folder;
+    const manifest = JSON.parse(readFileSync(path.join(folder, 'manifest.json'), 'utf8'));
+    assert.equal(manifest.state, 'complete');
+    assert.equal(manifest.frames, recording.frames);
+    assert.equal(manifest.config.source.type, 'synthetic');
+    const lines = readFileSync(path.join(folder, 'frames.csv'), 'utf8').trim().split('\n').slice(1);
+    assert.equal(lines.length, recording.frames);
+    for (const line of lines) {
+      const [, , , left, right] = line.split(',');
+      assert.ok(existsSync(path.join(folder, left)) && existsSync(path.join(folder, right)), line);
+    }
+    assert.deepEqual(readdirSync(path.join(folder, 'frames')).filter((f) => f.endsWith('.tmp')), []);
+    console.log(`figures: recorded ${recording.frames} pairs (${recording.dropped_frames} dropped), ` +
+                `${recording.joint_samples} joint samples, ${(recording.bytes / 1e6).toFixed(1)} MB ` +
+                `in ${recording.seconds.toFixed(1)} s`);
+  });
+
+  it('replays to the same distances, frame by frame', async () => {
+    const manifest = JSON.parse(readFileSync(path.join(recording.folder, 'manifest.json'), 'utf8'));
+    const config = manifest.config;
+    config.name = 'replay test';
+    config.source = { type: 'recording', folder: recording.folder };
+    config.joints = { type: 'recording' };
+    delete config.state;
+    delete config.access;
+    const file = path.join(dir, 'replay.json');
+    writeFileSync(file, JSON.stringify(config, null, 1));
+    // The live server is stopped first: the replay has the two cores to itself, as the live run
+    // had, so it measures (rather than drops) about as many frames.
+    await live.stop();
+    live = null;
+    replay = await startServer({ extraArgs: ['--state-dir', path.join(dir, 'state-replay')],
+                                 env: TOKENS, config: file });
+    const watcher = watchDistances(replay);
+    await watcher.opened;
+    const seconds = recording.seconds + 3;
+    await sleep(seconds * 1000);
+    watcher.stop();
+    const status = await call(replay, 'GET', '/api/v1/status');
+    assert.equal(status.body.inputs.stereo.type, 'recording');
+    assert.equal(status.body.inputs.joints.type, 'recording');
+
+    const common = [...watcher.bySequence.keys()].filter((s) => liveDistances.has(s));
+    assert.ok(common.length >= 10,
+              `only ${common.length} frames measured in both runs (live ${liveDistances.size}, ` +
+              `replay ${watcher.bySequence.size})`);
+    // Same pair and same joint sample in, same distance out. The pipeline takes the joint sample
+    // nearest the capture time among those there when matching ends; with this small dive a
+    // match can end before the arm's next sample arrives, so a run may take the one before: such
+    // frames are counted (and must be few), not compared.
+    let worst = 0;
+    let otherSample = 0;
+    for (const sequence of common) {
+      const a = liveDistances.get(sequence), b = watcher.bySequence.get(sequence);
+      if (a.jointsDeg.some((q, j) => Math.abs(q - b.jointsDeg[j]) > 1e-6)) {
+        otherSample++;
+        continue;
+      }
+      worst = Math.max(worst, Math.abs(a.distanceMm - b.distanceMm));
+      assert.ok(Math.abs(a.distanceMm - b.distanceMm) <= 0.01,
+                `frame ${sequence}: ${a.distanceMm} mm live, ${b.distanceMm} mm replayed`);
+    }
+    assert.ok(otherSample <= Math.max(2, common.length / 5),
+              `${otherSample} of ${common.length} frames took another joint sample in the replay`);
+    console.log(`figures: ${common.length} frames compared, largest difference ${worst} mm; ` +
+                `${otherSample} took the neighbouring joint sample`);
+    // The replay's end is reported.
+    assert.equal(status.body.inputs.stereo.state, 'timed out');
+    assert.match(status.body.inputs.stereo.reason, /the recording ended after \d+ frames/);
+  });
+});
