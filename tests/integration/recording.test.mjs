@@ -4,6 +4,7 @@
 // nearest-surface distance for every frame both runs measured, compared frame by frame through
 // the telemetry; an observer may not record; a bad body is named.
 
+import { execFileSync, spawnSync } from 'node:child_process';
 import { after, before, describe, it } from 'node:test';
 import assert from 'node:assert/strict';
 import { existsSync, mkdtempSync, readFileSync, readdirSync, rmSync, writeFileSync } from 'node:fs';
@@ -20,6 +21,8 @@ const TOKENS = { ROVDEPTH_PILOT_TOKEN: PILOT, ROVDEPTH_OBSERVER_TOKEN: OBSERVER 
 const HERE = path.dirname(fileURLToPath(import.meta.url));
 const DIVE_CONFIG = path.resolve(HERE, '../../config/synthetic-dive.json');
 const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
+// The tools sit beside the server binary.
+const tool = (name) => path.join(path.dirname(process.env.ROVDEPTH_BIN), name);
 
 // The dive at a quarter of the size (as live_control's server B): renders in < 1 s, and its
 // frames are small enough that recording them does not starve the matcher on two cores.
@@ -151,16 +154,66 @@ describe('recording the dive and replaying it', () => {
                 `in ${recording.seconds.toFixed(1)} s`);
   });
 
-  it('replays to the same distances, frame by frame', async () => {
-    const manifest = JSON.parse(readFileSync(path.join(recording.folder, 'manifest.json'), 'utf8'));
+  // The config a recording ran with, its source and joints replaced by the recording's.
+  function replayConfig(folder, name) {
+    const manifest = JSON.parse(readFileSync(path.join(folder, 'manifest.json'), 'utf8'));
     const config = manifest.config;
-    config.name = 'replay test';
-    config.source = { type: 'recording', folder: recording.folder };
+    config.name = name;
+    config.source = { type: 'recording', folder };
     config.joints = { type: 'recording' };
     delete config.state;
     delete config.access;
-    const file = path.join(dir, 'replay.json');
+    const file = path.join(dir, `${name}.json`);
     writeFileSync(file, JSON.stringify(config, null, 1));
+    return file;
+  }
+
+  it('rovdepth-replay measures every recorded pair, frame by frame, as the live run did', () => {
+    const csv = execFileSync(tool('rovdepth-replay'), ['--config', replayConfig(recording.folder, 'frames')],
+                             { encoding: 'utf8', stdio: ['ignore', 'pipe', 'pipe'] });
+    const rows = csv.trim().split('\n').slice(1).map((line) => line.split(','));
+    assert.equal(rows.length, recording.frames, 'one line per recorded pair');
+    let compared = 0, otherSample = 0;
+    for (const [sequence, , nearest, , ...q] of rows) {
+      const live = liveDistances.get(Number(sequence));
+      if (!live || nearest === '') continue;
+      if (live.jointsDeg.some((value, j) => Math.abs(value - Number(q[j])) > 0.0015)) {
+        otherSample++;
+        continue;
+      }
+      compared++;
+      assert.ok(Math.abs(live.distanceMm - Number(nearest)) <= 0.05,
+                `frame ${sequence}: ${live.distanceMm} mm live, ${nearest} mm frame by frame`);
+    }
+    assert.ok(compared >= 10, `${compared} frames compared`);
+    assert.ok(otherSample <= Math.max(2, compared / 5), `${otherSample} took another joint sample`);
+    console.log(`figures: rovdepth-replay: ${rows.length} pairs, ${compared} compared with the live ` +
+                `run, ${otherSample} took the neighbouring joint sample`);
+    const refused = spawnSync(tool('rovdepth-replay'), ['--config', DIVE_CONFIG], { encoding: 'utf8' });
+    assert.equal(refused.status, 2);
+    assert.match(refused.stderr, /\/source\/type = "synthetic": expected "recording"/);
+  });
+
+  it('rovdepth-record records a config\'s inputs without a server', () => {
+    const out = path.join(dir, 'tool-recording');
+    const run = spawnSync(tool('rovdepth-record'),
+                          ['--config', smallDiveConfig(dir), '--out', out, '--seconds', '2'],
+                          { encoding: 'utf8', timeout: 60000 });
+    assert.equal(run.status, 0, run.stderr);
+    assert.match(run.stderr, /rovdepth-record: \d+ pairs \(\d+ dropped\)/);
+    const manifest = JSON.parse(readFileSync(path.join(out, 'manifest.json'), 'utf8'));
+    assert.equal(manifest.state, 'complete');
+    assert.ok(manifest.frames >= 10, `${manifest.frames} pairs in 2 s at 10 fps`);
+    assert.ok(manifest.joint_samples >= 50, `${manifest.joint_samples} joint samples`);
+    const again = spawnSync(tool('rovdepth-record'),
+                            ['--config', smallDiveConfig(dir), '--out', out, '--seconds', '1'],
+                            { encoding: 'utf8', timeout: 60000 });
+    assert.equal(again.status, 2);
+    assert.match(again.stderr, /exists and is not empty/);
+  });
+
+  it('replays to the same distances, frame by frame', async () => {
+    const file = replayConfig(recording.folder, 'replay');
     // The live server is stopped first: the replay has the two cores to itself, as the live run
     // had, so it measures (rather than drops) about as many frames.
     await live.stop();
