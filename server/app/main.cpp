@@ -164,7 +164,7 @@ int main(int argc, char** argv) {
   app::LayoutStore layouts(control.state_directory());
   // Recordings of the dive (POST /api/v1/recording), beside the state.
   app::Recorder recorder(control.state_directory() / "recordings", *rig->pipeline,
-                         &rig->joint_source->history(),
+                         *rig->joint_source,
                          [&rig] { return config::ToJson(rig->running_config()); });
   net::HttpServer server(server_options, backend, &control, &layouts, &recorder);
   if (auto why = server.Start()) {

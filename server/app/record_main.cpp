@@ -29,8 +29,8 @@ struct RecordOptions {
 
 void PrintProgress(const sources::RecordingProgress& p) {
   std::cerr << "rovdepth-record: " << p.frames << " pairs (" << p.dropped_frames << " dropped), "
-            << p.joint_samples << " joint samples, " << (p.bytes >> 20) << " MB, "
-            << static_cast<int>(p.seconds) << " s\n";
+            << p.joint_samples << " joint samples, " << p.can_frames << " CAN frames, "
+            << (p.bytes >> 20) << " MB, " << static_cast<int>(p.seconds) << " s\n";
 }
 
 }  // namespace
@@ -93,6 +93,10 @@ int main(int argc, char** argv) {
     std::cerr << "rovdepth-record: " << error << "\n";
     return 2;
   }
+  sources::RecordingWriter* raw_writer = writer.get();
+  joints->SetCanFrameTap([raw_writer](const can_frame& frame, sources::SteadyTime received) {
+    raw_writer->AddCanFrame(frame, received);
+  });
   std::atomic<bool> stop{false};
   std::thread signal_thread([&] {
     int signal_number = 0;
@@ -122,6 +126,7 @@ int main(int argc, char** argv) {
     }
   }
   joints->Stop();
+  joints->SetCanFrameTap({});
   stereo.source->Stop();
   const sources::RecordingProgress last = writer->Stop();
   PrintProgress(last);

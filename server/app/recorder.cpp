@@ -35,11 +35,13 @@ json ProgressJson(const sources::RecordingProgress& progress) {
           {"dropped_frames", progress.dropped_frames},
           {"joint_samples", progress.joint_samples},
           {"bytes", progress.bytes},
+          {"can_frames", progress.can_frames},
+          {"dropped_can_frames", progress.dropped_can_frames},
           {"seconds", progress.seconds}};
 }
 
 Recorder::Recorder(std::filesystem::path recordings_folder, pipeline::Pipeline& pipeline,
-                   const sources::JointHistory* joints, ConfigDocument config_document)
+                   sources::JointSource& joints, ConfigDocument config_document)
     : folder_(std::move(recordings_folder)),
       pipeline_(pipeline),
       joints_(joints),
@@ -47,9 +49,14 @@ Recorder::Recorder(std::filesystem::path recordings_folder, pipeline::Pipeline& 
 
 Recorder::~Recorder() { Stop(); }
 
+void Recorder::Untap() {
+  pipeline_.SetFrameTap({});
+  joints_.SetCanFrameTap({});
+}
+
 void Recorder::RetireIfStopped() {
   if (!writer_ || !writer_->stopped()) return;
-  pipeline_.SetFrameTap({});
+  Untap();
   last_ = writer_->Stop();
   log::Warning("recording", "stopped by itself: ", last_->stop_reason, " (", last_->frames,
                " frames in ", last_->folder.string(), ")");
@@ -71,7 +78,8 @@ net::ApiAnswer Recorder::Start(const std::string& name, uint64_t min_free_bytes)
   options.folder = folder_ / chosen;
   options.min_free_bytes = min_free_bytes;
   std::string error;
-  writer_ = sources::RecordingWriter::Create(options, config_document_(), joints_, error);
+  writer_ =
+      sources::RecordingWriter::Create(options, config_document_(), &joints_.history(), error);
   if (!writer_) {
     const bool full = error.find("disk full") != std::string::npos;
     const bool exists = error.find("not empty") != std::string::npos;
@@ -85,6 +93,9 @@ net::ApiAnswer Recorder::Start(const std::string& name, uint64_t min_free_bytes)
   }
   sources::RecordingWriter* writer = writer_.get();
   pipeline_.SetFrameTap([writer](const sources::StereoFrame& frame) { writer->Add(frame); });
+  joints_.SetCanFrameTap([writer](const can_frame& frame, sources::SteadyTime received) {
+    writer->AddCanFrame(frame, received);
+  });
   log::Info("recording", "started: ", options.folder.string());
   return {201, ProgressJson(writer_->progress())};
 }
@@ -93,7 +104,7 @@ net::ApiAnswer Recorder::Stop() {
   std::lock_guard lock(mutex_);
   RetireIfStopped();
   if (!writer_) return Error(409, "not_recording", "no recording runs");
-  pipeline_.SetFrameTap({});  // returns once no frame is being handed over
+  Untap();
   last_ = writer_->Stop();
   writer_.reset();
   log::Info("recording", "stopped: ", last_->frames, " frames, ", last_->joint_samples,

@@ -27,8 +27,9 @@ nlohmann::json ProgressJson(const sources::RecordingProgress& progress);
 class Recorder final : public net::RecordingApi {
  public:
   using ConfigDocument = std::function<nlohmann::json()>;  // the config the rig runs now
+  // `joints`: its samples are recorded, and its bus frames when it reads a bus.
   Recorder(std::filesystem::path recordings_folder, pipeline::Pipeline& pipeline,
-           const sources::JointHistory* joints, ConfigDocument config_document);
+           sources::JointSource& joints, ConfigDocument config_document);
   ~Recorder() override;  // stops a recording that runs
 
   // Starts a recording named `name` (1-64 of [A-Za-z0-9._-]; empty: dive-YYYYMMDD-HHMMSS).
@@ -44,7 +45,9 @@ class Recorder final : public net::RecordingApi {
 
   const std::filesystem::path folder_;
   pipeline::Pipeline& pipeline_;
-  const sources::JointHistory* joints_;
+  sources::JointSource& joints_;
+  // Stops the taps feeding writer_ (returns once none is handing a frame over).
+  void Untap();
   ConfigDocument config_document_;
   std::mutex mutex_;
   std::unique_ptr<sources::RecordingWriter> writer_;

@@ -28,8 +28,8 @@ std::string ErrnoText(int error) { return std::strerror(error); }
 SteadyTime SteadyFromRealtime(const timeval& tv) {
   const auto steady_now = std::chrono::steady_clock::now();
   const auto system_now = std::chrono::system_clock::now();
-  const auto stamp = std::chrono::system_clock::time_point(
-      std::chrono::seconds(tv.tv_sec) + std::chrono::microseconds(tv.tv_usec));
+  const auto stamp = std::chrono::system_clock::time_point(std::chrono::seconds(tv.tv_sec) +
+                                                           std::chrono::microseconds(tv.tv_usec));
   const auto age = std::chrono::duration_cast<SteadyTime::duration>(system_now - stamp);
   return steady_now - std::max(age, SteadyTime::duration::zero());
 }
@@ -54,8 +54,9 @@ std::variant<std::unique_ptr<CanChannel>, std::string> CanChannel::Open(
     return FromDescriptor(own, interface);
   }
   if (interface.empty() || interface.size() >= IFNAMSIZ)
-    return "CAN interface \"" + interface + "\": expected a network interface name (can0) of 1 to " +
-           std::to_string(IFNAMSIZ - 1) + " characters, or fd:N";
+    return "CAN interface \"" + interface +
+           "\": expected a network interface name (can0) of 1 to " + std::to_string(IFNAMSIZ - 1) +
+           " characters, or fd:N";
   const int fd = socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC, CAN_RAW);
   if (fd < 0) {
     const int error = errno;
@@ -112,8 +113,8 @@ CanChannel::~CanChannel() {
 
 CanRead CanChannel::Read(ReceivedCanFrame& out, SteadyTime deadline, std::string& error) {
   for (;;) {
-    const auto left = std::chrono::ceil<std::chrono::milliseconds>(
-        deadline - std::chrono::steady_clock::now());
+    const auto left =
+        std::chrono::ceil<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     pollfd wait{fd_, POLLIN, 0};
     const int ready = poll(&wait, 1, static_cast<int>(std::max<int64_t>(left.count(), 0)));
     if (ready < 0) {
@@ -174,10 +175,10 @@ CanRead CanChannel::Read(ReceivedCanFrame& out, SteadyTime deadline, std::string
   }
   if (got == 0) return CanRead::kClosed;
   if (static_cast<size_t>(got) != sizeof(can_frame)) {
-    error = name_ + ": a record of " + std::to_string(got) + " bytes; expected " +
-            std::to_string(sizeof(can_frame)) + " (struct can_frame" +
-            (static_cast<size_t>(got) == sizeof(canfd_frame) ? "; CAN FD frames are not read)"
-                                                              : ")");
+    error =
+        name_ + ": a record of " + std::to_string(got) + " bytes; expected " +
+        std::to_string(sizeof(can_frame)) + " (struct can_frame" +
+        (static_cast<size_t>(got) == sizeof(canfd_frame) ? "; CAN FD frames are not read)" : ")");
     return CanRead::kMalformed;
   }
   std::memcpy(&out.frame, record, sizeof(can_frame));

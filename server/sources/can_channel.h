@@ -1,10 +1,10 @@
 #pragma once
 // A CAN bus as a file descriptor of 16-byte `struct can_frame` records: a SocketCAN raw socket
 // bound to an interface (can0 on the vehicle), or a descriptor handed to the server ("fd:N":
-// a SOCK_SEQPACKET socketpair in the tests, a gateway's pipe or stream socket). Receive times come from the kernel
-// (SO_TIMESTAMP) where the descriptor is a socket, mapped into the steady clock, so that the joint
-// sample nearest a frame's capture is chosen on the time the frame reached the machine, not the
-// time a busy thread got to it.
+// a SOCK_SEQPACKET socketpair in the tests, a gateway's pipe or stream socket). Receive times come
+// from the kernel (SO_TIMESTAMP) where the descriptor is a socket, mapped into the steady clock, so
+// that the joint sample nearest a frame's capture is chosen on the time the frame reached the
+// machine, not the time a busy thread got to it.
 
 #include <linux/can.h>
 

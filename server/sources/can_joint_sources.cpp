@@ -47,7 +47,8 @@ CanopenJointSource::~CanopenJointSource() { Stop(); }
 void CanopenJointSource::Start() {
   if (thread_.joinable()) return;
   stop_.Reset();
-  board_.Set(HealthState::kStarting, "opening " + options_.interface, std::chrono::steady_clock::now());
+  board_.Set(HealthState::kStarting, "opening " + options_.interface,
+             std::chrono::steady_clock::now());
   thread_ = std::thread([this] { Run(); });
 }
 
@@ -77,12 +78,14 @@ void CanopenJointSource::Run() {
       ReceivedCanFrame received;
       std::string error;
       const auto now = std::chrono::steady_clock::now();
-      const CanRead result = channel->Read(received, std::min(next_report, now + kReportPeriod), error);
+      const CanRead result =
+          channel->Read(received, std::min(next_report, now + kReportPeriod), error);
       if (result == CanRead::kFrame) {
         if (!logged_failure.empty()) {
           log::Info("can", "frames again on ", channel->name());
           logged_failure.clear();
         }
+        tap_(received.frame, received.receive_time);
         if (auto sample = tracker.Accept(received.frame, received.receive_time))
           history_.Push(*sample);
         SendAll(*channel, tracker.TakeOutgoing(), tracker);
@@ -111,7 +114,7 @@ void CanopenJointSource::Run() {
 // ---- candump logs ----
 
 std::variant<std::vector<CandumpRecord>, std::string> ParseCandumpLog(std::istream& in,
-                                                                    const std::string& name) {
+                                                                      const std::string& name) {
   std::vector<CandumpRecord> records;
   std::string text;
   int line_number = 0;
@@ -138,8 +141,8 @@ std::variant<std::vector<CandumpRecord>, std::string> ParseCandumpLog(std::istre
     const std::string seconds = stamp.substr(1, stamp.size() - 2);
     const auto [end, ec] =
         std::from_chars(seconds.data(), seconds.data() + seconds.size(), record.time_s);
-    if (ec != std::errc() || end != seconds.data() + seconds.size() || !std::isfinite(record.time_s) ||
-        record.time_s < 0)
+    if (ec != std::errc() || end != seconds.data() + seconds.size() ||
+        !std::isfinite(record.time_s) || record.time_s < 0)
       return refuse("the time \"" + seconds + "\" is not a number of seconds");
     if (!records.empty() && record.time_s < records.back().time_s)
       return refuse("the time goes back (line " + std::to_string(records.back().line) + " has " +
@@ -227,14 +230,16 @@ void CandumpJointSource::Run() {
   CanopenJointTracker tracker(options_, /*sdo_possible=*/false, std::chrono::steady_clock::now());
   // One more mean interval after the last record before the log starts again.
   const double span_s = records_.back().time_s - records_.front().time_s;
-  const double gap_s = records_.size() > 1 ? span_s / static_cast<double>(records_.size() - 1) : 0.01;
+  const double gap_s =
+      records_.size() > 1 ? span_s / static_cast<double>(records_.size() - 1) : 0.01;
   auto loop_start = std::chrono::steady_clock::now();
   auto next_report = loop_start;
   for (;;) {
     for (const CandumpRecord& record : records_) {
-      const auto due = loop_start + std::chrono::duration_cast<SteadyTime::duration>(
-                                        std::chrono::duration<double>(
-                                            (record.time_s - records_.front().time_s) / speed_));
+      const auto due =
+          loop_start +
+          std::chrono::duration_cast<SteadyTime::duration>(
+              std::chrono::duration<double>((record.time_s - records_.front().time_s) / speed_));
       while (std::chrono::steady_clock::now() < due) {
         if (stop_.WaitUntil(std::min(due, next_report))) return;
         if (std::chrono::steady_clock::now() >= next_report) {
@@ -242,6 +247,7 @@ void CandumpJointSource::Run() {
           next_report = std::chrono::steady_clock::now() + kReportPeriod;
         }
       }
+      tap_(record.frame, due);
       if (auto sample = tracker.Accept(record.frame, due)) history_.Push(*sample);
       ++replayed_;
     }
@@ -254,8 +260,9 @@ void CandumpJointSource::Run() {
     tracker.Report(std::chrono::steady_clock::now(), board_);
     const SourceHealth health = board_.Get();
     if (health.state != HealthState::kOk)
-      board_.Set(health.state, "the log " + log_name_ + " ended (" + std::to_string(records_.size()) +
-                                   " frames); " + health.reason,
+      board_.Set(health.state,
+                 "the log " + log_name_ + " ended (" + std::to_string(records_.size()) +
+                     " frames); " + health.reason,
                  std::chrono::steady_clock::now());
   }
 }

@@ -36,12 +36,14 @@ class CanopenJointSource final : public JointSource {
   void Start() override;
   void Stop() override;
   SourceHealth health() const override { return board_.Get(); }
+  void SetCanFrameTap(CanFrameTap tap) override { tap_.Set(std::move(tap)); }
 
  private:
   void Run();
 
   CanopenOptions options_;
   Opener open_;
+  CanFrameTapSlot tap_;
   JointHistory history_;
   HealthBoard board_;
   StopSignal stop_;
@@ -63,7 +65,7 @@ struct CandumpRecord {
 // `name`, the line number, the text and what was expected. Blank lines are skipped; CAN FD
 // records (ID##...) are refused.
 std::variant<std::vector<CandumpRecord>, std::string> ParseCandumpLog(std::istream& in,
-                                                                    const std::string& name);
+                                                                      const std::string& name);
 std::variant<std::vector<CandumpRecord>, std::string> ReadCandumpLog(
     const std::filesystem::path& file);
 
@@ -86,6 +88,7 @@ class CandumpJointSource final : public JointSource {
   void Start() override;
   void Stop() override;
   SourceHealth health() const override { return board_.Get(); }
+  void SetCanFrameTap(CanFrameTap tap) override { tap_.Set(std::move(tap)); }
   // Records replayed so far (all loops), for tests and progress.
   uint64_t replayed() const { return replayed_.load(); }
 
@@ -97,6 +100,7 @@ class CandumpJointSource final : public JointSource {
   std::string log_name_;
   double speed_;
   bool loop_;
+  CanFrameTapSlot tap_;
   JointHistory history_;
   HealthBoard board_;
   StopSignal stop_;

@@ -19,7 +19,8 @@ constexpr uint32_t kSdoRequestBase = 0x600;
 std::string Hex(uint32_t value, int digits) {
   static constexpr char kDigits[] = "0123456789ABCDEF";
   std::string text(static_cast<size_t>(digits), '0');
-  for (int i = digits - 1; i >= 0; --i, value >>= 4) text[static_cast<size_t>(i)] = kDigits[value & 0xF];
+  for (int i = digits - 1; i >= 0; --i, value >>= 4)
+    text[static_cast<size_t>(i)] = kDigits[value & 0xF];
   return "0x" + text;
 }
 
@@ -70,8 +71,8 @@ std::optional<std::string> CanopenJointMapping::Check() const {
   if (width_bytes < 1 || width_bytes > 4)
     return "width_bytes = " + std::to_string(width_bytes) + ": expected 1 to 4";
   if (byte_offset < 0 || byte_offset + width_bytes > CAN_MAX_DLEN)
-    return "byte_offset = " + std::to_string(byte_offset) + ": the " +
-           std::to_string(width_bytes) + "-byte position must lie within the 8 data bytes";
+    return "byte_offset = " + std::to_string(byte_offset) + ": the " + std::to_string(width_bytes) +
+           "-byte position must lie within the 8 data bytes";
   if (counts_per_revolution && *counts_per_revolution == 0)
     return "counts_per_revolution = 0: expected at least 1";
   if (revolutions && (*revolutions == 0 || *revolutions > 65536))
@@ -94,7 +95,8 @@ std::optional<std::string> CanopenOptions::Check() const {
     return "position_timeout_ms = " + std::to_string(position_timeout_ms) +
            ": expected above 0, at most 60000";
   if (!range(sdo_timeout_ms, 10000, false))
-    return "sdo_timeout_ms = " + std::to_string(sdo_timeout_ms) + ": expected above 0, at most 10000";
+    return "sdo_timeout_ms = " + std::to_string(sdo_timeout_ms) +
+           ": expected above 0, at most 10000";
   for (size_t i = 0; i < joints.size(); ++i) {
     if (auto why = joints[i].Check()) return "joints[" + std::to_string(i) + "]." + *why;
     for (size_t j = 0; j < i; ++j) {
@@ -112,9 +114,10 @@ std::optional<std::string> CanopenOptions::Check() const {
   return std::nullopt;
 }
 
-double JointAngleRad(const CanopenJointMapping& joint, int64_t counts, uint32_t counts_per_revolution,
-                     uint32_t revolutions) {
-  const int64_t range = static_cast<int64_t>(counts_per_revolution) * std::max<uint32_t>(revolutions, 1);
+double JointAngleRad(const CanopenJointMapping& joint, int64_t counts,
+                     uint32_t counts_per_revolution, uint32_t revolutions) {
+  const int64_t range =
+      static_cast<int64_t>(counts_per_revolution) * std::max<uint32_t>(revolutions, 1);
   int64_t delta = (counts - joint.zero_offset_counts) % range;
   if (delta < 0) delta += range;
   if (delta >= (range + 1) / 2) delta -= range;  // [-range/2, range/2)
@@ -177,8 +180,8 @@ CanopenMessage CanopenDecoder::Decode(const can_frame& frame) const {
                             std::to_string(joint.byte_offset + joint.width_bytes - 1)};
     uint64_t raw = 0;
     for (int b = 0; b < joint.width_bytes; ++b) {
-      const int at = joint.big_endian ? joint.byte_offset + b
-                                      : joint.byte_offset + joint.width_bytes - 1 - b;
+      const int at =
+          joint.big_endian ? joint.byte_offset + b : joint.byte_offset + joint.width_bytes - 1 - b;
       raw = (raw << 8) | frame.data[at];
     }
     int64_t counts = static_cast<int64_t>(raw);
@@ -221,10 +224,11 @@ CanopenMessage CanopenDecoder::Decode(const can_frame& frame) const {
     reply.value = size >= 4 ? le : le & ((uint32_t{1} << (8 * size)) - 1);
     return reply;
   }
-  if (id == 0 || id == 0x80 || (id > 0x80 && id <= 0xFF) || (id > kSdoRequestBase && id <= kSdoRequestBase + 127) ||
-      (id >= 0x180 && id < 0x580))
-    return CanIgnored{CanIgnored::Why::kOtherCanopen,
-                      FormatCanFrame(frame) + ": NMT, SYNC, EMCY, SDO request or a PDO no joint reads"};
+  if (id == 0 || id == 0x80 || (id > 0x80 && id <= 0xFF) ||
+      (id > kSdoRequestBase && id <= kSdoRequestBase + 127) || (id >= 0x180 && id < 0x580))
+    return CanIgnored{
+        CanIgnored::Why::kOtherCanopen,
+        FormatCanFrame(frame) + ": NMT, SYNC, EMCY, SDO request or a PDO no joint reads"};
   return CanIgnored{CanIgnored::Why::kUnknownId, FormatCanFrame(frame)};
 }
 
@@ -289,7 +293,8 @@ void CanopenJointTracker::ApplySdo(const CanopenSdoReply& reply) {
       if (!reply.aborted && reply.value > 0) joint.counts_per_revolution = reply.value;
     } else if (reply.index == kTurnCountObject && joint.turns_pending) {
       joint.turns_pending = false;
-      if (!reply.aborted && reply.value > 0 && reply.value <= 65536) joint.revolutions = reply.value;
+      if (!reply.aborted && reply.value > 0 && reply.value <= 65536)
+        joint.revolutions = reply.value;
     }
   }
 }
@@ -317,8 +322,8 @@ std::optional<std::string> CanopenJointTracker::NotCurrent(size_t i, SteadyTime 
     const auto limit = FromMs(options_.heartbeat_timeout_ms);
     if (!node.heard && now - start_ > limit) return "no heartbeat since the start";
     if (node.heard && now - node.heartbeat_time > limit)
-      return "no heartbeat for " + Seconds(now - node.heartbeat_time) + " (last: " +
-             NmtStateName(node.state) + ")";
+      return "no heartbeat for " + Seconds(now - node.heartbeat_time) +
+             " (last: " + NmtStateName(node.state) + ")";
   }
   if (!joint.counts) return "no position yet";
   if (now - joint.position_time > FromMs(options_.position_timeout_ms)) {
@@ -350,9 +355,9 @@ std::optional<JointSample> CanopenJointTracker::Accept(const can_frame& frame, S
     sample.sample_time = t;
     sample.sequence = next_sequence_++;
     for (size_t i = 0; i < joints_.size(); ++i)
-      sample.q_rad[i] = JointAngleRad(options_.joints[i], *joints_[i].counts,
-                                      *joints_[i].counts_per_revolution,
-                                      joints_[i].revolutions.value_or(1));
+      sample.q_rad[i] =
+          JointAngleRad(options_.joints[i], *joints_[i].counts, *joints_[i].counts_per_revolution,
+                        joints_[i].revolutions.value_or(1));
     return sample;
   }
   if (const auto* heartbeat = std::get_if<CanopenHeartbeat>(&message)) {
@@ -401,7 +406,8 @@ void CanopenJointTracker::Report(SteadyTime now, HealthBoard& board) {
     if (why) {
       channel.detail = *why;
       if (problems++ == 0) first_problem = channel.name + ": " + *why;
-      if (!joints_[i].resolution_pending && !joints_[i].counts_per_revolution) resolution_missing = true;
+      if (!joints_[i].resolution_pending && !joints_[i].counts_per_revolution)
+        resolution_missing = true;
     } else {
       char text[48];
       std::snprintf(text, sizeof text, "position %.0f ms old", channel.age_ms);
@@ -415,7 +421,8 @@ void CanopenJointTracker::Report(SteadyTime now, HealthBoard& board) {
   const bool heard_anything = frames != counters_.end() && frames->second > 0;
   const auto grace = FromMs(std::max(options_.position_timeout_ms, options_.sdo_timeout_ms));
   if (bus_off_time_) {
-    board.Set(HealthState::kBusError, "bus-off (" + last_bus_error_ + ") " + Seconds(now - *bus_off_time_) + " ago", now);
+    board.Set(HealthState::kBusError,
+              "bus-off (" + last_bus_error_ + ") " + Seconds(now - *bus_off_time_) + " ago", now);
   } else if (problems == 0) {
     board.Set(HealthState::kOk, "", now);
   } else if (!heard_anything) {
@@ -425,7 +432,8 @@ void CanopenJointTracker::Report(SteadyTime now, HealthBoard& board) {
       board.Set(HealthState::kTimedOut, "nothing received for " + Seconds(now - start_), now);
   } else {
     if (problems > 1) first_problem += " (and " + std::to_string(problems - 1) + " more)";
-    board.Set(resolution_missing ? HealthState::kNoDevice : HealthState::kTimedOut, first_problem, now);
+    board.Set(resolution_missing ? HealthState::kNoDevice : HealthState::kTimedOut, first_problem,
+              now);
   }
 }
 

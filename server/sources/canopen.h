@@ -11,8 +11,8 @@
 #include <linux/can.h>
 
 #include <array>
-#include <map>
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
 #include <variant>
@@ -29,10 +29,10 @@ inline constexpr uint16_t kSingleTurnResolutionObject = 0x6501;  // counts per r
 inline constexpr uint16_t kTurnCountObject = 0x6502;             // distinguishable revolutions
 
 struct CanopenJointMapping {
-  int node_id = 1;       // 1..127: heartbeat 0x700 + id, SDO 0x600/0x580 + id
-  uint32_t cob_id = 0;   // the frame carrying the position; 0 = TPDO1 of the node, 0x180 + id
-  int byte_offset = 0;   // first byte of the position in the frame's data
-  int width_bytes = 4;   // 1..4
+  int node_id = 1;      // 1..127: heartbeat 0x700 + id, SDO 0x600/0x580 + id
+  uint32_t cob_id = 0;  // the frame carrying the position; 0 = TPDO1 of the node, 0x180 + id
+  int byte_offset = 0;  // first byte of the position in the frame's data
+  int width_bytes = 4;  // 1..4
   bool big_endian = false;
   bool is_signed = false;
   std::optional<uint32_t> counts_per_revolution;  // config fallback when SDO gives none
@@ -61,8 +61,8 @@ struct CanopenOptions {
 // The angle [rad] a reading stands for: the difference to the zero reading, wrapped into the
 // encoder's range (counts_per_revolution x revolutions, centred on the zero so that a joint at
 // either side of it is near 0), turned by direction and divided by the gear ratio.
-double JointAngleRad(const CanopenJointMapping& joint, int64_t counts, uint32_t counts_per_revolution,
-                     uint32_t revolutions);
+double JointAngleRad(const CanopenJointMapping& joint, int64_t counts,
+                     uint32_t counts_per_revolution, uint32_t revolutions);
 
 // What one frame is for the joints of an options set.
 struct CanopenPositions {

@@ -1,7 +1,10 @@
 #pragma once
 // Joint sources deliver timestamped arm joint samples (encoders over CAN, simulation, replay).
 
+#include <linux/can.h>
+
 #include <cstdint>
+#include <functional>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -42,6 +45,27 @@ class JointHistory {
 // A feed of joint samples with a lifecycle. Start() returns at once (devices are opened and
 // reopened by the source's own thread, so a bus that is not there yet shows in health(), and
 // the source recovers by itself when it comes); Stop() joins within a few tens of ms.
+// Bus frames as a joint source reads them (time: the pipeline clock), for a recording's candump
+// log. Called on the source's thread: it must only copy.
+using CanFrameTap = std::function<void(const can_frame& frame, SteadyTime received)>;
+
+// Where a source keeps its tap: set from any thread, called from the source's.
+class CanFrameTapSlot {
+ public:
+  void Set(CanFrameTap tap) {
+    std::lock_guard lock(mutex_);
+    tap_ = std::move(tap);
+  }
+  void operator()(const can_frame& frame, SteadyTime received) {
+    std::lock_guard lock(mutex_);
+    if (tap_) tap_(frame, received);
+  }
+
+ private:
+  std::mutex mutex_;
+  CanFrameTap tap_;
+};
+
 class JointSource {
  public:
   virtual ~JointSource() = default;
@@ -51,6 +75,9 @@ class JointSource {
   virtual void Start() = 0;
   virtual void Stop() = 0;
   virtual SourceHealth health() const = 0;
+  // Sources that read a CAN bus (or replay one) hand every frame to `tap` (empty: none); the
+  // others have no frames and ignore it. Any thread; returns once no frame is being handed over.
+  virtual void SetCanFrameTap(CanFrameTap tap) { (void)tap; }
 };
 
 }  // namespace rovdepth::sources

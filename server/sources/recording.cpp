@@ -12,9 +12,12 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "sources/can_channel.h"
+
 namespace rovdepth::sources {
 namespace {
 
+using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 constexpr const char* kFormat = "rovdepth-recording";
 constexpr int kVersion = 1;
@@ -148,6 +151,37 @@ bool RecordingWriter::Add(const StereoFrame& frame) {
   return true;
 }
 
+void RecordingWriter::AddCanFrame(const can_frame& frame, SteadyTime received) {
+  std::lock_guard lock(mutex_);
+  if (stopped_ || finishing_) return;
+  if (can_queue_.size() >= options_.queue_can_frames) {
+    ++progress_.dropped_can_frames;
+    return;
+  }
+  can_queue_.emplace_back(frame, received);
+}
+
+void RecordingWriter::WriteCanFrames() {
+  std::vector<std::pair<can_frame, SteadyTime>> frames;
+  {
+    std::lock_guard lock(mutex_);
+    frames.swap(can_queue_);
+  }
+  if (frames.empty()) return;
+  if (!can_log_.is_open()) can_log_.open(options_.folder / "can.log", std::ios::trunc);
+  char stamp[40];
+  for (const auto& [frame, received] : frames) {
+    const int64_t unix_us = start_unix_us_ + NanosBetween(start_, received) / 1000;
+    std::snprintf(stamp, sizeof stamp, "(%lld.%06lld) can0 ",
+                  static_cast<long long>(unix_us / 1'000'000),
+                  static_cast<long long>(unix_us % 1'000'000));
+    can_log_ << stamp << FormatCanFrame(frame) << '\n';
+  }
+  can_log_.flush();
+  std::lock_guard lock(mutex_);
+  progress_.can_frames += frames.size();
+}
+
 RecordingProgress RecordingWriter::Stop() {
   {
     std::lock_guard lock(mutex_);
@@ -191,6 +225,7 @@ void RecordingWriter::Run() {
       }
     }
     PollJoints();
+    WriteCanFrames();
     if (have_frame) {
       const bool written = WritePair(frame);
       std::lock_guard lock(mutex_);
@@ -213,8 +248,10 @@ void RecordingWriter::Run() {
     progress_.seconds = std::chrono::duration<double>(Clock::now() - start_).count();
     stopped_ = true;
   }
+  WriteCanFrames();
   frames_csv_.close();
   joints_csv_.close();
+  can_log_.close();
   WriteManifest();
 }
 
@@ -313,7 +350,12 @@ void RecordingWriter::WriteManifest() {
                 {"dropped_frames", progress_.dropped_frames},
                 {"joint_samples", progress_.joint_samples},
                 {"bytes", progress_.bytes},
-                {"files", {{"frames", "frames.csv"}, {"joints", "joints.csv"}}},
+                {"can_frames", progress_.can_frames},
+                {"dropped_can_frames", progress_.dropped_can_frames},
+                {"files",
+                 {{"frames", "frames.csv"},
+                  {"joints", "joints.csv"},
+                  {"can", progress_.can_frames > 0 ? json("can.log") : json()}}},
                 {"config", config_document_}};
   }
   std::string error;

@@ -13,6 +13,8 @@
 //                   time_ns: capture time since the recording's start (steady clock)
 //   frames/NNNNNNNN_left.png, frames/NNNNNNNN_right.png
 //   joints.csv      sequence,time_ns,q1_rad,...,q5_rad
+//   can.log         the joint source's bus frames in can-utils' candump -l format (only when
+//                   the joints come from a bus or a candump log): joints.type candump replays it
 // A pair's images are written under temporary names and renamed before its line is appended,
 // so every line names two complete files; a recording cut short (disk full, power lost) stays
 // readable up to its last line.
@@ -45,6 +47,9 @@ struct RecordingWriterOptions {
   uint64_t min_free_bytes = 512ull << 20;
   // Pairs waiting to be written; a pair that finds the queue full is dropped and counted.
   size_t queue_pairs = 6;
+  // Bus frames waiting to be written (a 1 Mbit/s bus carries < 10k frames/s; the writer takes
+  // them at least every 50 ms).
+  size_t queue_can_frames = 20000;
   // PNG compression (0 = none .. 9); 1 keeps up with 1280x960 at the dive's rate on one core.
   int png_compression = 1;
 };
@@ -54,6 +59,7 @@ struct RecordingProgress {
   std::string stop_reason;  // "disk full: 498 MB free, the limit is 512 MB", "write failed: ..."
   std::filesystem::path folder;
   uint64_t frames = 0, dropped_frames = 0, joint_samples = 0, bytes = 0;
+  uint64_t can_frames = 0, dropped_can_frames = 0;
   double seconds = 0;  // since the start
 };
 
@@ -71,6 +77,8 @@ class RecordingWriter {
   // From the capture thread: queues a copy of the pair (false, counted, when the queue is full
   // or the writer has stopped). Never blocks on the disk.
   bool Add(const StereoFrame& frame);
+  // From the joint source's thread (a CanFrameTap): queues a bus frame for can.log.
+  void AddCanFrame(const can_frame& frame, SteadyTime received);
   // Writes what is queued, the final manifest ("complete", or "stopped" with the reason of an
   // earlier stop) and joins. Idempotent.
   RecordingProgress Stop();
@@ -82,6 +90,7 @@ class RecordingWriter {
   void Run();
   bool WritePair(const StereoFrame& frame);
   void PollJoints();
+  void WriteCanFrames();
   void WriteManifest();
   void StopWith(std::string reason);  // on the writer's thread: a fault ends the recording
 
@@ -90,13 +99,14 @@ class RecordingWriter {
   const JointHistory* joints_ = nullptr;
   SteadyTime start_{};
   int64_t start_unix_us_ = 0;
-  std::ofstream frames_csv_, joints_csv_;
+  std::ofstream frames_csv_, joints_csv_, can_log_;
   uint64_t joint_cursor_ = 0;
 
   mutable std::mutex mutex_;
   std::condition_variable wake_;
   std::deque<StereoFrame> queue_;
   std::vector<StereoFrame> spare_;  // buffers of written pairs, reused by Add
+  std::vector<std::pair<can_frame, SteadyTime>> can_queue_;
   bool finishing_ = false;
   RecordingProgress progress_;
   std::atomic<bool> stopped_{false};

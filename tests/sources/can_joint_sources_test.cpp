@@ -11,6 +11,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <mutex>
 #include <numbers>
 #include <sstream>
@@ -19,6 +20,7 @@
 #include <gtest/gtest.h>
 
 #include "sources/can_testing.h"
+#include "sources/recording.h"
 
 namespace rovdepth::sources {
 namespace {
@@ -200,7 +202,8 @@ TEST(CanopenJointSource, ASilentNodeMakesTheSourceSayWhichAndSamplesStop) {
   // No sample comes after the silence: the newest is from before it, and the arm goes stale.
   std::this_thread::sleep_for(200ms);
   EXPECT_GT(Clock::now() - source.history().Latest()->sample_time, 150ms);
-  ASSERT_TRUE(WaitFor([&] { return source.health().reason.find("no heartbeat") != std::string::npos; }));
+  ASSERT_TRUE(
+      WaitFor([&] { return source.health().reason.find("no heartbeat") != std::string::npos; }));
   bus.Silence(0);
   ASSERT_TRUE(WaitFor([&] { return source.health().state == HealthState::kOk; }));
   EXPECT_LE(Clock::now() - source.history().Latest()->sample_time, 100ms);
@@ -230,6 +233,39 @@ TEST(CanopenJointSource, AnInterfaceThatCannotBeOpenedIsNoDeviceAndRetried) {
   const auto stop_start = Clock::now();
   source.Stop();
   EXPECT_LT(Clock::now() - stop_start, 500ms) << "stop does not wait out the reopen delay";
+}
+
+TEST(CanopenJointSource, ARecordingTakesTheBusFramesAsACandumpLogThatReplaysToTheSameAngles) {
+  SourceOnFakeBus running;
+  CanopenJointSource& source = *running.source;
+  const std::filesystem::path folder = std::filesystem::temp_directory_path() /
+                                       ("rovdepth-can-recording-" + std::to_string(getpid()));
+  std::filesystem::remove_all(folder);
+  std::string error;
+  auto writer =
+      RecordingWriter::Create({folder}, nlohmann::json::object(), &source.history(), error);
+  ASSERT_TRUE(writer) << error;
+  source.SetCanFrameTap(
+      [&](const can_frame& frame, SteadyTime received) { writer->AddCanFrame(frame, received); });
+  std::this_thread::sleep_for(300ms);  // ~30 rounds of five positions
+  source.SetCanFrameTap({});
+  const RecordingProgress progress = writer->Stop();
+  EXPECT_GE(progress.can_frames, 100u);
+  EXPECT_EQ(progress.dropped_can_frames, 0u);
+  auto log = ReadCandumpLog(folder / "can.log");
+  ASSERT_TRUE(std::holds_alternative<std::vector<CandumpRecord>>(log))
+      << std::get<std::string>(log);
+  const auto& records = std::get<std::vector<CandumpRecord>>(log);
+  EXPECT_EQ(records.size(), progress.can_frames);
+  CanopenOptions options = FiveEncoders();
+  for (auto& joint : options.joints) joint.read_resolution_by_sdo = false;
+  CandumpJointSource replay(options, records, "can.log", 1, false);
+  replay.Start();
+  ASSERT_TRUE(WaitFor([&] { return replay.history().Latest().has_value(); }));
+  const JointSample live = *source.history().Latest(), replayed = *replay.history().Latest();
+  for (size_t i = 0; i < 5; ++i) EXPECT_EQ(replayed.q_rad[i], live.q_rad[i]) << i;
+  replay.Stop();
+  std::filesystem::remove_all(folder);
 }
 
 // ---- candump logs ----
@@ -274,12 +310,15 @@ TEST(CandumpLog, MalformedLinesAreRefusedWithTheLineNumber) {
       {"(12.x) can0 185#00", "the time \"12.x\" is not a number of seconds"},
       {"(12.0) can0", "expected \"(SECONDS) INTERFACE ID#DATA\", as candump -l writes"},
       {"(12.0) can0 18500", "the frame must be ID#DATA"},
-      {"(12.0) can0 18#00", "the id \"18\" must be 3 hex digits (standard) or 8 (extended or error frame)"},
-      {"(12.0) can0 18G#00", "the id \"18G\" must be 3 hex digits (standard) or 8 (extended or error frame)"},
+      {"(12.0) can0 18#00",
+       "the id \"18\" must be 3 hex digits (standard) or 8 (extended or error frame)"},
+      {"(12.0) can0 18G#00",
+       "the id \"18G\" must be 3 hex digits (standard) or 8 (extended or error frame)"},
       {"(12.0) can0 800#00", "a standard id is at most 7FF"},
       {"(12.0) can0 185##100", "a CAN FD frame (ID##...): only classic CAN frames are read"},
       {"(12.0) can0 185#0", "the data must be 0 to 8 bytes as pairs of hex digits"},
-      {"(12.0) can0 185#000102030405060708", "the data must be 0 to 8 bytes as pairs of hex digits"},
+      {"(12.0) can0 185#000102030405060708",
+       "the data must be 0 to 8 bytes as pairs of hex digits"},
       {"(12.0) can0 185#R9", "a remote request is ID#R or ID#R0..R8"},
       {"(12.0) can0 185#00 X", "unexpected \"X\" after the frame (only R or T may follow)"},
       {"(12.0) can0 185#00 R extra", "unexpected \"extra\" at the end"},
@@ -288,8 +327,7 @@ TEST(CandumpLog, MalformedLinesAreRefusedWithTheLineNumber) {
     std::istringstream log(std::string("(11.0) can0 701#05\n") + line + "\n");
     auto parsed = ParseCandumpLog(log, "dive.log");
     ASSERT_TRUE(std::holds_alternative<std::string>(parsed)) << line;
-    EXPECT_EQ(std::get<std::string>(parsed),
-              std::string("dive.log:2: \"") + line + "\": " + why);
+    EXPECT_EQ(std::get<std::string>(parsed), std::string("dive.log:2: \"") + line + "\": " + why);
   }
   std::istringstream back("(12.0) can0 701#05\n(11.0) can0 701#05\n");
   EXPECT_EQ(std::get<std::string>(ParseCandumpLog(back, "dive.log")),

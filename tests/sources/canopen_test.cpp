@@ -67,7 +67,8 @@ TEST(CanopenDecoder, AnyCobIdAndFieldLayoutAsTheSsiGatewaySendsThem) {
   pan.counts_per_revolution = 1 << 20;
   ASSERT_FALSE(options.Check()) << *options.Check();
   const CanopenDecoder decoder(options);
-  const auto message = decoder.Decode(Frame(0x2A0, {0xEE, 0xEE, 0xFF, 0x38, 0x01, 0x02, 0x03, 0xEE}));
+  const auto message =
+      decoder.Decode(Frame(0x2A0, {0xEE, 0xEE, 0xFF, 0x38, 0x01, 0x02, 0x03, 0xEE}));
   const auto* positions = std::get_if<CanopenPositions>(&message);
   ASSERT_NE(positions, nullptr);
   ASSERT_EQ(positions->readings.size(), 2u);
@@ -140,15 +141,18 @@ TEST(CanopenDecoder, WrongLengthsNameTheFrameAndWhatWasExpected) {
 
 TEST(CanopenDecoder, RemoteRequestsExtendedIdsUnknownIdsAndOtherCanopen) {
   const CanopenDecoder decoder(FiveEncoders());
-  auto why = [&](const can_frame& frame) { return std::get<CanIgnored>(decoder.Decode(frame)).why; };
+  auto why = [&](const can_frame& frame) {
+    return std::get<CanIgnored>(decoder.Decode(frame)).why;
+  };
   can_frame rtr = Frame(0x181, {});
   rtr.can_id |= CAN_RTR_FLAG;
   EXPECT_EQ(why(rtr), CanIgnored::Why::kRemoteRequest);
   EXPECT_EQ(why(Frame(0x181 | CAN_EFF_FLAG, {1, 2, 3, 4})), CanIgnored::Why::kExtendedId);
   EXPECT_EQ(why(Frame(0x7F0 + 0x0F, {1})), CanIgnored::Why::kUnknownId);  // 0x7FF
   EXPECT_EQ(why(Frame(0x080, {})), CanIgnored::Why::kOtherCanopen);       // SYNC
-  EXPECT_EQ(why(Frame(0x081, {0, 0x10, 1, 0, 0, 0, 0, 0})), CanIgnored::Why::kOtherCanopen);  // EMCY
-  EXPECT_EQ(why(Frame(0x000, {1, 0})), CanIgnored::Why::kOtherCanopen);   // NMT
+  EXPECT_EQ(why(Frame(0x081, {0, 0x10, 1, 0, 0, 0, 0, 0})),
+            CanIgnored::Why::kOtherCanopen);                                   // EMCY
+  EXPECT_EQ(why(Frame(0x000, {1, 0})), CanIgnored::Why::kOtherCanopen);        // NMT
   EXPECT_EQ(why(Frame(0x186, {1, 2, 3, 4})), CanIgnored::Why::kOtherCanopen);  // node 6's TPDO
   EXPECT_STREQ(CounterName(CanIgnored::Why::kUnknownId), "unknown id");
 }
@@ -160,7 +164,8 @@ TEST(CanopenDecoder, ErrorFramesAndBusOff) {
   ASSERT_NE(error, nullptr);
   EXPECT_TRUE(error->bus_off);
   EXPECT_EQ(error->what, "bus-off");
-  message = decoder.Decode(Frame(CAN_ERR_FLAG | CAN_ERR_CRTL | CAN_ERR_ACK, {0, 4, 0, 0, 0, 0, 0, 0}));
+  message =
+      decoder.Decode(Frame(CAN_ERR_FLAG | CAN_ERR_CRTL | CAN_ERR_ACK, {0, 4, 0, 0, 0, 0, 0, 0}));
   error = std::get_if<CanBusError>(&message);
   ASSERT_NE(error, nullptr);
   EXPECT_FALSE(error->bus_off);
@@ -202,7 +207,8 @@ TEST(CanopenTracker, OneSamplePerCompleteSetWithTheTimeOfTheFrameCompletingIt) {
   CanopenJointTracker tracker(FiveEncoders(), /*sdo_possible=*/false, start);
   EXPECT_TRUE(tracker.StartupFrames(start).empty());  // no NMT asked, no SDO possible
   for (int node = 1; node <= 4; ++node)
-    EXPECT_FALSE(tracker.Accept(Position(node, 1024 * static_cast<uint32_t>(node % 4)), start + 1ms));
+    EXPECT_FALSE(
+        tracker.Accept(Position(node, 1024 * static_cast<uint32_t>(node % 4)), start + 1ms));
   for (int node = 1; node <= 5; ++node) tracker.Accept(Heartbeat(node), start + 1ms);
   const auto sample = tracker.Accept(Position(5, 2048), start + 2ms);
   ASSERT_TRUE(sample);
@@ -212,7 +218,8 @@ TEST(CanopenTracker, OneSamplePerCompleteSetWithTheTimeOfTheFrameCompletingIt) {
   EXPECT_EQ(tracker.counters().at("positions"), 5u);
   EXPECT_EQ(tracker.counters().at("heartbeats"), 5u);
   // The next cycle: no sample until all five have a new position.
-  for (int node = 1; node <= 4; ++node) EXPECT_FALSE(tracker.Accept(Position(node, 0), start + 12ms));
+  for (int node = 1; node <= 4; ++node)
+    EXPECT_FALSE(tracker.Accept(Position(node, 0), start + 12ms));
   EXPECT_FALSE(tracker.Accept(Position(1, 0), start + 12ms)) << "q1 twice is not a set";
   const auto next = tracker.Accept(Position(5, 0), start + 13ms);
   ASSERT_TRUE(next);
