@@ -25,6 +25,7 @@ struct RecordOptions {
   std::string config_path, out;
   double seconds = 0;  // 0: until stopped
   double min_free_mb = 512;
+  bool uncompressed = false;
 };
 
 void PrintProgress(const sources::RecordingProgress& p) {
@@ -58,6 +59,8 @@ int main(int argc, char** argv) {
                  "stop before the disk's free space falls below this (default 512)")
       ->type_name("MB")
       ->check(CLI::Range(0.0, 1e7));
+  cli.add_flag("--uncompressed", options.uncompressed,
+               "TIFF without compression: every pair kept on a busy machine, twice the disk");
   if (auto exit_code = command_line.Parse(argc, argv)) return *exit_code;
 
   // Signals are taken by a thread of ours, not delivered into the sources' threads.
@@ -87,6 +90,7 @@ int main(int argc, char** argv) {
   sources::RecordingWriterOptions writer_options;
   writer_options.folder = options.out;
   writer_options.min_free_bytes = static_cast<uint64_t>(options.min_free_mb * 1024 * 1024);
+  writer_options.compress = !options.uncompressed;
   auto writer = sources::RecordingWriter::Create(writer_options, config::ToJson(config),
                                                  &joints->history(), error);
   if (!writer) {

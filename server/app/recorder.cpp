@@ -47,7 +47,11 @@ Recorder::Recorder(std::filesystem::path recordings_folder, pipeline::Pipeline& 
       joints_(joints),
       config_document_(std::move(config_document)) {}
 
-Recorder::~Recorder() { Stop(); }
+Recorder::~Recorder() {
+  Stop();
+  std::lock_guard lock(mutex_);
+  if (finishing_) finishing_->Stop();
+}
 
 void Recorder::Untap() {
   pipeline_.SetFrameTap({});
@@ -55,6 +59,10 @@ void Recorder::Untap() {
 }
 
 void Recorder::RetireIfStopped() {
+  if (finishing_ && finishing_->finished()) {
+    last_ = finishing_->Stop();  // joins at once
+    finishing_.reset();
+  }
   if (!writer_ || !writer_->stopped()) return;
   Untap();
   last_ = writer_->Stop();
@@ -63,7 +71,7 @@ void Recorder::RetireIfStopped() {
   writer_.reset();
 }
 
-net::ApiAnswer Recorder::Start(const std::string& name, uint64_t min_free_bytes) {
+net::ApiAnswer Recorder::Start(const std::string& name, uint64_t min_free_bytes, bool compress) {
   std::lock_guard lock(mutex_);
   RetireIfStopped();
   if (writer_)
@@ -77,6 +85,7 @@ net::ApiAnswer Recorder::Start(const std::string& name, uint64_t min_free_bytes)
   sources::RecordingWriterOptions options;
   options.folder = folder_ / chosen;
   options.min_free_bytes = min_free_bytes;
+  options.compress = compress;
   std::string error;
   writer_ =
       sources::RecordingWriter::Create(options, config_document_(), &joints_.history(), error);
@@ -105,16 +114,21 @@ net::ApiAnswer Recorder::Stop() {
   RetireIfStopped();
   if (!writer_) return Error(409, "not_recording", "no recording runs");
   Untap();
-  last_ = writer_->Stop();
-  writer_.reset();
-  log::Info("recording", "stopped: ", last_->frames, " frames, ", last_->joint_samples,
-            " joint samples in ", last_->folder.string());
+  writer_->RequestStop();
+  // One finishing at a time: an earlier one still writing is waited for here (rare: a stop, a
+  // start and a stop again within its last pairs).
+  if (finishing_) last_ = finishing_->Stop();
+  finishing_ = std::move(writer_);
+  last_ = finishing_->progress();
+  log::Info("recording", "stopped: ", last_->frames, " frames written, the rest of its queue ",
+            "follows, in ", last_->folder.string());
   return {200, ProgressJson(*last_)};
 }
 
 json Recorder::Recording() {
   std::lock_guard lock(mutex_);
   RetireIfStopped();
+  if (!writer_ && finishing_) last_ = finishing_->progress();
   return {{"recording", writer_ != nullptr},
           {"current", writer_ ? ProgressJson(writer_->progress()) : json()},
           {"last", last_ ? ProgressJson(*last_) : json()},
@@ -128,9 +142,10 @@ net::ApiAnswer Recorder::Control(const json& body, net::Role role) {
     return Error(422, "invalid_recording",
                  "/action: expected \"start\" or \"stop\" in a JSON object");
   for (const auto& [key, value] : body.items()) {
-    if (key != "action" && key != "name" && key != "min_free_mb")
-      return Error(422, "invalid_recording",
-                   "/" + key.substr(0, 80) + ": unknown; expected action, name, min_free_mb");
+    if (key != "action" && key != "name" && key != "min_free_mb" && key != "compress")
+      return Error(
+          422, "invalid_recording",
+          "/" + key.substr(0, 80) + ": unknown; expected action, name, min_free_mb, compress");
   }
   const std::string action = body["action"].get<std::string>();
   if (action == "stop") return Stop();
@@ -150,7 +165,13 @@ net::ApiAnswer Recorder::Control(const json& body, net::Role role) {
       return Error(422, "invalid_recording", "/min_free_mb: expected a number 0 .. 10000000");
     min_free_bytes = static_cast<uint64_t>(value.get<double>() * 1024 * 1024);
   }
-  return Start(name, min_free_bytes);
+  bool compress = true;
+  if (body.contains("compress")) {
+    if (!body["compress"].is_boolean())
+      return Error(422, "invalid_recording", "/compress: expected true (PNG) or false (TIFF)");
+    compress = body["compress"].get<bool>();
+  }
+  return Start(name, min_free_bytes, compress);
 }
 
 }  // namespace rovdepth::app

@@ -34,14 +34,18 @@ class Recorder final : public net::RecordingApi {
 
   // Starts a recording named `name` (1-64 of [A-Za-z0-9._-]; empty: dive-YYYYMMDD-HHMMSS).
   // The progress, or the error envelope's status and message.
-  net::ApiAnswer Start(const std::string& name, uint64_t min_free_bytes);
+  net::ApiAnswer Start(const std::string& name, uint64_t min_free_bytes, bool compress = true);
+  // Returns at once: what is queued is written by the recording's thread ("finishing", then
+  // "complete" in GET). A destroyed Recorder waits for it.
   net::ApiAnswer Stop();
 
   nlohmann::json Recording() override;
   net::ApiAnswer Control(const nlohmann::json& body, net::Role role) override;
 
  private:
-  void RetireIfStopped();  // a writer that stopped itself (disk full) becomes the last one
+  // A writer that stopped itself (disk full) becomes the last one; a finishing one that is done
+  // gives the last one's final progress.
+  void RetireIfStopped();
 
   const std::filesystem::path folder_;
   pipeline::Pipeline& pipeline_;
@@ -51,6 +55,7 @@ class Recorder final : public net::RecordingApi {
   ConfigDocument config_document_;
   std::mutex mutex_;
   std::unique_ptr<sources::RecordingWriter> writer_;
+  std::unique_ptr<sources::RecordingWriter> finishing_;  // stopped, still writing its queue
   std::optional<sources::RecordingProgress> last_;
 };
 

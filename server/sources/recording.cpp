@@ -1,7 +1,9 @@
 #include "sources/recording.h"
 
 #include <pthread.h>
+#include <sys/resource.h>
 #include <sys/statvfs.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <charconv>
@@ -32,6 +34,10 @@ std::optional<uint64_t> FreeBytes(const std::filesystem::path& folder) {
   return static_cast<uint64_t>(info.f_bavail) * info.f_frsize;
 }
 
+// The recording's threads yield to the pilot's pipeline: when both cannot keep up, the
+// recording drops pairs (counted in its manifest) rather than the live view losing frames.
+void LowerPriority() { setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 10); }
+
 std::string Megabytes(uint64_t bytes) { return std::to_string(bytes >> 20) + " MB"; }
 
 // Writes `text` to `file` through a temporary beside it and a rename: a reader sees the old
@@ -59,9 +65,10 @@ bool WriteAtomically(const std::filesystem::path& file, const std::string& text,
   return true;
 }
 
-std::string PairName(uint64_t index, const char* side) {
+std::string PairName(uint64_t index, const char* side, const char* extension) {
   char name[48];
-  std::snprintf(name, sizeof name, "%08llu_%s.png", static_cast<unsigned long long>(index), side);
+  std::snprintf(name, sizeof name, "%08llu_%s%s", static_cast<unsigned long long>(index), side,
+                extension);
   return name;
 }
 
@@ -182,12 +189,17 @@ void RecordingWriter::WriteCanFrames() {
   progress_.can_frames += frames.size();
 }
 
-RecordingProgress RecordingWriter::Stop() {
+void RecordingWriter::RequestStop() {
   {
     std::lock_guard lock(mutex_);
     finishing_ = true;
+    if (progress_.state == "recording") progress_.state = "finishing";
   }
   wake_.notify_one();
+}
+
+RecordingProgress RecordingWriter::Stop() {
+  RequestStop();
   if (thread_.joinable()) thread_.join();
   return progress();
 }
@@ -195,7 +207,7 @@ RecordingProgress RecordingWriter::Stop() {
 RecordingProgress RecordingWriter::progress() const {
   std::lock_guard lock(mutex_);
   RecordingProgress progress = progress_;
-  if (progress.state == "recording")
+  if (progress.state == "recording" || progress.state == "finishing")
     progress.seconds = std::chrono::duration<double>(Clock::now() - start_).count();
   return progress;
 }
@@ -209,6 +221,7 @@ void RecordingWriter::StopWith(std::string reason) {
 }
 
 void RecordingWriter::Run() {
+  LowerPriority();
   auto last_manifest = Clock::now();
   while (true) {
     StereoFrame frame;
@@ -244,7 +257,8 @@ void RecordingWriter::Run() {
   }
   {
     std::lock_guard lock(mutex_);
-    if (progress_.state == "recording") progress_.state = "complete";
+    if (progress_.state == "recording" || progress_.state == "finishing")
+      progress_.state = "complete";
     progress_.seconds = std::chrono::duration<double>(Clock::now() - start_).count();
     stopped_ = true;
   }
@@ -253,6 +267,7 @@ void RecordingWriter::Run() {
   joints_csv_.close();
   can_log_.close();
   WriteManifest();
+  finished_ = true;
 }
 
 bool RecordingWriter::WritePair(const StereoFrame& frame) {
@@ -266,20 +281,34 @@ bool RecordingWriter::WritePair(const StereoFrame& frame) {
     std::lock_guard lock(mutex_);
     index = progress_.frames;
   }
-  const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, options_.png_compression};
-  std::vector<uchar> bytes;
+  // Both images are encoded at once, the right one on a second thread: a 1280x960 image of
+  // the dive takes ~60 ms as PNG (measured), so one thread alone would keep only ~8 pairs/s.
+  const char* extension = options_.compress ? ".png" : ".tiff";
+  const std::vector<int> parameters =
+      options_.compress
+          ? std::vector<int>{cv::IMWRITE_PNG_COMPRESSION, options_.png_compression,
+                             cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY}
+          : std::vector<int>{cv::IMWRITE_TIFF_COMPRESSION, 1};
+  std::array<std::vector<uchar>, 2> encoded;
+  bool right_encoded = false;
+  std::thread right_encoder([&] {
+    LowerPriority();
+    right_encoded = cv::imencode(extension, frame.right, encoded[1], parameters);
+  });
+  const bool left_encoded = cv::imencode(extension, frame.left, encoded[0], parameters);
+  right_encoder.join();
   uint64_t written_bytes = 0;
   std::array<std::filesystem::path, 2> names;
-  const std::array<const cv::Mat*, 2> images = {&frame.left, &frame.right};
+  const std::array<bool, 2> encoded_ok = {left_encoded, right_encoded};
   const std::array<const char*, 2> sides = {"left", "right"};
   for (int side = 0; side < 2; ++side) {
-    names[side] = std::filesystem::path("frames") / PairName(index, sides[side]);
+    names[side] = std::filesystem::path("frames") / PairName(index, sides[side], extension);
     const std::filesystem::path file = options_.folder / names[side];
     const std::filesystem::path temporary = file.string() + ".tmp";
-    std::string error;
-    if (!cv::imencode(".png", *images[side], bytes, png)) {
+    const std::vector<uchar>& bytes = encoded[side];
+    if (!encoded_ok[side]) {
       StopWith("the " + std::string(sides[side]) + " image of frame " +
-               std::to_string(frame.sequence) + " cannot be encoded as PNG");
+               std::to_string(frame.sequence) + " cannot be encoded as " + (extension + 1));
       return false;
     }
     std::FILE* out = std::fopen(temporary.c_str(), "wb");

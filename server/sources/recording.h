@@ -1,5 +1,5 @@
 #pragma once
-// Recorded dives: a folder with the stereo frames (lossless PNG) and their capture times, the
+// Recorded dives: a folder with the stereo frames (lossless) and their capture times, the
 // joint samples with theirs, the config and parameters they ran with, and a manifest saying
 // whether the recording is complete. Written while the server runs (RecordingWriter) and
 // replayed as source.type "recording" / joints.type "recording" (RecordingPlayer), in sync, so
@@ -11,7 +11,7 @@
 //                   "config": {the config document}}; rewritten atomically (temp + rename)
 //   frames.csv      sequence,time_ns,capture_unix_us,left,right — one line per complete pair;
 //                   time_ns: capture time since the recording's start (steady clock)
-//   frames/NNNNNNNN_left.png, frames/NNNNNNNN_right.png
+//   frames/NNNNNNNN_left.png, frames/NNNNNNNN_right.png (.tiff, uncompressed, if so chosen)
 //   joints.csv      sequence,time_ns,q1_rad,...,q5_rad
 //   can.log         the joint source's bus frames in can-utils' candump -l format (only when
 //                   the joints come from a bus or a candump log): joints.type candump replays it
@@ -50,12 +50,17 @@ struct RecordingWriterOptions {
   // Bus frames waiting to be written (a 1 Mbit/s bus carries < 10k frames/s; the writer takes
   // them at least every 50 ms).
   size_t queue_can_frames = 20000;
-  // PNG compression (0 = none .. 9); 1 keeps up with 1280x960 at the dive's rate on one core.
+  // PNG compression (0 = none .. 9), Huffman coding only: 1280x960 of the dive is ~1.8 MB in
+  // ~60 ms (level 3 takes twice as long for 2 % less).
   int png_compression = 1;
+  // false: uncompressed TIFF instead (~4 ms a 1280x960 image, 3.7 MB): every pair is kept on
+  // a loaded machine, at twice the disk space.
+  bool compress = true;
 };
 
 struct RecordingProgress {
-  std::string state;        // "recording", "complete", "stopped"
+  std::string state;        // "recording", "finishing" (writing what was queued), "complete",
+                            // "stopped"
   std::string stop_reason;  // "disk full: 498 MB free, the limit is 512 MB", "write failed: ..."
   std::filesystem::path folder;
   uint64_t frames = 0, dropped_frames = 0, joint_samples = 0, bytes = 0;
@@ -79,9 +84,13 @@ class RecordingWriter {
   bool Add(const StereoFrame& frame);
   // From the joint source's thread (a CanFrameTap): queues a bus frame for can.log.
   void AddCanFrame(const can_frame& frame, SteadyTime received);
-  // Writes what is queued, the final manifest ("complete", or "stopped" with the reason of an
-  // earlier stop) and joins. Idempotent.
+  // Takes no more pairs; what is queued is still written, then the final manifest ("complete",
+  // or "stopped" with the reason of an earlier stop). Returns at once. Idempotent.
+  void RequestStop();
+  // RequestStop(), then waits for the writer to finish. Idempotent.
   RecordingProgress Stop();
+  // The writer's thread has finished (after RequestStop, or a fault): Stop() returns at once.
+  bool finished() const { return finished_.load(); }
   RecordingProgress progress() const;
   bool stopped() const { return stopped_.load(); }
 
@@ -109,7 +118,7 @@ class RecordingWriter {
   std::vector<std::pair<can_frame, SteadyTime>> can_queue_;
   bool finishing_ = false;
   RecordingProgress progress_;
-  std::atomic<bool> stopped_{false};
+  std::atomic<bool> stopped_{false}, finished_{false};
   std::thread thread_;
 };
 

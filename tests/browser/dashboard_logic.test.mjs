@@ -337,3 +337,28 @@ test('telemetry client: asks its rate on open and on a switch, counts bytes, reo
   await new Promise((resolve) => setTimeout(resolve, 600));
   assert.equal(sockets.length, 2, 'no retry once stopped');
 });
+
+test('recording: the state in words; only the pilot may start or stop; a fault stop is named', async () => {
+  const {recordingView} = await import(new URL('lib/recording.js', web));
+  const pilot = {canWrite: true};
+  const observer = {canWrite: false, readOnlyReason: 'Observer: read-only.'};
+  const progress = {name: 'dive-1', frames: 42, dropped_frames: 0, bytes: 12 * 1024 * 1024, seconds: 4.2,
+                    state: 'recording', stop_reason: ''};
+  const unknown = recordingView(null, pilot);
+  assert.equal(unknown.value, '—');
+  assert.equal(unknown.disabled, true);
+  const idle = recordingView({recording: false, current: null, last: null}, pilot);
+  assert.deepEqual([idle.value, idle.button, idle.action, idle.disabled], ['not recording', 'Record', 'start', false]);
+  const running = recordingView({recording: true, current: progress, last: null}, pilot);
+  assert.deepEqual([running.value, running.button, running.action], ['REC', 'Stop recording', 'stop']);
+  assert.equal(running.detail, 'dive-1: 42 frames, 12 MB, 4 s');
+  const watching = recordingView({recording: true, current: progress, last: null}, observer);
+  assert.equal(watching.disabled, true);
+  assert.equal(watching.reason, 'Observer: read-only.');
+  const full = recordingView({recording: false, current: null,
+                              last: {...progress, state: 'stopped', dropped_frames: 3,
+                                     stop_reason: 'disk full: 498 MB free, the limit is 512 MB'}}, pilot);
+  assert.equal(full.bad, true);
+  assert.equal(full.detail,
+               'last: dive-1: 42 frames, 3 dropped, 12 MB, 4 s — stopped: disk full: 498 MB free, the limit is 512 MB');
+});

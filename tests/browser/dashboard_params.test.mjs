@@ -393,6 +393,30 @@ test('closed and reopened, the window starts afresh and follows the server again
   assert.equal(patches.length, 1, 'one window, one PATCH');
 });
 
+test('the pilot records the dive from the status window, and stops it', async () => {
+  const {page} = browser;
+  await page.evaluate(() => window.rovdepth.dock.open('status'));
+  const recorder = page.locator('[data-window="status"] .status-recording');
+  const button = recorder.locator('button[name="recording"]');
+  await waitFor('the Record button', async () => (await button.textContent()) === 'Record' && !(await button.isDisabled()));
+  await button.click();
+  await waitFor('REC shown', async () => (await recorder.locator('strong').textContent()) === 'REC');
+  const running = await api('GET', 'api/v1/recording');
+  assert.equal(running.body.recording, true);
+  await waitFor('frames counted', async () => /: [1-9]\d* frames/.test(await recorder.locator('.status-detail').textContent()));
+  await screenshot(page, 'dashboard_status_recording.png');
+  await button.click();
+  await waitFor('stopped', async () => (await recorder.locator('strong').textContent()) === 'not recording');
+  const stopped = await waitFor('the recording complete', async () => {
+    const state = await api('GET', 'api/v1/recording');
+    return state.body.last?.state === 'complete' ? state : null;
+  });
+  assert.equal(stopped.body.recording, false);
+  assert.ok(stopped.body.last.frames > 0);
+  assert.match(await recorder.locator('.status-detail').textContent(), /^last: .*\d+ frames/);
+  await page.evaluate(() => window.rovdepth.dock.close('status'));
+});
+
 test('observer: every control disabled, the reason shown, no write attempted; a forced one gets 403', async () => {
   await browser.close();
   browser = null;
@@ -434,6 +458,12 @@ test('observer: every control disabled, the reason shown, no write attempted; a 
                                null, {timeout: 10000});
     assert.equal(await control(page, '/overlay/alpha').inputValue(), String(before.overlay.alpha));
     assert.deepEqual(await getParams(), before);
+    // Nor may an observer record: the button says why and stays disabled.
+    await page.evaluate(() => window.rovdepth.dock.open('status'));
+    const record = page.locator('[data-window="status"] button[name="recording"]');
+    await record.waitFor({state: 'attached', timeout: 10000});
+    assert.equal(await record.isDisabled(), true);
+    assert.equal(await record.getAttribute('title'), reason);
   } finally {
     await observer.close();
   }

@@ -128,8 +128,19 @@ describe('recording the dive and replaying it', () => {
     assert.ok(during.body.current.frames > 0, JSON.stringify(during.body));
     const stopped = await call(live, 'POST', '/api/v1/recording', { body: { action: 'stop' } });
     assert.equal(stopped.status, 200, JSON.stringify(stopped.body));
+    assert.ok(['finishing', 'complete'].includes(stopped.body.state), stopped.body.state);
     watcher.stop();
-    recording = stopped.body;
+    // The pairs still queued are written after the answer: GET says when it is complete.
+    const deadline = Date.now() + 20000;
+    for (;;) {
+      const state = await call(live, 'GET', '/api/v1/recording');
+      if (state.body.last?.state === 'complete') {
+        recording = state.body.last;
+        break;
+      }
+      assert.ok(Date.now() < deadline, `not complete: ${JSON.stringify(state.body)}`);
+      await sleep(100);
+    }
     assert.equal(recording.state, 'complete');
     assert.ok(recording.frames >= 20, `${recording.frames} frames in 4 s at 10 fps`);
     assert.ok(recording.dropped_frames <= recording.frames / 10,
