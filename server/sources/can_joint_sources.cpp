@@ -45,27 +45,23 @@ CanopenJointSource::CanopenJointSource(CanopenOptions options, Opener open)
 CanopenJointSource::~CanopenJointSource() { Stop(); }
 
 void CanopenJointSource::Start() {
-  if (thread_.joinable()) return;
-  stop_.Reset();
+  if (worker_.running()) return;
   board_.Set(HealthState::kStarting, "opening " + options_.interface,
              std::chrono::steady_clock::now());
-  thread_ = std::thread([this] { Run(); });
+  worker_.Start([this] { Run(); });
 }
 
 void CanopenJointSource::Stop() {
-  if (!thread_.joinable()) return;
-  stop_.Request();
-  thread_.join();
-  board_.Set(HealthState::kStopped, "", std::chrono::steady_clock::now());
+  if (worker_.Stop()) board_.Set(HealthState::kStopped, "", std::chrono::steady_clock::now());
 }
 
 void CanopenJointSource::Run() {
   std::string logged_failure;  // a bus that stays away is logged once, not every second
-  while (!stop_.requested()) {
+  while (!worker_.stop().requested()) {
     auto opened = open_();
     if (auto* error = std::get_if<std::string>(&opened)) {
       board_.Set(HealthState::kNoDevice, *error, std::chrono::steady_clock::now());
-      if (stop_.WaitFor(kReopenDelay)) return;
+      if (worker_.stop().WaitFor(kReopenDelay)) return;
       continue;
     }
     std::unique_ptr<CanChannel> channel = std::move(std::get<std::unique_ptr<CanChannel>>(opened));
@@ -74,7 +70,7 @@ void CanopenJointSource::Run() {
     SendAll(*channel, tracker.StartupFrames(std::chrono::steady_clock::now()), tracker);
     auto next_report = std::chrono::steady_clock::now();
     std::string failure;
-    while (!stop_.requested()) {
+    while (!worker_.stop().requested()) {
       ReceivedCanFrame received;
       std::string error;
       const auto now = std::chrono::steady_clock::now();
@@ -107,7 +103,7 @@ void CanopenJointSource::Run() {
     if (failure != logged_failure) log::Warning("can", failure, "; reopening every second");
     logged_failure = failure;
     board_.Set(HealthState::kNoDevice, failure, std::chrono::steady_clock::now());
-    if (stop_.WaitFor(kReopenDelay)) return;
+    if (worker_.stop().WaitFor(kReopenDelay)) return;
   }
 }
 
@@ -213,17 +209,13 @@ CandumpJointSource::CandumpJointSource(CanopenOptions options, std::vector<Candu
 CandumpJointSource::~CandumpJointSource() { Stop(); }
 
 void CandumpJointSource::Start() {
-  if (thread_.joinable()) return;
-  stop_.Reset();
+  if (worker_.running()) return;
   board_.Set(HealthState::kStarting, "replaying " + log_name_, std::chrono::steady_clock::now());
-  thread_ = std::thread([this] { Run(); });
+  worker_.Start([this] { Run(); });
 }
 
 void CandumpJointSource::Stop() {
-  if (!thread_.joinable()) return;
-  stop_.Request();
-  thread_.join();
-  board_.Set(HealthState::kStopped, "", std::chrono::steady_clock::now());
+  if (worker_.Stop()) board_.Set(HealthState::kStopped, "", std::chrono::steady_clock::now());
 }
 
 void CandumpJointSource::Run() {
@@ -241,7 +233,7 @@ void CandumpJointSource::Run() {
           std::chrono::duration_cast<SteadyTime::duration>(
               std::chrono::duration<double>((record.time_s - records_.front().time_s) / speed_));
       while (std::chrono::steady_clock::now() < due) {
-        if (stop_.WaitUntil(std::min(due, next_report))) return;
+        if (worker_.stop().WaitUntil(std::min(due, next_report))) return;
         if (std::chrono::steady_clock::now() >= next_report) {
           tracker.Report(std::chrono::steady_clock::now(), board_);
           next_report = std::chrono::steady_clock::now() + kReportPeriod;
@@ -256,7 +248,7 @@ void CandumpJointSource::Run() {
         std::chrono::duration<double>((span_s + gap_s) / speed_));
   }
   // The end: positions age out and the report says so; the reason names the log.
-  while (!stop_.WaitFor(kReportPeriod)) {
+  while (!worker_.stop().WaitFor(kReportPeriod)) {
     tracker.Report(std::chrono::steady_clock::now(), board_);
     const SourceHealth health = board_.Get();
     if (health.state != HealthState::kOk)
@@ -277,10 +269,9 @@ FixedJoints::FixedJoints(const geometry::JointVector& q_rad, double rate_hz)
 FixedJoints::~FixedJoints() { Stop(); }
 
 void FixedJoints::Start() {
-  if (thread_.joinable()) return;
-  stop_.Reset();
+  if (worker_.running()) return;
   board_.Set(HealthState::kOk, "", std::chrono::steady_clock::now());
-  thread_ = std::thread([this] {
+  worker_.Start([this] {
     const auto period = std::chrono::duration_cast<SteadyTime::duration>(
         std::chrono::duration<double>(1.0 / rate_hz_));
     uint64_t sequence = 0;
@@ -288,15 +279,12 @@ void FixedJoints::Start() {
     do {
       history_.Push({q_rad_, std::chrono::steady_clock::now(), sequence++});
       due = std::max(due + period, std::chrono::steady_clock::now());
-    } while (!stop_.WaitUntil(due));
+    } while (!worker_.stop().WaitUntil(due));
   });
 }
 
 void FixedJoints::Stop() {
-  if (!thread_.joinable()) return;
-  stop_.Request();
-  thread_.join();
-  board_.Set(HealthState::kStopped, "", std::chrono::steady_clock::now());
+  if (worker_.Stop()) board_.Set(HealthState::kStopped, "", std::chrono::steady_clock::now());
 }
 
 }  // namespace rovdepth::sources

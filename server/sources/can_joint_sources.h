@@ -46,8 +46,7 @@ class CanopenJointSource final : public JointSource {
   CanFrameTapSlot tap_;
   JointHistory history_;
   HealthBoard board_;
-  StopSignal stop_;
-  std::thread thread_;
+  SourceThread worker_;
 };
 
 // One line of a can-utils log: "(1436509052.249713) can0 185#2A366C2B".
@@ -103,9 +102,8 @@ class CandumpJointSource final : public JointSource {
   CanFrameTapSlot tap_;
   JointHistory history_;
   HealthBoard board_;
-  StopSignal stop_;
   std::atomic<uint64_t> replayed_{0};
-  std::thread thread_;
+  SourceThread worker_;
 };
 
 // The same pose at `rate_hz`, always current: for a bench, or an arm held in a known pose.
@@ -128,8 +126,7 @@ class FixedJoints final : public JointSource {
   double rate_hz_;
   JointHistory history_;
   HealthBoard board_;
-  StopSignal stop_;
-  std::thread thread_;
+  SourceThread worker_;
 };
 
 }  // namespace rovdepth::sources

@@ -577,16 +577,13 @@ class RecordingJoints final : public JointSource {
   std::string type() const override { return "recording"; }
   const JointHistory& history() const override { return history_; }
   void Start() override {
-    if (thread_.joinable()) return;
+    if (worker_.running()) return;
     player_->EnsureStarted();
-    stop_.Reset();
     board_.Set(HealthState::kOk, "", Clock::now());
-    thread_ = std::thread([this] { Run(); });
+    worker_.Start([this] { Run(); });
   }
   void Stop() override {
-    stop_.Request();
-    if (thread_.joinable()) thread_.join();
-    board_.Set(HealthState::kStopped, "", Clock::now());
+    if (worker_.Stop()) board_.Set(HealthState::kStopped, "", Clock::now());
   }
   SourceHealth health() const override { return board_.Get(); }
 
@@ -602,7 +599,7 @@ class RecordingJoints final : public JointSource {
       for (const JointSample& recorded : samples) {
         const SteadyTime due =
             player_->ReplayTime(recorded.sample_time.time_since_epoch().count(), lap);
-        if (stop_.WaitUntil(due)) return;
+        if (worker_.stop().WaitUntil(due)) return;
         JointSample sample = recorded;
         sample.sample_time = due;
         sample.sequence = recorded.sequence + lap * per_lap;
@@ -619,8 +616,7 @@ class RecordingJoints final : public JointSource {
   std::shared_ptr<RecordingReplay> player_;
   JointHistory history_;
   HealthBoard board_;
-  StopSignal stop_;
-  std::thread thread_;
+  SourceThread worker_;
 };
 
 }  // namespace

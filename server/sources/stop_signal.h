@@ -4,6 +4,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <mutex>
+#include <thread>
 
 namespace rovdepth::sources {
 
@@ -39,6 +40,37 @@ class StopSignal {
   mutable std::mutex mutex_;
   std::condition_variable wake_;
   bool requested_ = false;
+};
+
+// The one worker thread of a source: Start runs `body` on it (the source checks running()
+// first), Stop requests the stop, so that the body's waits on stop() return true, and joins.
+// Called from the thread that starts and stops the source. Declared last in its source, it is
+// joined before the members the body uses are destroyed.
+class SourceThread {
+ public:
+  SourceThread() = default;
+  SourceThread(const SourceThread&) = delete;
+  SourceThread& operator=(const SourceThread&) = delete;
+  ~SourceThread() { Stop(); }
+
+  bool running() const { return thread_.joinable(); }
+  StopSignal& stop() { return stop_; }
+  template <class Body>
+  void Start(Body body) {
+    stop_.Reset();
+    thread_ = std::thread(std::move(body));
+  }
+  // False when no thread ran.
+  bool Stop() {
+    if (!thread_.joinable()) return false;
+    stop_.Request();
+    thread_.join();
+    return true;
+  }
+
+ private:
+  StopSignal stop_;
+  std::thread thread_;
 };
 
 }  // namespace rovdepth::sources
