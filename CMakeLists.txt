@@ -50,6 +50,9 @@ find_package(nlohmann_json 3.11 REQUIRED)
 find_package(libwebsockets REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(ZLIB REQUIRED)  # the point-cloud message (deflate; shared/cloud.md)
+# GigE Vision cameras (server/sources/gige_stereo.*): Aravis, Debian's libaravis-dev.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
 
 set(ROVDEPTH_SOURCE_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
 # Which server/ modules and tests/ suites to configure (all by default). A narrower list lets

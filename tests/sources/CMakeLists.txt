@@ -26,3 +26,19 @@ rovdepth_test(sources canopen_test LABELS can SOURCES canopen_test.cpp DEPS rovd
 rovdepth_test(sources can_channel_test LABELS can SOURCES can_channel_test.cpp DEPS rovdepth_sources)
 rovdepth_test(sources can_joint_sources_test LABELS can replay
   SOURCES can_joint_sources_test.cpp DEPS rovdepth_sources)
+# GigE cameras through Aravis (issue 9 §2). The options and pairing rule alone, then the source
+# against two arv-fake-gv-camera-0.8 in a network namespace of its own (the whole binary is one
+# CTest test, since gtest_discover_tests cannot list it from outside the namespace); skipped
+# where the fake camera or the namespace cannot be had.
+rovdepth_test(sources gige_options_test LABELS gige SOURCES gige_options_test.cpp
+  DEPS rovdepth_sources)
+add_executable(sources_gige_stereo_test gige_stereo_test.cpp)
+target_compile_options(sources_gige_stereo_test PRIVATE ${ROVDEPTH_TEST_COMPILE_OPTIONS})
+target_include_directories(sources_gige_stereo_test PRIVATE ${ROVDEPTH_SOURCE_ROOT}/tests)
+target_link_libraries(sources_gige_stereo_test PRIVATE rovdepth_sources GTest::gtest
+  GTest::gtest_main)
+add_test(NAME sources/gige_stereo
+  COMMAND ${ROVDEPTH_SOURCE_ROOT}/tests/support/in_gige_namespace.sh
+          $<TARGET_FILE:sources_gige_stereo_test>)
+set_tests_properties(sources/gige_stereo PROPERTIES LABELS "unit;gige;timing" RUN_SERIAL TRUE
+  SKIP_RETURN_CODE 77 TIMEOUT 180)
