@@ -5,6 +5,7 @@
 #include "base/log.h"
 #include "sources/can_joint_sources.h"
 #include "sources/dive_workspace.h"
+#include "sources/gige_stereo.h"
 #include "sources/simulated_arm.h"
 #include "stereo/elas_matcher.h"
 #include "stereo/sgbm_matcher.h"
@@ -67,6 +68,33 @@ class SyntheticControls final : public CameraControls {
   sources::SyntheticDive& dive_;
 };
 
+sources::GigeControls ControlsOf(const sources::GigeOptions& options) {
+  return {options.exposure_us, options.gain, options.fps};
+}
+
+// The cameras' exposure, gain and frame rate, sent to both by the source's worker (applied within
+// a frame or two; the cameras' frames carry no revision, so the next frame is promised).
+class GigeControls final : public CameraControls {
+ public:
+  explicit GigeControls(sources::GigeStereoSource& cameras) : cameras_(cameras) {}
+  bool Differ(const config::RovdepthConfig& running,
+              const config::RovdepthConfig& next) const override {
+    return !(ControlsOf(running.gige) == ControlsOf(next.gige));
+  }
+  uint64_t Apply(const config::RovdepthConfig& next) override {
+    cameras_.SetControls(ControlsOf(next.gige));
+    return 0;
+  }
+  void Adopt(const config::RovdepthConfig& next, config::RovdepthConfig& running) const override {
+    running.gige.exposure_us = next.gige.exposure_us;
+    running.gige.gain = next.gige.gain;
+    running.gige.fps = next.gige.fps;
+  }
+
+ private:
+  sources::GigeStereoSource& cameras_;
+};
+
 }  // namespace
 
 StereoInput MakeStereoSource(const config::RovdepthConfig& config, std::string& error,
@@ -78,6 +106,12 @@ StereoInput MakeStereoSource(const config::RovdepthConfig& config, std::string& 
       if (!dive) return {};
       input.controls = std::make_unique<SyntheticControls>(*dive);
       input.source = std::move(dive);
+      break;
+    }
+    case config::SourceType::kGige: {
+      auto cameras = std::make_unique<sources::GigeStereoSource>(config.rig, config.gige);
+      input.controls = std::make_unique<GigeControls>(*cameras);
+      input.source = std::move(cameras);
       break;
     }
   }

@@ -281,7 +281,8 @@ std::vector<ControlService::Problem> ControlService::Evaluate(const json& patch,
   }
   // Read-only: anything changed that is not a parameter (and not already named).
   for (const Change& change : Changes(accepted_document_, merged)) {
-    if (config::FindParameter(change.path) != nullptr) continue;
+    // The running document's branches: /source/fps of the dive is not the cameras' one.
+    if (config::FindParameter(change.path, accepted_document_) != nullptr) continue;
     const bool named = std::any_of(flagged.begin(), flagged.end(), [&](const std::string& path) {
       return Within(change.path, path) || Within(path, change.path);
     });
@@ -329,9 +330,9 @@ std::vector<ControlService::Problem> ControlService::Evaluate(const json& patch,
   if (!bind(merged, accepted)) return problems;
   // What runs: restart parameters keep the values the server started with.
   json running_document = merged;
-  for (const config::Parameter& parameter : config::Parameters()) {
-    if (parameter.effect != config::Effect::kRestart) continue;
-    const json::json_pointer place{std::string(parameter.path)};
+  for (const config::Parameter* parameter : config::ParametersOf(started_document_)) {
+    if (parameter->effect != config::Effect::kRestart) continue;
+    const json::json_pointer place{std::string(parameter->path)};
     if (started_document_.contains(place)) running_document[place] = started_document_.at(place);
   }
   std::optional<config::RovdepthConfig> running;
@@ -347,9 +348,9 @@ std::vector<ControlService::Problem> ControlService::Evaluate(const json& patch,
 
 json ControlService::RestartPending() const {
   json pending = json::array();
-  for (const config::Parameter& parameter : config::Parameters()) {
-    if (parameter.effect != config::Effect::kRestart) continue;
-    const std::string path(parameter.path);
+  for (const config::Parameter* parameter : config::ParametersOf(started_document_)) {
+    if (parameter->effect != config::Effect::kRestart) continue;
+    const std::string path(parameter->path);
     if (ValueAt(accepted_document_, path) != ValueAt(started_document_, path)) {
       pending.push_back(path);
     }

@@ -38,7 +38,8 @@ std::vector<Parameter> MakeParameters() {
        {},
        json(SyntheticDiveOptions{}.fps),
        "Frame rate of the synthetic dive [frames/s, Hz].",
-       Effect::kLive},
+       Effect::kLive,
+       "synthetic"},
       {"/source/noise_sigma_dn",
        ParameterType::kNumber,
        "DN",
@@ -47,7 +48,8 @@ std::vector<Parameter> MakeParameters() {
        {},
        json(SyntheticDiveOptions{}.noise_sigma_dn),
        "Standard deviation of the Gaussian sensor noise per frame [8-bit digital numbers].",
-       Effect::kLive},
+       Effect::kLive,
+       "synthetic"},
       {"/source/haze",
        ParameterType::kNumber,
        "",
@@ -56,7 +58,8 @@ std::vector<Parameter> MakeParameters() {
        {},
        json(SyntheticDiveOptions{}.haze),
        "Turbidity of the water [0 = clear .. 1 = very turbid, unitless].",
-       Effect::kLive},
+       Effect::kLive,
+       "synthetic"},
       {"/source/marine_snow",
        ParameterType::kBoolean,
        "",
@@ -65,7 +68,40 @@ std::vector<Parameter> MakeParameters() {
        {},
        json(SyntheticDiveOptions{}.marine_snow),
        "Bright specks drifting in the water column [on/off].",
-       Effect::kLive},
+       Effect::kLive,
+       "synthetic"},
+      {"/source/exposure_us",
+       ParameterType::kNumber,
+       "us",
+       Bound{1, false},
+       Bound{10000000, false},
+       {},
+       json(sources::GigeOptions{}.exposure_us),
+       "Exposure time of both cameras [us].",
+       Effect::kLive,
+       "gige"},
+      {"/source/gain",
+       ParameterType::kNumber,
+       "",
+       Bound{0, false},
+       Bound{1000, false},
+       {},
+       json(sources::GigeOptions{}.gain),
+       "Analog gain of both cameras in the camera's unit: dB where it has the feature Gain (DFK "
+       "23G445), raw counts where it has only GainRaw (the fake camera, 0-10) [camera unit].",
+       Effect::kLive,
+       "gige"},
+      {"/source/fps",
+       ParameterType::kNumber,
+       "Hz",
+       Bound{0, true},
+       Bound{200, false},
+       {},
+       json(sources::GigeOptions{}.fps),
+       "Frame rate: the cameras' own in free run, the trigger rate in software trigger; unused "
+       "with a line trigger [frames/s, Hz].",
+       Effect::kLive,
+       "gige"},
       {"/rig/image_width_px",
        ParameterType::kInteger,
        "px",
@@ -655,10 +691,10 @@ void InlineReference(json& node, const json& document) {
   }
 }
 
-bool HoldsParameters(const std::string& pointer) {
+bool HoldsParameters(const std::string& pointer, const json& document) {
   const std::string prefix = pointer + "/";
-  for (const Parameter& parameter : Parameters()) {
-    if (parameter.path.substr(0, prefix.size()) == prefix) return true;
+  for (const Parameter* parameter : ParametersOf(document)) {
+    if (parameter->path.substr(0, prefix.size()) == prefix) return true;
   }
   return false;
 }
@@ -692,7 +728,8 @@ void SelectBranch(json& node, const json* value, const json& schema_document) {
 }
 
 // `value`: what `running_document` holds at `pointer` (nullptr when nothing).
-void Annotate(json& node, const std::string& pointer, const json* value, const json& document) {
+void Annotate(json& node, const std::string& pointer, const json* value, const json& document,
+              const json& running_document) {
   InlineReference(node, document);
   if (!node.contains("properties")) return;
   for (auto property = node["properties"].begin(); property != node["properties"].end();
@@ -704,11 +741,12 @@ void Annotate(json& node, const std::string& pointer, const json* value, const j
             ? &value->at(property.key())
             : nullptr;
     SelectBranch(child, child_value, document);
-    if (const Parameter* parameter = FindParameter(child_pointer)) {
+    if (const Parameter* parameter = FindParameter(child_pointer, running_document)) {
       child["x-effect"] = Name(parameter->effect);
       if (!parameter->unit.empty()) child["x-unit"] = parameter->unit;
-    } else if (HoldsParameters(child_pointer) && !child.value("readOnly", false)) {
-      Annotate(child, child_pointer, child_value, document);
+    } else if (HoldsParameters(child_pointer, running_document) &&
+               !child.value("readOnly", false)) {
+      Annotate(child, child_pointer, child_value, document, running_document);
     } else {
       child["readOnly"] = true;
     }
@@ -749,9 +787,26 @@ std::span<const Parameter> Parameters() {
   return parameters;
 }
 
-const Parameter* FindParameter(std::string_view path) {
+bool AppliesTo(const Parameter& parameter, const json& document) {
+  if (parameter.branch.empty()) return true;
+  // The union is the path's first member: "/source/fps" -> /source/type.
+  const size_t end = parameter.path.find('/', 1);
+  const json::json_pointer tag{std::string(parameter.path.substr(0, end)) + "/type"};
+  return document.contains(tag) && document.at(tag).is_string() &&
+         document.at(tag).get<std::string>() == parameter.branch;
+}
+
+std::vector<const Parameter*> ParametersOf(const json& document) {
+  std::vector<const Parameter*> parameters;
   for (const Parameter& parameter : Parameters()) {
-    if (parameter.path == path) return &parameter;
+    if (AppliesTo(parameter, document)) parameters.push_back(&parameter);
+  }
+  return parameters;
+}
+
+const Parameter* FindParameter(std::string_view path, const json& document) {
+  for (const Parameter& parameter : Parameters()) {
+    if (parameter.path == path && AppliesTo(parameter, document)) return &parameter;
   }
   return nullptr;
 }
@@ -804,7 +859,7 @@ json ParamsSchema(const json& running_document) {
       "frame boundary; restart: saved, used from the next start); readOnly parts cannot be "
       "changed here. x-unit: the unit of a value. source and joints are written as the kind "
       "the running configuration uses (its \"type\").";
-  Annotate(schema, "", &running_document, config_schema);
+  Annotate(schema, "", &running_document, config_schema, running_document);
   return schema;
 }
 

@@ -44,6 +44,10 @@ struct Parameter {
   nlohmann::json default_value;               // null: none (the key is required)
   std::string_view description;               // as the schema writes it
   Effect effect = Effect::kLive;
+  // The branch of the union (source, joints) its path lies in: the "type" that union must have
+  // for the parameter to exist ("synthetic" for the dive's /source/fps, "gige" for the
+  // cameras'); empty outside the unions. One path may be declared once per branch.
+  std::string_view branch = {};
 };
 
 // Two parameters that must keep an order (a range the issue calls cross-field): lower < upper.
@@ -55,9 +59,15 @@ struct OddRule {
   std::string_view path;
 };
 
-// Every parameter, in document order.
+// Every parameter of every branch, in document order.
 std::span<const Parameter> Parameters();
-const Parameter* FindParameter(std::string_view path);
+// Whether `parameter` is one of `document`'s: outside the unions, or in the branch its union
+// selects (document/source/type for a /source/... parameter).
+bool AppliesTo(const Parameter& parameter, const nlohmann::json& document);
+// The parameters of `document` (the branches it selects), in document order.
+std::vector<const Parameter*> ParametersOf(const nlohmann::json& document);
+// The parameter at `path` in the branches `document` selects; nullptr when there is none.
+const Parameter* FindParameter(std::string_view path, const nlohmann::json& document);
 std::span<const OrderRule> OrderRules();
 std::span<const OddRule> OddRules();
 

@@ -17,6 +17,7 @@
 #include <numbers>
 #include <set>
 #include <sstream>
+#include <tuple>
 #include <type_traits>
 #include <variant>
 
@@ -103,6 +104,27 @@ constexpr std::array<Field<SyntheticDiveOptions>, 11> kSyntheticDiveFields = {{
 static_assert(
     BindsEveryField(kSyntheticDiveFields),
     "SyntheticDiveOptions changed: bind every field here and in shared/config.schema.json");
+
+// source.type gige; "trigger" (an enum) is read and written beside the table.
+using sources::GigeOptions;
+constexpr std::array<Field<GigeOptions>, 14> kGigeFields = {{
+    {"left_camera", &GigeOptions::left_camera},
+    {"right_camera", &GigeOptions::right_camera},
+    {"pixel_format", &GigeOptions::pixel_format},
+    {"width_px", &GigeOptions::width_px},
+    {"height_px", &GigeOptions::height_px},
+    {"offset_x_px", &GigeOptions::offset_x_px},
+    {"offset_y_px", &GigeOptions::offset_y_px},
+    {"exposure_us", &GigeOptions::exposure_us},
+    {"gain", &GigeOptions::gain},
+    {"fps", &GigeOptions::fps},
+    {"trigger_line", &GigeOptions::trigger_line},
+    {"pairing_tolerance_ms", &GigeOptions::pairing_tolerance_ms},
+    {"frame_timeout_ms", &GigeOptions::frame_timeout_ms},
+    {"reconnect_interval_ms", &GigeOptions::reconnect_interval_ms},
+}};
+static_assert(kGigeFields.size() + 1 == FieldCount<GigeOptions>(),
+              "GigeOptions changed: bind every field here and in shared/config.schema.json");
 
 constexpr std::array<Field<SimulatedArmOptions>, 7> kSimulatedArmFields = {{
     {"rate_hz", &SimulatedArmOptions::rate_hz},
@@ -667,10 +689,37 @@ RovdepthConfig Bind(const json& document, const fs::path& file, Validation valid
   // source and joints are discriminated unions in the schema: "type" picks the branch whose
   // fields follow.
   const json& source = document.at("source");
-  config.source_type =
-      EnumFromName(source.at("type").get<std::string>(), std::array{SourceType::kSynthetic});
-  ReadFields(source, kSyntheticDiveFields, {"type"}, config.synthetic_dive);
-  Require(config.synthetic_dive.Check(), where, "/source");
+  config.source_type = EnumFromName(source.at("type").get<std::string>(),
+                                    std::array{SourceType::kSynthetic, SourceType::kGige});
+  switch (config.source_type) {
+    case SourceType::kSynthetic:
+      ReadFields(source, kSyntheticDiveFields, {"type"}, config.synthetic_dive);
+      Require(config.synthetic_dive.Check(), where, "/source");
+      break;
+    case SourceType::kGige: {
+      ReadFields(source, kGigeFields, {"type", "trigger"}, config.gige);
+      if (const auto trigger = source.find("trigger"); trigger != source.end()) {
+        const auto named = sources::GigeTriggerFromName(trigger->get<std::string>());
+        if (!named)
+          throw Refusal{where + ": /source/trigger = " + trigger->dump() +
+                        ": expected \"free_run\", \"software\" or \"line\""};
+        config.gige.trigger = *named;
+      }
+      Require(config.gige.Check(), where, "/source");
+      // The cameras deliver what the rig is calibrated for (the pipeline refuses other sizes).
+      for (const auto& [key, pixels, rig_key, rig_pixels] :
+           {std::tuple{"width_px", config.gige.width_px, "image_width_px",
+                       config.rig.image_size.width},
+            std::tuple{"height_px", config.gige.height_px, "image_height_px",
+                       config.rig.image_size.height}}) {
+        if (pixels != rig_pixels)
+          throw Refusal{where + ": /source/" + key + " = " + std::to_string(pixels) +
+                        ": expected the rig's " + rig_key + " = " + std::to_string(rig_pixels) +
+                        " (the cameras must deliver the calibrated image size)"};
+      }
+      break;
+    }
+  }
 
   const json& joints = document.at("joints");
   config.joints_type = EnumFromName(joints.at("type").get<std::string>(),
@@ -801,6 +850,8 @@ std::string_view Name(SourceType type) {
   switch (type) {
     case SourceType::kSynthetic:
       return "synthetic";
+    case SourceType::kGige:
+      return "gige";
   }
   std::abort();
 }
@@ -916,7 +967,16 @@ json ToJson(const RovdepthConfig& config, ArmInJson arm) {
   json sgbm = WriteFields(kSgbmFields, config.sgbm);
   json elas = WriteFields(kElasFields, config.elas);
   elas["preset"] = Name(config.elas_preset);
-  json source = WriteFields(kSyntheticDiveFields, config.synthetic_dive);
+  json source;
+  switch (config.source_type) {
+    case SourceType::kSynthetic:
+      source = WriteFields(kSyntheticDiveFields, config.synthetic_dive);
+      break;
+    case SourceType::kGige:
+      source = WriteFields(kGigeFields, config.gige);
+      source["trigger"] = sources::Name(config.gige.trigger);
+      break;
+  }
   source["type"] = Name(config.source_type);
   json joints;
   switch (config.joints_type) {

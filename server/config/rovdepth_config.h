@@ -24,18 +24,19 @@
 #include "geometry/rigid_transform.h"
 #include "pipeline/pipeline_options.h"
 #include "sources/canopen.h"
+#include "sources/gige_stereo.h"
 #include "sources/synthetic_dive_options.h"
 #include "stereo/elas_params.h"
 #include "stereo/sgbm_matcher.h"
 
 namespace rovdepth::config {
 
-enum class SourceType { kSynthetic };
+enum class SourceType { kSynthetic, kGige };
 enum class JointsType { kSimulated, kCanopen, kCandump, kFixed };
 enum class MatcherType { kSgbm, kElas };
 enum class ElasPreset { kRobotics, kMiddlebury };
 
-// The names used in the files ("synthetic"; "simulated", "canopen", "candump", "fixed";
+// The names used in the files ("synthetic", "gige"; "simulated", "canopen", "candump", "fixed";
 // "sgbm"/"elas"; "robotics"/"middlebury").
 std::string_view Name(SourceType type);
 std::string_view Name(JointsType type);
@@ -96,7 +97,9 @@ struct RovdepthConfig {
   geometry::RigidTransform housing_from_camera;  // paper ᶜ′T_C
   camera::StereoRig rig;
   SourceType source_type = SourceType::kSynthetic;
+  // Of the synthetic dive; with another source.type, the defaults.
   sources::SyntheticDiveOptions synthetic_dive;
+  sources::GigeOptions gige;  // source.type gige; its width/height equal the rig's image size
   JointsType joints_type = JointsType::kSimulated;
   // Of the simulated arm; with another joints.type, the defaults, which still place the
   // synthetic dive's scene (its amphora sits at the simulated approach pose).

@@ -23,6 +23,8 @@ using nlohmann::json;
 namespace fs = std::filesystem;
 
 const fs::path kShippedConfig = fs::path(ROVDEPTH_SOURCE_DIR) / "config" / "synthetic-dive.json";
+// The other branch of the source union that holds parameters: the GigE cameras.
+const fs::path kGigeConfig = fs::path(ROVDEPTH_SOURCE_DIR) / "config" / "fake-gige.json";
 
 // `node` with its $refs followed and, for a discriminated union, the branch that `value`'s
 // tag selects (nullptr when it selects none).
@@ -70,10 +72,16 @@ const json* SchemaAt(const json& schema, const std::string& pointer, const json&
   return Resolve(schema, node, value);
 }
 
-json ShippedDocument() {
-  const LoadResult loaded = LoadConfig(kShippedConfig);
+json DocumentOf(const fs::path& file) {
+  const LoadResult loaded = LoadConfig(file);
   EXPECT_TRUE(loaded.ok()) << loaded.error;
-  return ToJson(*loaded.config);
+  return loaded.ok() ? ToJson(*loaded.config) : json::object();
+}
+json ShippedDocument() { return DocumentOf(kShippedConfig); }
+
+// The documents that together select every branch holding parameters.
+std::vector<std::pair<fs::path, json>> EveryBranchDocument() {
+  return {{kShippedConfig, ShippedDocument()}, {kGigeConfig, DocumentOf(kGigeConfig)}};
 }
 
 std::string LastKey(std::string_view path) { return std::string(path.substr(path.rfind('/') + 1)); }
@@ -82,11 +90,15 @@ std::string LastKey(std::string_view path) { return std::string(path.substr(path
 // synthetic source's).
 TEST(ParameterRegistry, EveryParameterMatchesTheSchema) {
   const json& schema = ConfigSchema().document();
-  const json document = ShippedDocument();
-  std::set<std::string_view> seen;
+  std::set<std::pair<std::string_view, std::string_view>> seen;
   for (const Parameter& parameter : Parameters()) {
-    SCOPED_TRACE(std::string(parameter.path));
-    EXPECT_TRUE(seen.insert(parameter.path).second) << "declared twice";
+    SCOPED_TRACE(std::string(parameter.path) + " (" + std::string(parameter.branch) + ")");
+    EXPECT_TRUE(seen.insert({parameter.branch, parameter.path}).second) << "declared twice";
+    json document;
+    for (const auto& [file, candidate] : EveryBranchDocument()) {
+      if (AppliesTo(parameter, candidate)) document = candidate;
+    }
+    ASSERT_FALSE(document.is_null()) << "no shipped config selects its branch";
     const json* node = SchemaAt(schema, std::string(parameter.path), document);
     ASSERT_NE(node, nullptr) << "no schema at this path";
     if (parameter.type == ParameterType::kEnum) {
@@ -132,11 +144,31 @@ TEST(ParameterRegistry, EveryParameterMatchesTheSchema) {
 }
 
 TEST(ParameterRegistry, EveryParameterIsInTheParamsDocument) {
-  const json document = ShippedDocument();
-  for (const Parameter& parameter : Parameters()) {
-    EXPECT_TRUE(document.contains(json::json_pointer(std::string(parameter.path))))
-        << parameter.path;
+  for (const auto& [file, document] : EveryBranchDocument()) {
+    for (const Parameter* parameter : ParametersOf(document)) {
+      EXPECT_TRUE(document.contains(json::json_pointer(std::string(parameter->path))))
+          << parameter->path << " in " << file;
+    }
   }
+}
+
+// A path declared in two branches is two parameters; each document sees its own.
+TEST(ParameterRegistry, LookupsUseTheBranchTheDocumentSelects) {
+  const json dive = ShippedDocument();
+  const json cameras = DocumentOf(kGigeConfig);
+  const Parameter* dive_fps = FindParameter("/source/fps", dive);
+  const Parameter* camera_fps = FindParameter("/source/fps", cameras);
+  ASSERT_NE(dive_fps, nullptr);
+  ASSERT_NE(camera_fps, nullptr);
+  EXPECT_EQ(dive_fps->branch, "synthetic");
+  EXPECT_EQ(camera_fps->branch, "gige");
+  EXPECT_EQ(dive_fps->maximum->value, 120);
+  EXPECT_EQ(camera_fps->maximum->value, 200);
+  EXPECT_EQ(FindParameter("/source/haze", cameras), nullptr);
+  EXPECT_EQ(FindParameter("/source/exposure_us", dive), nullptr);
+  EXPECT_NE(FindParameter("/source/exposure_us", cameras), nullptr);
+  EXPECT_NE(FindParameter("/overlay/alpha", cameras), nullptr) << "outside the unions: both";
+  EXPECT_EQ(FindParameter("/source/fps", json::object()), nullptr) << "no source: no branch";
 }
 
 // The value `steps` representable numbers (or integers) from `value` towards `direction`.
@@ -152,7 +184,7 @@ json Step(const Parameter& parameter, double value, double direction) {
 void SetWithPartners(json& document, std::string_view path, const json& value) {
   document[json::json_pointer(std::string(path))] = value;
   const auto extreme = [&](std::string_view other, bool want_max) {
-    const Parameter* partner = FindParameter(other);
+    const Parameter* partner = FindParameter(other, document);
     const Bound bound = want_max ? *partner->maximum : *partner->minimum;
     json extreme_value(bound.value);
     if (bound.exclusive) extreme_value = Step(*partner, bound.value, want_max ? -1 : 1);
@@ -175,8 +207,15 @@ TEST(ParameterRegistry, ChecksAcceptEachBoundAndRefuseJustBeyondIt) {
     base["rig"][side]["cy_px"] = 1;
   }
   ASSERT_TRUE(ConfigFromJson(base, kShippedConfig).ok());
+  const json gige = DocumentOf(kGigeConfig);
   int bounds_tested = 0;
   for (const Parameter& parameter : Parameters()) {
+    // The parameters outside the unions are tested on the dive; the cameras' branch on its own
+    // document (whose image size must stay the cameras').
+    const bool camera_branch = parameter.branch == "gige";
+    const json& document = camera_branch ? gige : base;
+    const fs::path& file = camera_branch ? kGigeConfig : kShippedConfig;
+    ASSERT_TRUE(AppliesTo(parameter, document)) << parameter.path;
     for (const bool is_minimum : {true, false}) {
       const std::optional<Bound>& bound = is_minimum ? parameter.minimum : parameter.maximum;
       if (!bound) continue;
@@ -191,17 +230,17 @@ TEST(ParameterRegistry, ChecksAcceptEachBoundAndRefuseJustBeyondIt) {
                                             : Step(parameter, bound->value, -inward);
       SCOPED_TRACE(std::string(parameter.path) + (is_minimum ? " minimum " : " maximum ") +
                    "inside " + inside.dump() + ", outside " + outside.dump());
-      json accepted = base;
+      json accepted = document;
       SetWithPartners(accepted, parameter.path, inside);
-      const LoadResult checked = ConfigFromJson(accepted, kShippedConfig, Validation::kChecksOnly);
+      const LoadResult checked = ConfigFromJson(accepted, file, Validation::kChecksOnly);
       EXPECT_TRUE(checked.ok()) << checked.error;
-      EXPECT_TRUE(ConfigFromJson(accepted, kShippedConfig).ok());  // and the schema agrees
-      json refused = base;
+      EXPECT_TRUE(ConfigFromJson(accepted, file).ok());  // and the schema agrees
+      json refused = document;
       SetWithPartners(refused, parameter.path, outside);
-      const LoadResult refusal = ConfigFromJson(refused, kShippedConfig, Validation::kChecksOnly);
+      const LoadResult refusal = ConfigFromJson(refused, file, Validation::kChecksOnly);
       ASSERT_FALSE(refusal.ok()) << "the Check() lets " << outside.dump() << " through";
       EXPECT_NE(refusal.error.find(LastKey(parameter.path)), std::string::npos) << refusal.error;
-      EXPECT_FALSE(ConfigFromJson(refused, kShippedConfig).ok());
+      EXPECT_FALSE(ConfigFromJson(refused, file).ok());
       ++bounds_tested;
     }
   }
@@ -233,8 +272,16 @@ void CollectBoundedNumbers(const json& schema, const json& node, const std::stri
 // REST, but written in config files): each Check() holds the schema's bounds too. The arm and
 // the calibration are left to the schema (their structs check consistency, not ranges), and
 // /source/seed to its type (a uint32_t cannot hold a value beyond its bounds).
+void ExpectChecksHoldTheOtherBounds(const json& base, const fs::path& file);
+
 TEST(ParameterRegistry, ChecksHoldTheSchemasBoundsOfTheOtherOptionsToo) {
-  const json base = ShippedDocument();
+  for (const auto& [file, base] : EveryBranchDocument()) {
+    SCOPED_TRACE(file.string());
+    ExpectChecksHoldTheOtherBounds(base, file);
+  }
+}
+
+void ExpectChecksHoldTheOtherBounds(const json& base, const fs::path& file) {
   const auto is_options = [](const std::string& pointer) {
     for (const char* section :
          {"/source/", "/joints/", "/matcher/", "/overlay/", "/nearest_surface/", "/staleness/",
@@ -248,7 +295,7 @@ TEST(ParameterRegistry, ChecksHoldTheSchemasBoundsOfTheOtherOptionsToo) {
   CollectBoundedNumbers(schema, schema, "", &base, numbers);
   int tested = 0;
   for (const auto& [pointer, node] : numbers) {
-    if (FindParameter(pointer) != nullptr || !is_options(pointer)) continue;
+    if (FindParameter(pointer, base) != nullptr || !is_options(pointer)) continue;
     ASSERT_TRUE(base.contains(json::json_pointer(pointer))) << pointer;
     for (const bool is_minimum : {true, false}) {
       const char* inclusive = is_minimum ? "minimum" : "maximum";
@@ -265,12 +312,12 @@ TEST(ParameterRegistry, ChecksHoldTheSchemasBoundsOfTheOtherOptionsToo) {
       json refused = base;
       refused[json::json_pointer(pointer)] = outside;
       SCOPED_TRACE(pointer + " = " + outside.dump());
-      EXPECT_FALSE(ConfigFromJson(refused, kShippedConfig, Validation::kChecksOnly).ok())
+      EXPECT_FALSE(ConfigFromJson(refused, file, Validation::kChecksOnly).ok())
           << "binding lets it through; only the schema refuses it";
       ++tested;
     }
   }
-  EXPECT_GE(tested, 20);
+  EXPECT_GE(tested, 8);
 }
 
 TEST(ParameterRegistry, CrossFieldRulesAreTheBindingsRules) {
@@ -291,7 +338,7 @@ TEST(ParameterRegistry, CrossFieldRulesAreTheBindingsRules) {
     EXPECT_EQ(by_upper[0].path, rule.upper_path);
     json ordered = base;
     ordered[upper] = ordered[lower].get<double>() + 1;
-    if (FindParameter(rule.upper_path)->type == ParameterType::kInteger) {
+    if (FindParameter(rule.upper_path, base)->type == ParameterType::kInteger) {
       ordered[upper] = ordered[lower].get<int>() + 1;
     }
     EXPECT_TRUE(ConfigFromJson(ordered, kShippedConfig, Validation::kChecksOnly).ok());
@@ -312,12 +359,12 @@ TEST(ParameterRegistry, CrossFieldRulesAreTheBindingsRules) {
 // Every value of the schema under `node` is either a parameter (x-effect) or read-only
 // (readOnly, here or above).
 void ExpectEveryLeafClassified(const json& node, const std::string& pointer, bool read_only,
-                               int& parameters) {
+                               int& parameters, const json& document) {
   read_only = read_only || node.value("readOnly", false);
   if (node.contains("x-effect")) {
     ++parameters;
     EXPECT_FALSE(read_only) << pointer;
-    const Parameter* parameter = FindParameter(pointer);
+    const Parameter* parameter = FindParameter(pointer, document);
     ASSERT_NE(parameter, nullptr) << pointer;
     EXPECT_EQ(node.at("x-effect"), Name(parameter->effect)) << pointer;
     if (!parameter->unit.empty()) {
@@ -327,7 +374,8 @@ void ExpectEveryLeafClassified(const json& node, const std::string& pointer, boo
   }
   if (node.contains("properties")) {
     for (const auto& [key, child] : node.at("properties").items()) {
-      ExpectEveryLeafClassified(child, JsonPointerAppend(pointer, key), read_only, parameters);
+      ExpectEveryLeafClassified(child, JsonPointerAppend(pointer, key), read_only, parameters,
+                                document);
     }
     return;
   }
@@ -349,10 +397,12 @@ void CollectUnions(const json& node, const std::string& pointer, std::vector<std
 }
 
 TEST(ParameterRegistry, ParamsSchemaMarksEffectsUnitsAndReadOnlyParts) {
+  for (const auto& [file, document] : EveryBranchDocument()) {
+    int parameters = 0;
+    ExpectEveryLeafClassified(ParamsSchema(document), "", false, parameters, document);
+    EXPECT_EQ(parameters, static_cast<int>(ParametersOf(document).size())) << file;
+  }
   const json schema = ParamsSchema(ShippedDocument());
-  int parameters = 0;
-  ExpectEveryLeafClassified(schema, "", false, parameters);
-  EXPECT_EQ(parameters, static_cast<int>(Parameters().size()));
   const json& properties = schema.at("properties");
   EXPECT_TRUE(properties.at("arm").at("readOnly").get<bool>());
   EXPECT_TRUE(properties.at("housing_from_camera").at("readOnly").get<bool>());
@@ -425,6 +475,17 @@ TEST(ParameterRegistry, ParamsSchemaWritesEachUnionAsTheRunningBranch) {
   EXPECT_TRUE(untagged_source.at("readOnly").get<bool>());
   EXPECT_FALSE(untagged_source.contains("properties"));
   EXPECT_FALSE(untagged_source.contains("oneOf"));
+  // The cameras' branch: their own controls, with their own ranges; the rest read-only.
+  const json gige_source =
+      ParamsSchema(DocumentOf(kGigeConfig)).at("properties").at("source").at("properties");
+  EXPECT_EQ(gige_source.at("type").at("const"), "gige");
+  EXPECT_EQ(gige_source.at("exposure_us").at("x-effect"), "live");
+  EXPECT_EQ(gige_source.at("exposure_us").at("x-unit"), "us");
+  EXPECT_EQ(gige_source.at("gain").at("x-effect"), "live");
+  EXPECT_EQ(gige_source.at("fps").at("maximum"), 200);
+  EXPECT_TRUE(gige_source.at("left_camera").at("readOnly").get<bool>());
+  EXPECT_TRUE(gige_source.at("width_px").at("readOnly").get<bool>());
+  EXPECT_FALSE(gige_source.contains("haze"));
 }
 
 }  // namespace

@@ -582,3 +582,125 @@ TEST(ConfigNames, MatcherTypesRoundTrip) {
 
 }  // namespace
 }  // namespace rovdepth::config
+
+// ---- source.type gige (issue 9 §2) ----
+
+namespace rovdepth::config {
+namespace {
+
+// Every config shipped in config/ loads (and round-trips through ToJson).
+TEST(ShippedConfig, EveryShippedConfigLoadsAndRoundTrips) {
+  int configs = 0;
+  for (const auto& entry : fs::directory_iterator(kSourceDir / "config")) {
+    const fs::path file = entry.path();
+    if (file.extension() != ".json" || file.filename() == "comas-arm.json") continue;
+    SCOPED_TRACE(file.string());
+    const LoadResult loaded = LoadConfig(file);
+    ASSERT_TRUE(loaded.ok()) << loaded.error;
+    const json effective = ToJson(*loaded.config);
+    EXPECT_TRUE(ConfigSchema().Validate(effective).empty());
+    const LoadResult again = ConfigFromJson(effective, file);
+    ASSERT_TRUE(again.ok()) << again.error;
+    EXPECT_EQ(ToJson(*again.config), effective);
+    ++configs;
+  }
+  EXPECT_GE(configs, 3);
+}
+
+TEST(ShippedConfig, FakeGigeNamesTheTwoFakeCameras) {
+  const LoadResult loaded = LoadConfig(kSourceDir / "config" / "fake-gige.json");
+  ASSERT_TRUE(loaded.ok()) << loaded.error;
+  const RovdepthConfig& config = *loaded.config;
+  EXPECT_EQ(config.source_type, SourceType::kGige);
+  EXPECT_EQ(config.gige.left_camera, "127.0.0.1");
+  EXPECT_EQ(config.gige.right_camera, "127.0.0.2");
+  EXPECT_EQ(config.gige.trigger, sources::GigeTrigger::kSoftware);
+  EXPECT_EQ(config.gige.width_px, config.rig.image_size.width);
+  EXPECT_EQ(config.gige.height_px, config.rig.image_size.height);
+  EXPECT_EQ(ToJson(config)["source"]["trigger"], "software");
+  // The dive's rig, arm and transforms, only the source replaced.
+  const LoadResult dive = LoadConfig(kShippedConfig);
+  ASSERT_TRUE(dive.ok());
+  json expected = ToJson(*dive.config);
+  json actual = ToJson(config);
+  expected.erase("source");
+  actual.erase("source");
+  expected.erase("name");
+  actual.erase("name");
+  EXPECT_EQ(actual, expected);
+}
+
+TEST(ShippedConfig, ComasGigeHasTheVehiclesCamerasAndThePapersArm) {
+  const LoadResult loaded = LoadConfig(kSourceDir / "config" / "comas-gige.json");
+  ASSERT_TRUE(loaded.ok()) << loaded.error;
+  EXPECT_EQ(loaded.config->source_type, SourceType::kGige);
+  EXPECT_EQ(loaded.config->arm_reference, "comas-arm.json");
+  EXPECT_EQ(loaded.config->joints_type, JointsType::kCanopen);
+  EXPECT_TRUE(Contains(loaded.config->statuses.at("/rig"), "to be filled in"));
+}
+
+class GigeConfig : public ConfigFiles {
+ protected:
+  void SetUp() override {
+    ConfigFiles::SetUp();
+    config_["source"] = {{"type", "gige"},
+                         {"left_camera", "Aravis-Fake-ROVL"},
+                         {"right_camera", "ROVR"},
+                         {"pixel_format", "BayerRG8"},
+                         {"trigger", "line"},
+                         {"trigger_line", "Line0"},
+                         {"exposure_us", 2500},
+                         {"gain", 3.5},
+                         {"fps", 20}};
+  }
+};
+
+TEST_F(GigeConfig, LoadsWithDefaultsForWhatIsLeftOut) {
+  const LoadResult loaded = Load();
+  ASSERT_TRUE(loaded.ok()) << loaded.error;
+  const sources::GigeOptions& gige = loaded.config->gige;
+  EXPECT_EQ(gige.left_camera, "Aravis-Fake-ROVL");
+  EXPECT_EQ(gige.right_camera, "ROVR");
+  EXPECT_EQ(gige.pixel_format, "BayerRG8");
+  EXPECT_EQ(gige.trigger, sources::GigeTrigger::kLine);
+  EXPECT_EQ(gige.trigger_line, "Line0");
+  EXPECT_EQ(gige.exposure_us, 2500);
+  EXPECT_EQ(gige.gain, 3.5);
+  EXPECT_EQ(gige.fps, 20);
+  EXPECT_EQ(gige.width_px, 1280);
+  EXPECT_EQ(gige.pairing_tolerance_ms, sources::GigeOptions{}.pairing_tolerance_ms);
+  const json effective = ToJson(*loaded.config);
+  EXPECT_EQ(effective["source"]["type"], "gige");
+  EXPECT_EQ(effective["source"]["trigger"], "line");
+  const LoadResult again = ConfigFromJson(effective, config_file());
+  ASSERT_TRUE(again.ok()) << again.error;
+  EXPECT_EQ(again.config->gige, gige);
+}
+
+TEST_F(GigeConfig, BadValuesAreRefusedNamingTheField) {
+  const auto refused = [&](const char* key, const json& value) {
+    json saved = config_;
+    config_["source"][key] = value;
+    const std::string error = Refusal();
+    config_ = saved;
+    return error;
+  };
+  EXPECT_TRUE(Contains(refused("exposure_us", 0), "/source/exposure_us"));
+  EXPECT_TRUE(Contains(refused("fps", 500), "/source/fps"));
+  EXPECT_TRUE(Contains(refused("pixel_format", "Mono12"), "/source/pixel_format"));
+  EXPECT_TRUE(Contains(refused("trigger", "hardware"), "/source/trigger"));
+  EXPECT_TRUE(Contains(refused("left_camera", ""), "/source/left_camera"));
+  EXPECT_TRUE(Contains(refused("frame_timeout_ms", 10), "/source/frame_timeout_ms"));
+  EXPECT_TRUE(Contains(refused("haze", 0.5), "haze"));  // the dive's field is not the cameras'
+  EXPECT_TRUE(Contains(refused("right_camera", "Aravis-Fake-ROVL"),
+                       "left_camera and right_camera are both"));
+  // The cameras must deliver the calibrated size.
+  EXPECT_TRUE(Contains(refused("width_px", 1024),
+                       "/source/width_px = 1024: expected the rig's image_width_px = 1280"));
+  EXPECT_TRUE(Contains(refused("height_px", 480), "image_height_px = 960"));
+  config_["source"].erase("right_camera");
+  EXPECT_TRUE(Contains(Refusal(), "right_camera"));
+}
+
+}  // namespace
+}  // namespace rovdepth::config
