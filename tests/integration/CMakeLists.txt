@@ -6,10 +6,11 @@ if(TARGET rovdepth)
   add_executable(integration_dive_truth dive_truth_main.cpp)
   target_link_libraries(integration_dive_truth PRIVATE rovdepth_app)
   find_program(NODE_EXECUTABLE node REQUIRED)
-  # Every *.test.mjs but live_control and can_joints, which are tests of their own below.
+  # Every *.test.mjs but live_control, can_joints and gige, which are tests of their own below.
   file(GLOB http_test_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.test.mjs)
   list(REMOVE_ITEM http_test_files ${CMAKE_CURRENT_SOURCE_DIR}/live_control.test.mjs
-                                   ${CMAKE_CURRENT_SOURCE_DIR}/can_joints.test.mjs)
+                                   ${CMAKE_CURRENT_SOURCE_DIR}/can_joints.test.mjs
+                                   ${CMAKE_CURRENT_SOURCE_DIR}/gige.test.mjs)
   add_test(NAME integration/http
     COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${http_test_files})
   set_tests_properties(integration/http PROPERTIES
@@ -39,5 +40,17 @@ if(TARGET rovdepth)
     ENVIRONMENT "ROVDEPTH_BIN=$<TARGET_FILE:rovdepth>"
     TIMEOUT 300
     LABELS "integration;can;replay;timing"
+    RUN_SERIAL TRUE)
+  # Issue 9 §2: two arv-fake-gv-camera-0.8 feed config/fake-gige.json; one is killed and
+  # restarted. In a network namespace of its own (127.0.0.2 on its loopback); skipped where the
+  # fake camera or the namespace cannot be had. Prints the kill/restart figures; run alone.
+  add_test(NAME integration/gige
+    COMMAND ${ROVDEPTH_SOURCE_ROOT}/tests/support/in_gige_namespace.sh
+            ${NODE_EXECUTABLE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/gige.test.mjs)
+  set_tests_properties(integration/gige PROPERTIES
+    ENVIRONMENT "ROVDEPTH_BIN=$<TARGET_FILE:rovdepth>"
+    TIMEOUT 180
+    LABELS "integration;gige;timing"
+    SKIP_RETURN_CODE 77
     RUN_SERIAL TRUE)
 endif()
