@@ -21,10 +21,19 @@ if(TARGET rovdepth_stereo AND TARGET rovdepth_sources)
   target_include_directories(rovdepth-can-bench PRIVATE ${ROVDEPTH_SOURCE_ROOT}/tests)
   target_link_libraries(rovdepth-can-bench PRIVATE rovdepth_sources rovdepth_command_line)
   set_target_properties(rovdepth-can-bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+  # The GigE source on two fake cameras (issue 9 §2), in a network namespace of its own; it
+  # prints a line and exits 0 where the namespace or the fake camera cannot be had.
+  add_executable(rovdepth-gige-bench gige_bench_main.cpp)
+  target_include_directories(rovdepth-gige-bench PRIVATE ${ROVDEPTH_SOURCE_ROOT}/tests)
+  target_link_libraries(rovdepth-gige-bench PRIVATE rovdepth_sources rovdepth_command_line)
+  set_target_properties(rovdepth-gige-bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
   add_custom_target(bench
     COMMAND rovdepth-bench --out ${CMAKE_BINARY_DIR}/artifacts/bench
     COMMAND rovdepth-can-bench
-    DEPENDS rovdepth-bench rovdepth-can-bench
+    COMMAND ${CMAKE_COMMAND} -E env GIGE_SKIP_CODE=0
+            ${ROVDEPTH_SOURCE_ROOT}/tests/support/in_gige_namespace.sh
+            $<TARGET_FILE:rovdepth-gige-bench>
+    DEPENDS rovdepth-bench rovdepth-can-bench rovdepth-gige-bench
     USES_TERMINAL
     COMMENT "Timing ELAS and SGBM at 1280x960")
   add_test(NAME bench/quick
