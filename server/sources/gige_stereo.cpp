@@ -127,25 +127,6 @@ void DeleteControlLostToken(void* user_data, GClosure*) {
   delete static_cast<ControlLostToken*>(user_data);
 }
 
-// A camera and its stream, released on another thread when it may block (a camera that is gone
-// answers nothing, and Aravis waits for its replies).
-struct Link {
-  ArvCamera* camera = nullptr;
-  ArvStream* stream = nullptr;
-  void ReleaseNow() {
-    if (stream) g_object_unref(stream);
-    if (camera) g_object_unref(camera);
-    stream = nullptr;
-    camera = nullptr;
-  }
-  void ReleaseInBackground() {
-    if (!camera && !stream) return;
-    std::thread([link = *this]() mutable { link.ReleaseNow(); }).detach();
-    stream = nullptr;
-    camera = nullptr;
-  }
-};
-
 // The instants at which both cameras are triggered in software: multiples of the period after an
 // epoch, so the two cameras' trigger threads fire together without talking to each other.
 class TriggerSchedule {
@@ -168,39 +149,140 @@ class TriggerSchedule {
   SteadyTime epoch_{};
 };
 
-// Sends TriggerSoftware to one camera on the schedule, on a thread of its own: a camera that is
-// gone makes each command wait for its retries (seconds), which must not hold up the worker or
-// the other camera. Detached when stopped; it holds its own reference to the camera.
-struct SoftwareTrigger {
-  std::atomic<bool> stop{false};
-  std::mutex mutex;
-  std::condition_variable wake;
+}  // namespace
 
-  static std::shared_ptr<SoftwareTrigger> Start(ArvCamera* camera,
-                                                std::shared_ptr<const TriggerSchedule> schedule) {
-    auto trigger = std::make_shared<SoftwareTrigger>();
-    g_object_ref(camera);
-    std::thread([trigger, camera, schedule = std::move(schedule)] {
-      SteadyTime due = schedule->Next(Clock::now());
-      while (!trigger->stop) {
-        {
-          std::unique_lock lock(trigger->mutex);
-          if (trigger->wake.wait_until(lock, due, [&] { return trigger->stop.load(); })) break;
-        }
-        ErrorSlot ignored;
-        arv_camera_software_trigger(camera, ignored.out());
-        due = schedule->Next(std::max(due, Clock::now()));
-      }
-      g_object_unref(camera);
-    }).detach();
-    return trigger;
+// The controls wanted (SetControls) and what each camera reported after taking them. Shared
+// with the cameras' command threads, which may outlive the source by one blocked call.
+namespace gige_detail {
+struct ControlBoard {
+  std::mutex mutex;
+  GigeControls wanted;
+  uint64_t generation = 1;
+  std::array<GigeReadback, 2> readback{};
+};
+}  // namespace gige_detail
+
+namespace {
+
+using gige_detail::ControlBoard;
+
+std::pair<GigeControls, uint64_t> Wanted(ControlBoard& board) {
+  std::lock_guard lock(board.mutex);
+  return {board.wanted, board.generation};
+}
+
+// Sends exposure, gain and (unless an external line sets the pace) frame rate to one camera and
+// reads back what it took; `problems` names what it refused.
+GigeReadback ApplyControls(ArvCamera* camera, const GigeControls& wanted, GigeTrigger trigger,
+                           std::string& problems) {
+  ErrorSlot failure;
+  arv_camera_set_exposure_time(camera, wanted.exposure_us, failure.out());
+  if (failure.failed()) problems += " exposure: " + failure.message() + ";";
+  arv_camera_set_gain(camera, wanted.gain, failure.out());
+  if (failure.failed()) problems += " gain: " + failure.message() + ";";
+  if (trigger != GigeTrigger::kLine) {
+    arv_camera_set_frame_rate(camera, wanted.fps, failure.out());
+    if (failure.failed()) problems += " frame rate: " + failure.message() + ";";
   }
+  GigeReadback read;
+  read.valid = true;
+  read.exposure_us = arv_camera_get_exposure_time(camera, failure.out());
+  read.gain = arv_camera_get_gain(camera, failure.out());
+  read.fps = arv_camera_get_frame_rate(camera, failure.out());
+  return read;
+}
+
+// Everything said to one open camera once it is configured: new controls, and the software
+// triggers. On a thread of its own, since a camera that is gone makes each command wait for its
+// retries (seconds), which must hold up neither the worker nor the other camera. ArvCamera is
+// not thread-safe: whoever talks to the camera holds camera_mutex. Stopped by a flag; the thread
+// keeps its own reference to the camera.
+struct CameraCommands {
+  std::atomic<bool> stop{false};
+  std::mutex camera_mutex;
+  std::mutex wake_mutex;
+  std::condition_variable wake;
+  bool exited = false;  // the thread has let go of the camera (under wake_mutex)
   void Stop() {
     {
-      std::lock_guard lock(mutex);
+      std::lock_guard lock(wake_mutex);
       stop = true;
     }
     wake.notify_all();
+  }
+  bool WaitExited(std::chrono::milliseconds timeout) {
+    std::unique_lock lock(wake_mutex);
+    return wake.wait_for(lock, timeout, [this] { return exited; });
+  }
+};
+
+void RunCameraCommands(const std::shared_ptr<CameraCommands>& commands, ArvCamera* camera,
+                       const std::shared_ptr<ControlBoard>& board, int side, GigeTrigger trigger,
+                       const std::shared_ptr<const TriggerSchedule>& schedule,
+                       uint64_t applied_generation, const std::string& label) {
+  constexpr auto kControlPoll = std::chrono::milliseconds(20);
+  const bool software = trigger == GigeTrigger::kSoftware;
+  SteadyTime due = software ? schedule->Next(Clock::now()) : SteadyTime::max();
+  while (!commands->stop) {
+    {
+      std::unique_lock lock(commands->wake_mutex);
+      if (commands->wake.wait_until(lock, std::min(due, Clock::now() + kControlPoll),
+                                    [&] { return commands->stop.load(); }))
+        break;
+    }
+    const auto [wanted, generation] = Wanted(*board);
+    if (generation != applied_generation) {
+      std::string problems;
+      GigeReadback read;
+      {
+        std::lock_guard lock(commands->camera_mutex);
+        read = ApplyControls(camera, wanted, trigger, problems);
+      }
+      if (!problems.empty()) log::Warning("gige", label, ": controls refused:", problems);
+      std::lock_guard lock(board->mutex);
+      board->readback[side] = read;
+      applied_generation = generation;
+    }
+    if (software && Clock::now() >= due) {
+      {
+        std::lock_guard lock(commands->camera_mutex);
+        ErrorSlot ignored;
+        arv_camera_software_trigger(camera, ignored.out());
+      }
+      due = schedule->Next(std::max(due, Clock::now()));
+    }
+  }
+  g_object_unref(camera);
+  {
+    std::lock_guard lock(commands->wake_mutex);
+    commands->exited = true;
+  }
+  commands->wake.notify_all();
+}
+
+// A camera and its stream, released on another thread when it may block (a camera that is gone
+// answers nothing, and Aravis waits for its replies).
+struct Link {
+  ArvCamera* camera = nullptr;
+  ArvStream* stream = nullptr;
+  std::shared_ptr<CameraCommands> commands;  // while open
+  void ReleaseNow() {
+    if (commands) commands->Stop();
+    std::unique_lock<std::mutex> lock;
+    if (commands) lock = std::unique_lock(commands->camera_mutex);
+    if (stream) g_object_unref(stream);
+    if (camera) g_object_unref(camera);
+    stream = nullptr;
+    camera = nullptr;
+    if (lock.owns_lock()) lock.unlock();
+    commands.reset();
+  }
+  void ReleaseInBackground() {
+    if (commands) commands->Stop();
+    if (camera || stream) std::thread([link = *this]() mutable { link.ReleaseNow(); }).detach();
+    stream = nullptr;
+    camera = nullptr;
+    commands.reset();
   }
 };
 
@@ -435,14 +517,12 @@ struct GigeStereoSource::Worker {
     std::string role, selector;  // "left", the configured selector
     std::string device_id, address;
     Link link;
-    std::shared_ptr<SoftwareTrigger> trigger;  // with trigger kSoftware, while open
     std::shared_ptr<OpenAttempt> attempt;
     SteadyTime next_attempt{};
     bool open = false;
     gulong control_lost_handler = 0;
     SteadyTime opened_at{}, last_frame{};
     bool framed = false;  // a frame since it opened
-    uint64_t applied_generation = 0;
     ClockMapping clock;
     std::deque<Pending> queue;
     // Health.
@@ -483,8 +563,8 @@ struct GigeStereoSource::Worker {
 GigeStereoSource::GigeStereoSource(const camera::StereoRig& rig, GigeOptions options)
     : rig_(rig), options_(std::move(options)) {
   assert(!options_.Check());
-  controls_ = {options_.exposure_us, options_.gain, options_.fps};
-  controls_generation_ = 1;
+  controls_ = std::make_shared<gige_detail::ControlBoard>();
+  controls_->wanted = {options_.exposure_us, options_.gain, options_.fps};
 }
 
 GigeStereoSource::~GigeStereoSource() { Stop(); }
@@ -509,25 +589,25 @@ void GigeStereoSource::Stop() {
 }
 
 void GigeStereoSource::SetControls(const GigeControls& controls) {
-  std::lock_guard lock(controls_mutex_);
-  if (controls == controls_) return;
-  controls_ = controls;
-  ++controls_generation_;
+  std::lock_guard lock(controls_->mutex);
+  if (controls == controls_->wanted) return;
+  controls_->wanted = controls;
+  ++controls_->generation;
 }
 
 GigeControls GigeStereoSource::controls() const {
-  std::lock_guard lock(controls_mutex_);
-  return controls_;
+  std::lock_guard lock(controls_->mutex);
+  return controls_->wanted;
 }
 
 GigeReadback GigeStereoSource::readback(int side) const {
   assert(side == 0 || side == 1);
-  std::lock_guard lock(controls_mutex_);
-  return readback_[side];
+  std::lock_guard lock(controls_->mutex);
+  return controls_->readback[side];
 }
 
 GigePairingStats GigeStereoSource::pairing_stats() const {
-  std::lock_guard lock(controls_mutex_);
+  std::lock_guard lock(stats_mutex_);
   return pairing_stats_;
 }
 
@@ -569,8 +649,6 @@ void GigeStereoSource::Run() {
     camera.resent_total += camera.resent_open;
     camera.missing_total += camera.missing_open;
     camera.resent_open = camera.missing_open = 0;
-    if (camera.trigger) camera.trigger->Stop();
-    camera.trigger.reset();
     camera.link.ReleaseInBackground();
     camera.open = false;
     camera.framed = false;
@@ -585,40 +663,6 @@ void GigeStereoSource::Run() {
     camera.clock.Reset();
     camera.next_attempt = Clock::now() + reconnect_interval;
     worker.wakeup->control_lost[camera.side] = false;
-  };
-
-  // Sends the controls to one open camera and reads what it took.
-  const auto apply_controls = [&](Worker::Camera& camera) {
-    GigeControls wanted;
-    uint64_t generation;
-    {
-      std::lock_guard lock(controls_mutex_);
-      wanted = controls_;
-      generation = controls_generation_;
-    }
-    if (!camera.link.camera || camera.applied_generation == generation) return;
-    ArvCamera* device = camera.link.camera;
-    ErrorSlot failure;
-    std::string problems;
-    arv_camera_set_exposure_time(device, wanted.exposure_us, failure.out());
-    if (failure.failed()) problems += " exposure: " + failure.message() + ";";
-    arv_camera_set_gain(device, wanted.gain, failure.out());
-    if (failure.failed()) problems += " gain: " + failure.message() + ";";
-    if (options_.trigger != GigeTrigger::kLine) {
-      arv_camera_set_frame_rate(device, wanted.fps, failure.out());
-      if (failure.failed()) problems += " frame rate: " + failure.message() + ";";
-    }
-    GigeReadback read;
-    read.valid = true;
-    read.exposure_us = arv_camera_get_exposure_time(device, failure.out());
-    read.gain = arv_camera_get_gain(device, failure.out());
-    read.fps = arv_camera_get_frame_rate(device, failure.out());
-    if (!problems.empty())
-      log::Warning("gige", camera.role, " camera ", camera.Label(),
-                   ": controls refused:", problems);
-    camera.applied_generation = generation;
-    std::lock_guard lock(controls_mutex_);
-    readback_[camera.side] = read;
   };
 
   // Configures a just-opened camera and starts its stream; "" or why it failed.
@@ -650,8 +694,17 @@ void GigeStereoSource::Run() {
     }
     if (failure.failed())
       return "trigger " + std::string(Name(options_.trigger)) + ": " + failure.message();
-    camera.applied_generation = 0;
-    apply_controls(camera);
+    // The controls now (later ones come through the camera's command thread).
+    const auto [wanted, generation] = Wanted(*controls_);
+    std::string problems;
+    const GigeReadback read = ApplyControls(device, wanted, options_.trigger, problems);
+    if (!problems.empty())
+      log::Warning("gige", camera.role, " camera ", camera.Label(),
+                   ": controls refused:", problems);
+    {
+      std::lock_guard lock(controls_->mutex);
+      controls_->readback[camera.side] = read;
+    }
     if (arv_camera_is_gv_device(device))
       arv_camera_gv_set_stream_options(device, ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED);
     ArvStream* stream = arv_camera_create_stream_full(device, OnBufferDone,
@@ -670,8 +723,12 @@ void GigeStereoSource::Run() {
         new ControlLostToken{worker.wakeup, camera.side}, DeleteControlLostToken, GConnectFlags(0));
     arv_camera_start_acquisition(device, failure.out());
     if (failure.failed()) return "acquisition start: " + failure.message();
-    if (options_.trigger == GigeTrigger::kSoftware)
-      camera.trigger = SoftwareTrigger::Start(device, worker.schedule);
+    camera.link.commands = std::make_shared<CameraCommands>();
+    g_object_ref(device);
+    std::thread(RunCameraCommands, camera.link.commands, device, controls_, camera.side,
+                options_.trigger, std::shared_ptr<const TriggerSchedule>(worker.schedule),
+                generation, camera.role + " camera " + camera.Label())
+        .detach();
     return "";
   };
 
@@ -694,7 +751,7 @@ void GigeStereoSource::Run() {
     }
     pair_ready_.notify_all();
     {
-      std::lock_guard lock(controls_mutex_);
+      std::lock_guard lock(stats_mutex_);
       pairing_stats_.pairs = worker.pairs;
       pairing_stats_.last_skew_ms = std::abs(left.mapped_ns - right.mapped_ns) * 1e-6;
     }
@@ -884,7 +941,6 @@ void GigeStereoSource::Run() {
                          FormatSeconds(silent_s));
         continue;
       }
-      apply_controls(camera);
     }
     pair_up();
 
@@ -918,10 +974,20 @@ void GigeStereoSource::Run() {
         camera.attempt->abandoned = true;
       }
     }
-    if (camera.trigger) camera.trigger->Stop();
-    if (camera.open && camera.state != HealthState::kTimedOut) {
+    // A camera that sent a frame lately answers at once: stopped and released here, once its
+    // command thread has let go of it, so that the camera's control is given back now (a
+    // release left to a thread of its own could reach the next camera at that address). One
+    // that went quiet, or whose command thread is stuck in a call, is left to a thread.
+    if (camera.link.commands) camera.link.commands->Stop();
+    if (camera.open && camera.framed &&
+        Clock::now() - camera.last_frame < std::min(frame_timeout, 500ms) &&
+        (!camera.link.commands || camera.link.commands->WaitExited(50ms))) {
       ErrorSlot ignored;
+      if (camera.control_lost_handler)
+        g_signal_handler_disconnect(arv_camera_get_device(camera.link.camera),
+                                    camera.control_lost_handler);
       arv_camera_stop_acquisition(camera.link.camera, ignored.out());
+      camera.link.ReleaseNow();
     }
     camera.link.ReleaseInBackground();
   }

@@ -25,6 +25,10 @@
 
 namespace rovdepth::sources {
 
+namespace gige_detail {
+struct ControlBoard;  // the controls wanted and read back, shared with the cameras' threads
+}
+
 enum class GigeTrigger {
   kFreeRun,   // each camera at its own frame rate (pairs within a frame period of each other)
   kSoftware,  // the worker triggers both cameras at fps (TriggerSoftware, one after the other)
@@ -125,10 +129,8 @@ class GigeStereoSource final : public StereoSource {
   StopSignal stop_;
   std::thread thread_;
 
-  mutable std::mutex controls_mutex_;
-  GigeControls controls_;
-  uint64_t controls_generation_ = 0;
-  GigeReadback readback_[2];
+  std::shared_ptr<gige_detail::ControlBoard> controls_;
+  mutable std::mutex stats_mutex_;
   GigePairingStats pairing_stats_;
 
   // Worker -> Grab: the newest pair (swapped, not copied, into the caller's frame).

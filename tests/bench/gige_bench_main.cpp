@@ -148,7 +148,7 @@ int main(int argc, char** argv) {
     while (source.Grab(frame, Clock::now() + 10ms)) {
     }
     const auto restarted = Clock::now();
-    if (!right.Start(why)) {
+    if (!right.Start(why, 10s, /*wait_answering=*/false)) {
       std::printf("gige bench: %s\n", why.c_str());
       return 1;
     }

@@ -8,11 +8,12 @@
 import { after, before, describe, it } from 'node:test';
 import assert from 'node:assert/strict';
 import { spawn } from 'node:child_process';
-import { mkdtempSync, rmSync } from 'node:fs';
+import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { readMjpegParts } from './http_client.mjs';
+import { responseValidator } from './openapi_check.mjs';
 import { startServer } from './server.mjs';
 
 const repo = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..', '..');
@@ -32,10 +33,15 @@ function fakeCamera(address, serial) {
   };
 }
 
+let validate;
 async function status(server) {
   const answer = await fetch(new URL('api/v1/status', server.baseUrl + '/'));
   assert.equal(answer.status, 200);
-  return answer.json();
+  const body = await answer.json();
+  const { valid, errors } = validate({ method: 'GET', route: '/api/v1/status', status: 200,
+                                       contentType: answer.headers.get('content-type'), body });
+  assert.ok(valid, errors.join('\n'));
+  return body;
 }
 
 async function statusWhen(server, predicate, what, timeoutMs = 30000) {
@@ -56,6 +62,7 @@ describe('two fake GigE cameras feed the server', () => {
   let server, folder;
   let left, right;
   before(async () => {
+    validate = await responseValidator();
     folder = mkdtempSync(path.join(tmpdir(), 'rovdepth-gige-'));
     left = fakeCamera('127.0.0.1', 'ROVL');
     right = fakeCamera('127.0.0.2', 'ROVR');
@@ -80,6 +87,34 @@ describe('two fake GigE cameras feed the server', () => {
     assert.equal(parts[0].headers['x-frame-size'], '1280x960');
     const { status: running } = await statusWhen(server, (t) => t.fps > 0, 'fps > 0');
     assert.ok(running.fps > 0);
+  });
+
+  it("changes the cameras' exposure, gain and frame rate live, and only those", async () => {
+    const schema = await (await fetch(`${server.baseUrl}/api/v1/params/schema`)).json();
+    const source = schema.properties.source.properties;
+    assert.equal(source.exposure_us['x-effect'], 'live');
+    assert.equal(source.fps.maximum, 200, "the cameras' fps, not the dive's");
+    assert.equal(source.left_camera.readOnly, true);
+    assert.equal(source.haze, undefined);
+    const token = readFileSync(path.join(folder, 'pilot.token'), 'utf8').trim();
+    const patch = (body) => fetch(`${server.baseUrl}/api/v1/params`, {
+      method: 'PATCH', body: JSON.stringify(body),
+      headers: { 'content-type': 'application/merge-patch+json', authorization: `Bearer ${token}` },
+    });
+    const accepted = await patch({ source: { exposure_us: 20000, gain: 4, fps: 25 } });
+    assert.equal(accepted.status, 200, await accepted.clone().text());
+    const params = await (await fetch(`${server.baseUrl}/api/v1/params`)).json();
+    assert.equal(params.source.exposure_us, 20000);
+    assert.equal(params.source.gain, 4);
+    assert.equal(params.source.fps, 25);
+    const unknown = await patch({ source: { haze: 0.2 } });
+    assert.equal(unknown.status, 422);
+    const readOnly = await patch({ source: { left_camera: '127.0.0.9' } });
+    assert.equal(readOnly.status, 422);
+    const { problems } = (await readOnly.json()).error;
+    assert.equal(problems[0].path, '/source/left_camera');
+    assert.equal((await patch({ source: { fps: 30 } })).status, 200);
+    await statusWhen(server, stereoOk, 'stereo ok after the changes');
   });
 
   it('names a killed camera, goes NO SIGNAL, and comes back when it is restarted', async () => {

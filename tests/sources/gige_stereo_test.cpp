@@ -9,6 +9,8 @@
 #include <memory>
 #include <thread>
 
+#include <opencv2/core.hpp>
+
 #include "sources/gige_stereo.h"
 #include "sources/gige_testing.h"
 
@@ -80,7 +82,10 @@ class GigeStereoTest : public ::testing::Test {
 };
 
 TEST_F(GigeStereoTest, DeliversPairedFullSizeFramesAtTheSetRate) {
-  const GigeOptions options = FakePair();
+  GigeOptions options = FakePair();
+  options.trigger = GigeTrigger::kFreeRun;
+  // Two free-running cameras keep a constant phase: half a period pairs every frame.
+  options.pairing_tolerance_ms = 17;
   GigeStereoSource source(RigOf(1280, 960), options);
   source.Start();
   ASSERT_TRUE(SecondsUntil(
@@ -116,11 +121,32 @@ TEST_F(GigeStereoTest, DeliversPairedFullSizeFramesAtTheSetRate) {
   EXPECT_LT(Clock::now() - stop_start, 100ms);
 }
 
-TEST_F(GigeStereoTest, FreeRunningCamerasPairWithinTheTolerance) {
-  GigeOptions options = FakePair();
-  options.trigger = GigeTrigger::kFreeRun;
-  // Two free-running cameras keep a constant phase: half a period pairs every frame.
-  options.pairing_tolerance_ms = 17;
+TEST_F(GigeStereoTest, BayerAndRgbFramesArriveAsBgr) {
+  for (const char* format : {"BayerRG8", "BayerGB8", "RGB8"}) {
+    SCOPED_TRACE(format);
+    GigeOptions options = FakePair();
+    options.pixel_format = format;
+    options.fps = 10;  // RGB8 is three times the bytes of Mono8
+    options.pairing_tolerance_ms = 20;
+    GigeStereoSource source(RigOf(1280, 960), options);
+    source.Start();
+    ASSERT_TRUE(SecondsUntil(
+        source, [](const SourceHealth& h) { return h.state == HealthState::kOk; }, 10s))
+        << source.health().reason;
+    StereoFrame last;
+    EXPECT_GT(GrabFor(source, 1s, nullptr, &last), 3);
+    EXPECT_EQ(last.left.type(), CV_8UC3);
+    EXPECT_EQ(last.right.type(), CV_8UC3);
+    EXPECT_EQ(last.left.cols, 1280);
+    EXPECT_GT(cv::norm(last.left, cv::NORM_L1), 0) << "not a black image";
+  }
+}
+
+// The fake camera looks for a software trigger about once per its own frame period, so a
+// trigger now and then waits for the next look (or two fall into one): the rate is looser than in
+// free run, the skew within the 5 ms tolerance.
+TEST_F(GigeStereoTest, SoftwareTriggeredCamerasPairWithinTheTolerance) {
+  const GigeOptions options = FakePair();
   GigeStereoSource source(RigOf(1280, 960), options);
   source.Start();
   ASSERT_TRUE(SecondsUntil(
@@ -128,8 +154,9 @@ TEST_F(GigeStereoTest, FreeRunningCamerasPairWithinTheTolerance) {
       << source.health().reason;
   GrabFor(source, 300ms);
   const int pairs = GrabFor(source, 2s);
-  EXPECT_GE(pairs, 0.8 * 30 * 2);
-  EXPECT_LE(source.pairing_stats().last_skew_ms, 17);
+  EXPECT_GE(pairs, 0.7 * 30 * 2);
+  EXPECT_LE(pairs, 1.1 * 30 * 2);
+  EXPECT_LE(source.pairing_stats().last_skew_ms, options.pairing_tolerance_ms);
 }
 
 TEST_F(GigeStereoTest, AKilledCameraIsNamedAndFramesReturnWhenItIsBack) {
@@ -139,7 +166,8 @@ TEST_F(GigeStereoTest, AKilledCameraIsNamedAndFramesReturnWhenItIsBack) {
   ASSERT_TRUE(SecondsUntil(
       source, [](const SourceHealth& h) { return h.state == HealthState::kOk; }, 10s))
       << source.health().reason;
-  ASSERT_GT(GrabFor(source, 500ms), 5);
+  // The fake cameras' first software-triggered frames may take up to a second to pair.
+  ASSERT_GT(GrabFor(source, 1500ms), 10);
 
   right_.Kill();
   const auto lost = SecondsUntil(
@@ -161,7 +189,7 @@ TEST_F(GigeStereoTest, AKilledCameraIsNamedAndFramesReturnWhenItIsBack) {
 
   const auto back_start = Clock::now();
   std::string why;
-  ASSERT_TRUE(right_.Start(why)) << why;
+  ASSERT_TRUE(right_.Start(why, 10s, /*wait_answering=*/false)) << why;
   StereoFrame frame;
   bool back = false;
   while (!back && Clock::now() - back_start < 10s) back = source.Grab(frame, Clock::now() + 100ms);

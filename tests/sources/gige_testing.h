@@ -35,8 +35,10 @@ class FakeGigeCamera {
   const std::string& serial() const { return serial_; }
 
   // Starts the camera and waits until it answers on its address; false (and why) if it does not
-  // within `timeout`.
-  bool Start(std::string& why, std::chrono::milliseconds timeout = std::chrono::seconds(10)) {
+  // within `timeout`. `wait_answering` false: returns once started (asking the camera takes its
+  // control for a moment, in the way of a source that is opening it meanwhile).
+  bool Start(std::string& why, std::chrono::milliseconds timeout = std::chrono::seconds(10),
+             bool wait_answering = true) {
     Kill();
     std::vector<std::string> args = {"arv-fake-gv-camera-0.8", "-i", address_, "-s", serial_};
     std::vector<char*> argv;
@@ -53,6 +55,7 @@ class FakeGigeCamera {
       why = "cannot start arv-fake-gv-camera-0.8: " + std::string(strerror(failed));
       return false;
     }
+    if (!wait_answering) return true;
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     while (std::chrono::steady_clock::now() < deadline) {
       // Opening takes control of the camera and unref gives it back.
