@@ -614,10 +614,10 @@ TEST(ShippedConfig, FakeGigeNamesTheTwoFakeCameras) {
   EXPECT_EQ(config.source_type, SourceType::kGige);
   EXPECT_EQ(config.gige.left_camera, "127.0.0.1");
   EXPECT_EQ(config.gige.right_camera, "127.0.0.2");
-  EXPECT_EQ(config.gige.trigger, sources::GigeTrigger::kSoftware);
+  EXPECT_EQ(config.gige.trigger, sources::GigeTrigger::kFreeRun);
   EXPECT_EQ(config.gige.width_px, config.rig.image_size.width);
   EXPECT_EQ(config.gige.height_px, config.rig.image_size.height);
-  EXPECT_EQ(ToJson(config)["source"]["trigger"], "software");
+  EXPECT_EQ(ToJson(config)["source"]["trigger"], "free_run");
   // The dive's rig, arm and transforms, only the source replaced.
   const LoadResult dive = LoadConfig(kShippedConfig);
   ASSERT_TRUE(dive.ok());
