@@ -2,13 +2,16 @@
 // Two GigE Vision cameras through Aravis (libaravis 0.8) as one stereo source: the vehicle's pair
 // of DFK 23G445, or two arv-fake-gv-camera-0.8 for tests. Aravis stays inside gige_stereo.cpp.
 //
-// One worker thread owns both cameras. It finds each by its selector, configures it (pixel
-// format, region, exposure, gain, frame rate, trigger), streams with the packet socket disabled
-// (as root, Aravis's packet-socket path receives nothing from a camera on loopback) and
-// automatic socket buffers, converts each frame to OpenCV, pairs left and right by timestamp, and
-// on any loss (no frame for frame_timeout_ms, the camera's control lost, failing buffers) closes
-// that camera and looks for it again every reconnect_interval_ms. A camera that comes back
-// delivers again with no restart of rovdepth.
+// One worker thread owns both cameras. It finds each by its selector (the search, which can
+// wait seconds on the network, on a thread of its own), configures it (pixel format, region,
+// exposure, gain, frame rate, trigger), streams with the packet socket disabled (as root,
+// Aravis's packet-socket path receives nothing from a camera on loopback) and automatic socket
+// buffers, converts each frame to OpenCV, pairs left and right by timestamp, and on any loss (no
+// frame for frame_timeout_ms, the camera's control lost) closes that camera and looks for it
+// again every reconnect_interval_ms. A camera that comes back delivers again with no restart of
+// rovdepth. Once configured, each camera's later commands (controls, software triggers) go
+// through a thread of that camera's, so a camera that is gone holds up neither the frames nor
+// the other camera.
 
 #include <atomic>
 #include <condition_variable>
@@ -107,8 +110,8 @@ class GigeStereoSource final : public StereoSource {
   // or CV_8UC3 BGR, the options' size; capture_time is the mean of the pair's mapped times.
   bool Grab(StereoFrame& frame, SteadyTime deadline) override;
 
-  // Sent to the open cameras by the worker (and again whenever a camera reopens). Thread-safe;
-  // returns at once. Precondition: in GigeOptions::Check()'s ranges.
+  // Sent to each open camera by its command thread within ~20 ms (and again whenever a camera
+  // reopens). Thread-safe; returns at once. Precondition: in GigeOptions::Check()'s ranges.
   void SetControls(const GigeControls& controls);
   GigeControls controls() const;
   // What the camera (0 = left, 1 = right) reported after the newest controls were set.
