@@ -26,18 +26,19 @@
 #include "sources/canopen.h"
 #include "sources/file_stereo.h"
 #include "sources/recording.h"
+#include "sources/gige_stereo.h"
 #include "sources/synthetic_dive_options.h"
 #include "stereo/elas_params.h"
 #include "stereo/sgbm_matcher.h"
 
 namespace rovdepth::config {
 
-enum class SourceType { kSynthetic, kFiles, kV4l2, kRecording };
+enum class SourceType { kSynthetic, kGige, kFiles, kV4l2, kRecording };
 enum class JointsType { kSimulated, kCanopen, kCandump, kFixed, kRecording };
 enum class MatcherType { kSgbm, kElas };
 enum class ElasPreset { kRobotics, kMiddlebury };
 
-// The names used in the files ("synthetic", "files", "v4l2", "recording"; "simulated",
+// The names used in the files ("synthetic", "gige", "files", "v4l2", "recording"; "simulated",
 // "canopen", "candump", "fixed", "recording";
 // "sgbm"/"elas"; "robotics"/"middlebury").
 std::string_view Name(SourceType type);
@@ -113,7 +114,9 @@ struct RovdepthConfig {
   geometry::RigidTransform housing_from_camera;  // paper ᶜ′T_C
   camera::StereoRig rig;
   SourceType source_type = SourceType::kSynthetic;
+  // Of the synthetic dive; with another source.type, the defaults.
   sources::SyntheticDiveOptions synthetic_dive;
+  sources::GigeOptions gige;  // source.type gige; its width/height equal the rig's image size
   FilesSourceConfig files;
   sources::V4l2StereoOptions v4l2;
   RecordingSourceConfig recording;
