@@ -15,6 +15,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "base/log.h"
+#include "sources/option_checks.h"
 
 namespace rovdepth::sources {
 
@@ -43,17 +44,6 @@ namespace {
 
 constexpr std::array<const char*, 6> kPixelFormats = {"Mono8",    "BayerRG8", "BayerGR8",
                                                       "BayerGB8", "BayerBG8", "RGB8"};
-
-template <class T>
-std::optional<std::string> WhyOutside(const char* field, T value, T min, T max, const char* unit,
-                                      bool min_open = false) {
-  const bool above_min = min_open ? value > min : value >= min;
-  if (above_min && value <= max) return std::nullopt;  // false for NaN
-  std::ostringstream why;
-  why << field << " = " << value << unit << " is outside " << (min_open ? "(" : "[") << min << ", "
-      << max << "]" << unit;
-  return why.str();
-}
 
 bool IsIpv4Address(const std::string& text) {
   in_addr address{};

@@ -3,20 +3,10 @@
 #include <cmath>
 #include <sstream>
 
+#include "sources/option_checks.h"
+
 namespace rovdepth::sources {
 namespace {
-
-// "field = value unit is outside [min, max] unit" (or "(min, max]" when the minimum is open).
-template <class T>
-std::optional<std::string> WhyOutside(const char* field, T value, T min, T max, const char* unit,
-                                      bool min_open = false) {
-  const bool above_min = min_open ? value > min : value >= min;
-  if (above_min && value <= max) return std::nullopt;  // false for NaN
-  std::ostringstream why;
-  why << field << " = " << value << unit << " is outside " << (min_open ? "(" : "[") << min << ", "
-      << max << "]" << unit;
-  return why.str();
-}
 
 std::optional<std::string> WhyBadPose(const char* field, const geometry::JointVector& q) {
   for (int i = 0; i < geometry::kArmJointCount; ++i) {

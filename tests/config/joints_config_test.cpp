@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "config/config_testing.h"
 #include "config/rovdepth_config.h"
 
 namespace rovdepth::config {
@@ -17,15 +18,9 @@ namespace {
 using nlohmann::json;
 namespace fs = std::filesystem;
 
-const fs::path kSourceDir = ROVDEPTH_SOURCE_DIR;
 constexpr double kPi = std::numbers::pi;
 
-json Shipped() {
-  std::ifstream in(kSourceDir / "config" / "synthetic-dive.json");
-  json config = json::parse(in);
-  config["arm"] = (kSourceDir / "config" / "comas-arm.json").string();
-  return config;
-}
+json Shipped() { return testing::ShippedDive(); }
 
 json Encoders() {
   json joints = json::array();
@@ -38,13 +33,7 @@ LoadResult Load(const json& document) {
 }
 
 // The effective document validates, and loads back to itself.
-void ExpectRoundTrip(const RovdepthConfig& config) {
-  const json effective = ToJson(config);
-  for (const SchemaViolation& v : ConfigSchema().Validate(effective)) ADD_FAILURE() << v.ToString();
-  const LoadResult again = ConfigFromJson(effective, config.file);
-  ASSERT_TRUE(again.ok()) << again.error;
-  EXPECT_EQ(ToJson(*again.config), effective);
-}
+using testing::ExpectRoundTrip;
 
 TEST(JointsConfig, CanopenTakesTheDefaultsOfTheSchema) {
   json document = Shipped();
@@ -75,13 +64,22 @@ TEST(JointsConfig, CanopenTakesTheDefaultsOfTheSchema) {
 TEST(JointsConfig, CanopenFieldsAreBound) {
   json document = Shipped();
   json joints = Encoders();
-  joints[3] = {{"node_id", 40}, {"cob_id", 672}, {"byte_offset", 2}, {"width_bytes", 2},
-               {"byte_order", "big"}, {"signed", true}, {"counts_per_revolution", 8192},
-               {"revolutions", 4}, {"zero_offset_counts", -100}, {"direction", -1},
-               {"gear_ratio", 2.5}, {"read_resolution_by_sdo", false}};
-  document["joints"] = {{"type", "canopen"}, {"interface", "fd:3"}, {"nmt_start", true},
-                        {"heartbeat_timeout_ms", 0}, {"position_timeout_ms", 50},
-                        {"sdo_timeout_ms", 20}, {"joints", joints}};
+  joints[3] = {{"node_id", 40},
+               {"cob_id", 672},
+               {"byte_offset", 2},
+               {"width_bytes", 2},
+               {"byte_order", "big"},
+               {"signed", true},
+               {"counts_per_revolution", 8192},
+               {"revolutions", 4},
+               {"zero_offset_counts", -100},
+               {"direction", -1},
+               {"gear_ratio", 2.5},
+               {"read_resolution_by_sdo", false}};
+  document["joints"] = {{"type", "canopen"},         {"interface", "fd:3"},
+                        {"nmt_start", true},         {"heartbeat_timeout_ms", 0},
+                        {"position_timeout_ms", 50}, {"sdo_timeout_ms", 20},
+                        {"joints", joints}};
   const LoadResult loaded = Load(document);
   ASSERT_TRUE(loaded.ok()) << loaded.error;
   const sources::CanopenOptions& can = loaded.config->canopen;

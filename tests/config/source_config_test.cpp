@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "config/config_testing.h"
 #include "config/rovdepth_config.h"
 
 namespace rovdepth::config {
@@ -16,25 +17,13 @@ namespace {
 using nlohmann::json;
 namespace fs = std::filesystem;
 
-const fs::path kSourceDir = ROVDEPTH_SOURCE_DIR;
 const fs::path kConfigFile = fs::temp_directory_path() / "rovdepth-sources" / "dive.json";
 
-json Shipped() {
-  std::ifstream in(kSourceDir / "config" / "synthetic-dive.json");
-  json config = json::parse(in);
-  config["arm"] = (kSourceDir / "config" / "comas-arm.json").string();
-  return config;
-}
+json Shipped() { return testing::ShippedDive(); }
 
 LoadResult Load(const json& document) { return ConfigFromJson(document, kConfigFile); }
 
-void ExpectRoundTrip(const RovdepthConfig& config) {
-  const json effective = ToJson(config);
-  for (const SchemaViolation& v : ConfigSchema().Validate(effective)) ADD_FAILURE() << v.ToString();
-  const LoadResult again = ConfigFromJson(effective, config.file);
-  ASSERT_TRUE(again.ok()) << again.error;
-  EXPECT_EQ(ToJson(*again.config), effective);
-}
+using testing::ExpectRoundTrip;
 
 TEST(SourceConfig, FilesResolveBesideTheConfigAndTakeTheDefaults) {
   json document = Shipped();

@@ -10,12 +10,12 @@ import { mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
+import { pollUntil } from './http_client.mjs';
 import { startServer } from './server.mjs';
 
 const repo = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..', '..');
 const shipped = JSON.parse(readFileSync(path.join(repo, 'config', 'synthetic-dive.json'), 'utf8'));
 const COUNTS = 16384;  // 14-bit single-turn encoders
-const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
 
 // A struct can_frame as the kernel lays it out: id (LE u32), length, 3 pad bytes, 8 data bytes.
 function canFrame(id, data) {
@@ -53,18 +53,12 @@ async function status(server) {
 }
 
 // Polls the status until `predicate` holds; returns that status and when it first held.
-async function statusWhen(server, predicate, what, timeoutMs = 30000) {
-  const deadline = Date.now() + timeoutMs;
-  let last;
-  while (Date.now() < deadline) {
-    last = await status(server);
-    if (predicate(last)) return { status: last, atMs: Date.now() };
-    await sleep(50);
-  }
-  assert.fail(`${what}: not within ${timeoutMs} ms; last status inputs ${
-      JSON.stringify(last?.inputs)}, joints ${JSON.stringify(last?.joints_deg)}, fresh ${
-      JSON.stringify(last?.fresh)}`);
-}
+const statusWhen = (server, predicate, what, timeoutMs = 30000) =>
+  pollUntil(() => status(server), predicate, what, {
+    timeoutMs,
+    describe: (s) => `status inputs ${JSON.stringify(s?.inputs)}, joints ${
+        JSON.stringify(s?.joints_deg)}, fresh ${JSON.stringify(s?.fresh)}`,
+  });
 
 const poseIs = (pose) => (s) => Array.isArray(s.joints_deg) &&
     s.joints_deg.every((q, i) => Math.abs(q - degOf(countsOf(pose[i]))) < 0.002);

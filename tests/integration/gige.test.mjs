@@ -12,13 +12,12 @@ import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { readMjpegParts } from './http_client.mjs';
+import { pollUntil, readMjpegParts } from './http_client.mjs';
 import { responseValidator } from './openapi_check.mjs';
 import { startServer } from './server.mjs';
 
 const repo = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..', '..');
 const config = path.join(repo, 'config', 'fake-gige.json');
-const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
 
 // A fake camera as a child process; kill() is a pulled cable (SIGKILL).
 function fakeCamera(address, serial) {
@@ -44,17 +43,13 @@ async function status(server) {
   return body;
 }
 
-async function statusWhen(server, predicate, what, timeoutMs = 30000) {
-  const deadline = Date.now() + timeoutMs;
-  let last;
-  while (Date.now() < deadline) {
-    last = await status(server);
-    if (predicate(last)) return { status: last, atMs: Date.now() };
-    await sleep(25);
-  }
-  assert.fail(`${what}: not within ${timeoutMs} ms; last inputs.stereo ${
-      JSON.stringify(last?.inputs?.stereo)}, fresh ${JSON.stringify(last?.fresh)}`);
-}
+const statusWhen = (server, predicate, what, timeoutMs = 30000) =>
+  pollUntil(() => status(server), predicate, what, {
+    timeoutMs,
+    intervalMs: 25,
+    describe: (s) => `inputs.stereo ${JSON.stringify(s?.inputs?.stereo)}, fresh ${
+        JSON.stringify(s?.fresh)}`,
+  });
 
 const stereoOk = (s) => s.inputs?.stereo?.state === 'ok' && s.fresh?.stereo === true;
 

@@ -94,3 +94,29 @@ export function percentile(values, p) {
   const rank = Math.min(sorted.length - 1, Math.max(0, Math.ceil((p / 100) * sorted.length) - 1));
   return sorted[rank];
 }
+
+// Reads `read()` (a status, say) until `predicate` holds; resolves { status, atMs } at the first
+// read that holds, else fails naming `what` and `describe(last)`.
+export async function pollUntil(read, predicate, what,
+                                { timeoutMs = 30000, intervalMs = 50, describe = JSON.stringify } = {}) {
+  const deadline = Date.now() + timeoutMs;
+  let last;
+  while (Date.now() < deadline) {
+    last = await read();
+    if (predicate(last)) return { status: last, atMs: Date.now() };
+    await new Promise((resolve) => setTimeout(resolve, intervalMs));
+  }
+  throw new Error(`${what}: not within ${timeoutMs} ms; last ${describe(last)}`);
+}
+
+// The dive at a quarter of the size: the same scene and calibration scaled, rendered in < 1 s.
+// Edits a parsed config/synthetic-dive.json in place.
+export function smallDive(config) {
+  const rig = config.rig;
+  rig.image_width_px /= 4;
+  rig.image_height_px /= 4;
+  for (const camera of [rig.left, rig.right])
+    for (const key of ['fx_px', 'fy_px', 'cx_px', 'cy_px']) camera[key] /= 4;
+  config.matcher.elas.disp_max = 63;
+  config.matcher.sgbm.disp_max = 63;
+}

@@ -22,7 +22,7 @@ import WebSocket from 'ws';
 import Ajv2020 from 'ajv/dist/2020.js';
 
 import { startServer } from './server.mjs';
-import { percentile } from './http_client.mjs';
+import { percentile, smallDive } from './http_client.mjs';
 import { responseValidator } from './openapi_check.mjs';
 
 const PILOT = 'pilot-token-for-live-control-tests-0123456789';
@@ -57,17 +57,6 @@ function writeConfig(dir, edit) {
   const file = path.join(dir, 'config.json');
   writeFileSync(file, JSON.stringify(config, null, 1));
   return file;
-}
-
-// The dive at a quarter of the size: the same scene and calibration scaled, rendered in < 1 s.
-function smallDive(config) {
-  const rig = config.rig;
-  rig.image_width_px /= 4;
-  rig.image_height_px /= 4;
-  for (const camera of [rig.left, rig.right])
-    for (const key of ['fx_px', 'fy_px', 'cx_px', 'cy_px']) camera[key] /= 4;
-  config.matcher.elas.disp_max = 63;
-  config.matcher.sgbm.disp_max = 63;
 }
 
 // HTTP against `server()` with every answer checked against the OpenAPI document. Resolves

@@ -13,6 +13,7 @@ import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import WebSocket from 'ws';
 
+import { smallDive } from './http_client.mjs';
 import { startServer } from './server.mjs';
 
 const PILOT = 'pilot-token-for-recording-tests-0123456789';
@@ -24,18 +25,12 @@ const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
 // The tools sit beside the server binary.
 const tool = (name) => path.join(path.dirname(process.env.ROVDEPTH_BIN), name);
 
-// The dive at a quarter of the size (as live_control's server B): renders in < 1 s, and its
-// frames are small enough that recording them does not starve the matcher on two cores.
+// The dive at a quarter of the size: its frames are small enough that recording them does not
+// starve the matcher on two cores.
 function smallDiveConfig(dir) {
   const config = JSON.parse(readFileSync(DIVE_CONFIG, 'utf8'));
   config.arm = path.resolve(path.dirname(DIVE_CONFIG), config.arm);
-  const rig = config.rig;
-  rig.image_width_px /= 4;
-  rig.image_height_px /= 4;
-  for (const camera of [rig.left, rig.right])
-    for (const key of ['fx_px', 'fy_px', 'cx_px', 'cy_px']) camera[key] /= 4;
-  config.matcher.elas.disp_max = 63;
-  config.matcher.sgbm.disp_max = 63;
+  smallDive(config);
   const file = path.join(dir, 'config.json');
   writeFileSync(file, JSON.stringify(config, null, 1));
   return file;
