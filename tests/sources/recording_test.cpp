@@ -219,7 +219,11 @@ TEST(RecordingReplay, FramesAndJointSamplesKeepTheirRecordedOffsetsAndTheEndIsRe
   while (got.size() < 4 && Clock::now() < deadline)
     if (stereo->Grab(frame, Clock::now() + 100ms)) got.push_back(frame);
   ASSERT_EQ(got.size(), 4u);
-  std::this_thread::sleep_for(30ms);  // the last sample, 7 ms after the last frame
+  // The last sample plays 7 ms after the last frame: wait for it (a loaded machine is late).
+  const auto samples_deadline = Clock::now() + 2s;
+  while (Clock::now() < samples_deadline &&
+         joint_source->history().Latest().value_or(JointSample{}).sequence < 3)
+    std::this_thread::sleep_for(5ms);
   for (size_t i = 0; i < got.size(); ++i) {
     EXPECT_EQ(got[i].sequence, 10 + i) << "lap 0 keeps the recorded sequence";
     if (i > 0) {
