@@ -87,18 +87,20 @@ net::ApiAnswer Recorder::Start(const std::string& name, uint64_t min_free_bytes,
   options.min_free_bytes = min_free_bytes;
   options.compress = compress;
   std::string error;
-  writer_ =
-      sources::RecordingWriter::Create(options, config_document_(), &joints_.history(), error);
+  using Refusal = sources::RecordingWriter::Refusal;
+  Refusal refusal = Refusal::kCannotWrite;
+  writer_ = sources::RecordingWriter::Create(options, config_document_(), &joints_.history(), error,
+                                             &refusal);
   if (!writer_) {
-    const bool full = error.find("disk full") != std::string::npos;
-    const bool exists = error.find("not empty") != std::string::npos;
-    return Error(full     ? 507
-                 : exists ? 409
-                          : 500,
-                 full     ? "disk_full"
-                 : exists ? "recording_exists"
-                          : "recording_failed",
-                 error);
+    switch (refusal) {
+      case Refusal::kDiskFull:
+        return Error(507, "disk_full", error);
+      case Refusal::kFolderNotEmpty:
+        return Error(409, "recording_exists", error);
+      case Refusal::kCannotWrite:
+        break;
+    }
+    return Error(500, "recording_failed", error);
   }
   sources::RecordingWriter* writer = writer_.get();
   pipeline_.SetFrameTap([writer](const sources::StereoFrame& frame) { writer->Add(frame); });

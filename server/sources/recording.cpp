@@ -93,22 +93,28 @@ bool ParseNumber(const std::string& text, T& value) {
 std::unique_ptr<RecordingWriter> RecordingWriter::Create(const RecordingWriterOptions& options,
                                                          const nlohmann::json& config_document,
                                                          const JointHistory* joints,
-                                                         std::string& error) {
+                                                         std::string& error, Refusal* refusal) {
+  const auto refuse = [&](Refusal why, std::string message) {
+    error = std::move(message);
+    if (refusal) *refusal = why;
+    return nullptr;
+  };
   std::error_code failed;
   const std::filesystem::path& folder = options.folder;
   if (std::filesystem::exists(folder, failed) && !std::filesystem::is_empty(folder, failed)) {
-    error = folder.string() + ": exists and is not empty (a recording is never written over)";
-    return nullptr;
+    return refuse(
+        Refusal::kFolderNotEmpty,
+        folder.string() + ": exists and is not empty (a recording is never written over)");
   }
   std::filesystem::create_directories(folder / "frames", failed);
   if (failed) {
-    error = folder.string() + ": cannot create it: " + failed.message();
-    return nullptr;
+    return refuse(Refusal::kCannotWrite,
+                  folder.string() + ": cannot create it: " + failed.message());
   }
   if (const auto free = FreeBytes(folder); free && *free < options.min_free_bytes) {
-    error = folder.string() + ": disk full: " + Megabytes(*free) + " free, a recording needs " +
-            Megabytes(options.min_free_bytes);
-    return nullptr;
+    return refuse(Refusal::kDiskFull, folder.string() + ": disk full: " + Megabytes(*free) +
+                                          " free, a recording needs " +
+                                          Megabytes(options.min_free_bytes));
   }
   auto writer = std::unique_ptr<RecordingWriter>(new RecordingWriter());
   writer->options_ = options;
@@ -124,6 +130,7 @@ std::unique_ptr<RecordingWriter> RecordingWriter::Create(const RecordingWriterOp
   writer->joints_csv_.open(folder / "joints.csv", std::ios::trunc);
   if (!writer->frames_csv_ || !writer->joints_csv_) {
     error = folder.string() + ": cannot create frames.csv and joints.csv";
+    if (refusal) *refusal = Refusal::kCannotWrite;
     return nullptr;
   }
   writer->frames_csv_ << "sequence,time_ns,capture_unix_us,left,right\n" << std::flush;

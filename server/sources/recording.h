@@ -70,11 +70,15 @@ struct RecordingProgress {
 
 class RecordingWriter {
  public:
-  // Creates the folder and its manifest ("recording"). nullptr and `error` naming the folder
-  // when it cannot. `joints` (may be nullptr) is polled for new samples by the writer's thread.
+  // Why Create refused, for an answer's status (409, 507, 500).
+  enum class Refusal { kFolderNotEmpty, kDiskFull, kCannotWrite };
+  // Creates the folder and its manifest ("recording"). nullptr, `error` naming the folder and
+  // `refusal` (when given) when it cannot. `joints` (may be nullptr) is polled for new samples
+  // by the writer's thread.
   static std::unique_ptr<RecordingWriter> Create(const RecordingWriterOptions& options,
                                                  const nlohmann::json& config_document,
-                                                 const JointHistory* joints, std::string& error);
+                                                 const JointHistory* joints, std::string& error,
+                                                 Refusal* refusal = nullptr);
   ~RecordingWriter();  // Stop()
   RecordingWriter(const RecordingWriter&) = delete;
   RecordingWriter& operator=(const RecordingWriter&) = delete;
