@@ -202,8 +202,10 @@ test('an old stereo frame says NO SIGNAL and greys the video; joints outside lim
     await page.waitForFunction(
         () => document.getElementById('video-state-title').textContent === 'NO SIGNAL', null,
         {timeout: 3000});
-    assert.match(
-        await page.locator('#stream').evaluate((e) => getComputedStyle(e).filter), /grayscale\(1\)/);
+    // The grey fades in over 0.2 s (a CSS transition): wait for it to end, not for one sample of it.
+    await page.waitForFunction(
+        () => /grayscale\(1\)/.test(getComputedStyle(document.getElementById('stream')).filter),
+        null, {timeout: 3000});
     assert.match(await text('#distance-state'), /NOT CURRENT — no signal/);
   } finally {
     await unpatchStatus();
