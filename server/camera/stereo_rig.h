@@ -7,7 +7,9 @@
 
 #include <array>
 #include <opencv2/core.hpp>
+#include <optional>
 
+#include "camera/photogrammetric_model.h"
 #include "geometry/rigid_transform.h"
 
 namespace rovdepth::camera {
@@ -23,7 +25,13 @@ struct CameraIntrinsics {
     return {fx_px, skew * fx_px, cx_px, 0, fy_px, cy_px, 0, 0, 1};
   }
   cv::Mat DistortionCoefficients() const { return (cv::Mat_<double>(1, 5) << k1, k2, p1, p2, k3); }
-  // Distorted pixel of a point in this camera's frame (z > 0).
+  // When set, this is the camera's model (a Rahman–Krouglicof calibration, or given so in the
+  // config as "model": "photogrammetric") and the OpenCV fields above hold its nearest OpenCV
+  // equivalent (camera/model_conversion.h), used only where OpenCV needs a K and distortion
+  // coefficients (cv::stereoRectify's choice of the rectified cameras).
+  std::optional<PhotogrammetricModel> photogrammetric;
+
+  // Distorted pixel of a point in this camera's frame (z > 0), under the model in force.
   cv::Point2d Project(const Eigen::Vector3d& point_in_camera) const;
 };
 
