@@ -33,6 +33,12 @@ struct CameraIntrinsics {
 
   // Distorted pixel of a point in this camera's frame (z > 0), under the model in force.
   cv::Point2d Project(const Eigen::Vector3d& point_in_camera) const;
+  // Ideal normalised coordinates (X/Z, Y/Z) seen by pixel (u, v), under the model in force:
+  // closed form for the photogrammetric model, Newton on the distortion for OpenCV's, from
+  // `guess` if given (the neighbouring pixel's answer when called for every pixel). nullopt where
+  // the model folds over (beyond the lens's image circle).
+  std::optional<Eigen::Vector2d> IdealFromPixel(
+      double u, double v, const std::optional<Eigen::Vector2d>& guess = std::nullopt) const;
 };
 
 struct StereoRig {
