@@ -56,8 +56,34 @@ Eigen::Vector2d PhotogrammetricModel::IdealFromPixel(double u, double v) const {
 
 std::optional<Eigen::Vector2d> PhotogrammetricModel::PixelFromIdeal(
     const Eigen::Vector2d& ideal) const {
-  return PixelFromIdeal(ideal, {x0_px + principal_distance_px * ideal.x(),
-                                y0_px + principal_distance_px * ideal.y()});
+  const double c = principal_distance_px;
+  if (auto pixel = PixelFromIdeal(ideal, {x0_px + c * ideal.x(), y0_px + c * ideal.y()})) {
+    return pixel;
+  }
+  // Far off axis under strong distortion the ideal point's own pixel can lie where the model
+  // has folded over, and Newton cannot come back from there. Start instead on the radial
+  // part's one-to-one branch: the measured radius ρ with ρ(1 + K1ρ² + K2ρ⁴ + K3ρ⁶) = |ideal|,
+  // by bisection below the radius where that stops increasing.
+  const double target = ideal.norm();
+  const auto radial = [this](double rho) {
+    const double rho2 = rho * rho;
+    return rho * (1 + rho2 * (k1 + rho2 * (k2 + rho2 * k3)));
+  };
+  const auto slope = [this](double rho) {
+    const double rho2 = rho * rho;
+    return 1 + rho2 * (3 * k1 + rho2 * (5 * k2 + rho2 * 7 * k3));
+  };
+  constexpr double kMaxRadius = 3, kScanStep = 0.01;
+  double high = 0;
+  while (high < kMaxRadius && slope(high + kScanStep) > 0) high += kScanStep;
+  if (!(radial(high) >= target) || target == 0) return std::nullopt;
+  double low = 0;
+  for (int i = 0; i < 60; ++i) {
+    const double middle = 0.5 * (low + high);
+    (radial(middle) < target ? low : high) = middle;
+  }
+  const Eigen::Vector2d start = ideal * (low / target);
+  return PixelFromIdeal(ideal, {x0_px + c * start.x(), y0_px + c * start.y()});
 }
 
 std::optional<Eigen::Vector2d> PhotogrammetricModel::PixelFromIdeal(

@@ -42,8 +42,9 @@ struct PhotogrammetricModel {
   // Ideal normalised coordinates (X/Z, Y/Z) seen by pixel (u, v). Closed form.
   Eigen::Vector2d IdealFromPixel(double u, double v) const;
   // The pixel that sees ideal normalised coordinates `ideal` (Newton from the ideal point's own
-  // pixel). nullopt where the model folds over (no unique pixel, far outside any real lens's
-  // field) or Newton does not converge to 1e-6 px.
+  // pixel, or if that fails from the radial part's inverse, found by bisection). nullopt where
+  // the model folds over (no unique pixel, far outside any real lens's field) or Newton does not
+  // converge to 1e-6 px.
   std::optional<Eigen::Vector2d> PixelFromIdeal(const Eigen::Vector2d& ideal) const;
   // As PixelFromIdeal, starting from `guess` (e.g. the neighbouring pixel's answer): faster when
   // called for every pixel of an image.
