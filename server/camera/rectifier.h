@@ -1,8 +1,9 @@
 #pragma once
 // Stereo rectification: maps built once per rig and RectificationOptions (cv::stereoRectify +
-// initUndistortRectifyMap), then each frame is remapped. Rectified images keep the input size.
-// A Rectifier is immutable once built: a new alpha means a new Rectifier (the pipeline swaps it in
-// at a frame boundary, issue 8), so a frame's rectification, Q and R1 always belong together.
+// initUndistortRectifyMap, or the photogrammetric model's own maps), then each frame is remapped.
+// Rectified images keep the input size. A Rectifier is immutable once built: a new alpha means a
+// new Rectifier (the pipeline swaps it in at a frame boundary, issue 8), so a frame's
+// rectification, Q and R1 always belong together.
 
 #include <optional>
 #include <string>
@@ -36,8 +37,12 @@ struct RectificationOptions {
 
 class Rectifier {
  public:
-  // Precondition: options.Check() passed. Costs two initUndistortRectifyMap calls (measured
-  // about 20 ms at 1280x960): build it off the frame threads.
+  // Precondition: options.Check() passed. cv::stereoRectify chooses the rectified cameras from
+  // the cameras' OpenCV fields (a photogrammetric camera's nearest OpenCV equivalent); the maps
+  // of an OpenCV camera are initUndistortRectifyMap's (about 10 ms per camera at 1280x960),
+  // those of a photogrammetric camera are built exactly through its model, by Newton per
+  // rectified pixel (measured 0.6 s for both cameras at 1280x960 on 2 busy cores, in
+  // tests/camera/rectifier_test.cpp): build it off the frame threads.
   explicit Rectifier(const StereoRig& rig, const RectificationOptions& options = {});
 
   const RectifiedGeometry& geometry() const { return geometry_; }
