@@ -79,6 +79,9 @@ bool LeadsBackInPlace(const json& node, const json& document, std::set<const jso
   if (const auto branches = node.find("oneOf"); branches != node.end() && branches->is_array()) {
     for (const json& branch : *branches) next.push_back(&branch);
   }
+  for (const char* keyword : {"if", "then", "else"}) {
+    if (const auto child = node.find(keyword); child != node.end()) next.push_back(&*child);
+  }
   for (const json* child : next) {
     if (LeadsBackInPlace(*child, document, on_path, finished)) return true;
   }
@@ -156,6 +159,24 @@ std::optional<std::string> CheckDiscriminatedUnion(const json& node, const std::
     return SchemaWhere(path) +
            ": a branch leads back to this union through \"$ref\" or \"oneOf\" (validating "
            "would never end)";
+  }
+  return std::nullopt;
+}
+
+// "if" needs "then" or "else" beside it, and they need "if" (ajv's strict mode says the same),
+// and none of the three may lead back to the node itself.
+std::optional<std::string> CheckConditional(const json& node, const std::string& path,
+                                            const json& document) {
+  const bool has_if = node.contains("if");
+  const bool has_branch = node.contains("then") || node.contains("else");
+  if (!has_if && !has_branch) return std::nullopt;
+  if (!has_if) return SchemaWhere(path) + ": \"then\" and \"else\" need \"if\" beside them";
+  if (!has_branch) return SchemaWhere(path) + ": \"if\" needs \"then\" or \"else\" beside it";
+  std::set<const json*> on_path, finished;
+  if (LeadsBackInPlace(node, document, on_path, finished)) {
+    return SchemaWhere(path) +
+           ": \"if\", \"then\" or \"else\" leads back here through \"$ref\" (validating would "
+           "never end)";
   }
   return std::nullopt;
 }
@@ -252,6 +273,10 @@ std::optional<std::string> CheckSchemaNode(const json& node, const std::string& 
         const std::string branch_path = JsonPointerAppend(path, "oneOf") + "/" + std::to_string(i);
         if (auto why = CheckSchemaNode(value[i], branch_path, document, walk)) return why;
       }
+    } else if (keyword == "if" || keyword == "then" || keyword == "else") {
+      if (auto why = CheckSchemaNode(value, JsonPointerAppend(path, keyword), document, walk)) {
+        return why;
+      }
     } else if (keyword == "discriminator") {
       if (!value.is_object()) return where + "must be an object {\"propertyName\": ...}";
       for (const auto& [key, setting] : value.items()) {
@@ -274,6 +299,7 @@ std::optional<std::string> CheckSchemaNode(const json& node, const std::string& 
     }
   }
   if (auto why = CheckDiscriminatedUnion(node, path, document)) return why;
+  if (auto why = CheckConditional(node, path, document)) return why;
   // With no additional properties allowed, a required key missing from "properties" could
   // never be satisfied.
   if (node.contains("required") && node.value("additionalProperties", true) == false) {
@@ -359,7 +385,7 @@ std::variant<JsonSchema, std::string> JsonSchema::Compile(json document) {
     if (walk.checked.count(target) == 0) {
       return where +
              " names no schema position (a schema under \"properties\", \"$defs\", "
-             "\"items\" or \"oneOf\", or the root)";
+             "\"items\", \"oneOf\", \"if\", \"then\" or \"else\", or the root)";
     }
   }
   return JsonSchema(std::move(document));
@@ -503,6 +529,24 @@ void JsonSchema::ValidateNode(const json& schema, const json& instance,
       }
     }
     if (schema.contains("discriminator")) ValidateUnion(schema, instance, instance_path, out);
+  }
+
+  if (const auto condition = schema.find("if"); condition != schema.end()) {
+    // The condition's own violations only choose; the chosen branch's are reported, with one
+    // "if" violation at the value, as ajv reports a failed conditional.
+    std::vector<SchemaViolation> unused;
+    ValidateNode(*condition, instance, instance_path, unused);
+    const char* chosen = unused.empty() ? "then" : "else";
+    if (const auto branch = schema.find(chosen); branch != schema.end()) {
+      const size_t before = out.size();
+      ValidateNode(*branch, instance, instance_path, out);
+      if (out.size() > before) {
+        std::string expected = std::string("the \"") + chosen + "\" schema its \"if\" chooses";
+        if (branch->contains("$ref"))
+          expected += " (" + branch->at("$ref").get<std::string>() + ")";
+        violation(instance_path, "if", expected);
+      }
+    }
   }
 }
 

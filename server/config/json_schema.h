@@ -6,6 +6,9 @@
 //   properties required additionalProperties(true/false only) items minItems maxItems
 //   minimum maximum exclusiveMinimum exclusiveMaximum minLength enum const
 //   oneOf + discriminator, only together: a discriminated union as OpenAPI and ajv define it
+//   if + then/else: the condition's violations only choose the branch; a branch that fails
+//     reports its own violations and one "if" at the value, as ajv does (used where a union's
+//     tag may be omitted, which a discriminator does not allow: the rig's cameras, "model")
 // Keywords apply as the standard says: object keywords only to objects, numeric keywords only to
 // numbers, and so on; $ref applies alongside its sibling keywords. A schema that uses anything
 // else is refused by Compile (a programmer error: the schema is ours), so the validator can

@@ -50,7 +50,7 @@ TEST(JsonSchemaCompile, RefusesUnknownKeywordNamingItAndWhere) {
 }
 
 TEST(JsonSchemaCompile, RefusesKeywordsOutsideTheSubset) {
-  for (const char* keyword : {"anyOf", "allOf", "pattern", "format", "if", "not"}) {
+  for (const char* keyword : {"anyOf", "allOf", "pattern", "format", "dependentSchemas", "not"}) {
     json schema = {{keyword, json::array()}};
     EXPECT_NE(CompileError(schema).find("unknown keyword"), std::string::npos) << keyword;
   }
@@ -298,6 +298,67 @@ TEST(JsonSchemaValidate, DiscriminatedUnionKeepsItsSiblingKeywords) {
   // A union validated on its own, through its schema pointer.
   EXPECT_EQ(Violations(MustCompile(UnionSchema()), json{{"type", "a"}}, "/properties/j"),
             Strings{});
+}
+
+// A conditional at /properties/c: "m": "p" picks $defs/p, anything else (or no "m") $defs/o.
+json ConditionalSchema() {
+  return json::parse(R"({
+    "type": "object",
+    "properties": {
+      "c": {"type": "object",
+            "if": {"type": "object", "properties": {"m": {"const": "p"}}, "required": ["m"]},
+            "then": {"$ref": "#/$defs/p"}, "else": {"$ref": "#/$defs/o"}}
+    },
+    "$defs": {
+      "p": {"type": "object", "properties": {"m": {"const": "p"}, "x": {"type": "number"}},
+            "required": ["m", "x"], "additionalProperties": false},
+      "o": {"type": "object",
+            "properties": {"m": {"enum": ["o", "p"]}, "y": {"type": "number", "maximum": 3}},
+            "required": ["y"], "additionalProperties": false}
+    }})");
+}
+
+TEST(JsonSchemaValidate, ConditionalAppliesTheChosenBranchAloneAndSaysSoAtTheValue) {
+  const JsonSchema schema = MustCompile(ConditionalSchema());
+  EXPECT_EQ(Violations(schema, json::parse(R"({"c": {"m": "p", "x": 1}})")), Strings{});
+  EXPECT_EQ(Violations(schema, json::parse(R"({"c": {"y": 1}})")), Strings{});
+  EXPECT_EQ(Violations(schema, json::parse(R"({"c": {"m": "o", "y": 1}})")), Strings{});
+  // The condition's own failures only choose; the chosen branch's are reported, then "if".
+  EXPECT_EQ(Violations(schema, json::parse(R"({"c": {"m": "p", "y": 1}})")),
+            (Strings{"/c/x required", "/c/y additionalProperties", "/c if"}));
+  EXPECT_EQ(Violations(schema, json::parse(R"({"c": {"y": 5}})")),
+            (Strings{"/c/y maximum", "/c if"}));
+  EXPECT_EQ(Violations(schema, json::parse(R"({"c": {"m": "q", "y": 1}})")),
+            (Strings{"/c/m enum", "/c if"}));
+  EXPECT_EQ(Violations(schema, json::parse(R"({"c": 5})")),
+            (Strings{"/c type", "/c type", "/c if"}));
+  const std::vector<SchemaViolation> v = schema.Validate(json::parse(R"({"c": {"y": 5}})"));
+  ASSERT_EQ(v.size(), 2u);
+  EXPECT_EQ(v[1].expected, "the \"else\" schema its \"if\" chooses (#/$defs/o)");
+}
+
+TEST(JsonSchemaCompile, RefusesAConditionalWithoutItsPartsOrLeadingBackToItself) {
+  EXPECT_EQ(CompileError(ConditionalSchema()), "");
+  json lone_if = ConditionalSchema();
+  lone_if["properties"]["c"].erase("then");
+  lone_if["properties"]["c"].erase("else");
+  EXPECT_NE(CompileError(lone_if).find("schema /properties/c: \"if\" needs \"then\" or \"else\""),
+            std::string::npos)
+      << CompileError(lone_if);
+  json lone_then = ConditionalSchema();
+  lone_then["properties"]["c"].erase("if");
+  EXPECT_NE(CompileError(lone_then).find("\"then\" and \"else\" need \"if\""), std::string::npos)
+      << CompileError(lone_then);
+  json not_a_schema = ConditionalSchema();
+  not_a_schema["properties"]["c"]["then"] = 3;
+  EXPECT_NE(
+      CompileError(not_a_schema).find("schema /properties/c/then: a schema must be an object"),
+      std::string::npos)
+      << CompileError(not_a_schema);
+  json around = ConditionalSchema();
+  around["properties"]["c"]["else"] = {{"$ref", "#/properties/c"}};
+  EXPECT_NE(CompileError(around).find("leads back here"), std::string::npos)
+      << CompileError(around);
 }
 
 TEST(JsonSchemaValidate, TypeOfEachKind) {
