@@ -84,19 +84,11 @@ CameraIntrinsics OpenCvFromPhotogrammetric(const PhotogrammetricModel& model, cv
   // pixel; OpenCV's distortion maps ideal → distorted, linearly in k1 k2 p1 p2 k3. Each row is
   // multiplied by K's upper 2×2, so the residuals are in pixels.
   std::vector<Eigen::Vector2d> ideals, distorted, pixels;
-  for (const Eigen::Vector2d& pixel : ImageGrid(image)) {
-    const Eigen::Vector2d ideal = model.IdealFromPixel(pixel.x(), pixel.y());
+  const std::vector<Eigen::Vector2d> grid = ImageGrid(image);
+  for (const Eigen::Vector2d& pixel : grid) {
     // Inside the image circle: the model resolves here (the inverse of d ideal / d pixel).
     Eigen::Matrix2d ideal_from_pixel;
-    for (int axis = 0; axis < 2; ++axis) {
-      constexpr double kStepPx = 1e-3;
-      Eigen::Vector2d plus = pixel, minus = pixel;
-      plus(axis) += kStepPx;
-      minus(axis) -= kStepPx;
-      ideal_from_pixel.col(axis) =
-          (model.IdealFromPixel(plus.x(), plus.y()) - model.IdealFromPixel(minus.x(), minus.y())) /
-          (2 * kStepPx);
-    }
+    const Eigen::Vector2d ideal = model.IdealFromPixel(pixel.x(), pixel.y(), ideal_from_pixel);
     if (!(ideal_from_pixel.determinant() > 0)) continue;
     if (SmallestSingularValue(ideal_from_pixel.inverse()) <
         kMinRelativeMagnification * model.principal_distance_px) {
@@ -140,6 +132,7 @@ CameraIntrinsics OpenCvFromPhotogrammetric(const PhotogrammetricModel& model, cv
       tally.Add(std::hypot(projected.x - pixels[i].x(), projected.y - pixels[i].y()));
     }
     tally.Into(*report);
+    report->inside_circle_fraction = static_cast<double>(n) / static_cast<double>(grid.size());
     report->lost.clear();
     if (model.b1 != 0 || model.b2 != 0) {
       report->lost =
@@ -178,7 +171,8 @@ PhotogrammetricModel PhotogrammetricFromOpenCv(const CameraIntrinsics& camera, c
   std::vector<Eigen::Matrix2d> pixel_from_ideal;
   std::optional<Eigen::Vector2d> guess;
   double previous_v = -1;
-  for (const Eigen::Vector2d& pixel : ImageGrid(image)) {
+  const std::vector<Eigen::Vector2d> grid = ImageGrid(image);
+  for (const Eigen::Vector2d& pixel : grid) {
     if (pixel.y() != previous_v) guess.reset();
     previous_v = pixel.y();
     const auto ideal = opencv.IdealFromPixel(pixel.x(), pixel.y(), guess);
@@ -226,6 +220,7 @@ PhotogrammetricModel PhotogrammetricFromOpenCv(const CameraIntrinsics& camera, c
       tally.Add((*projected - pixels[i]).norm());
     }
     tally.Into(*report);
+    report->inside_circle_fraction = static_cast<double>(n) / static_cast<double>(grid.size());
     report->lost =
         "OpenCV's distortion (ideal to distorted) is fitted by the Fraser correction (measured "
         "to ideal), approximate";

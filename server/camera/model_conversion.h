@@ -41,6 +41,9 @@ namespace rovdepth::camera {
 // model, against the pixel itself.
 struct ConversionReport {
   double max_px = 0, rms_px = 0;
+  // The share of the image (of the grid) inside the source model's image circle, 0 .. 1: the
+  // rest folds over or barely resolves, sees nothing, and is left out of the fit and the errors.
+  double inside_circle_fraction = 1;
   // What the target model cannot carry, in words (empty when nothing is lost).
   std::string lost;
 };

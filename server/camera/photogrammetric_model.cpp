@@ -54,6 +54,16 @@ Eigen::Vector2d PhotogrammetricModel::IdealFromPixel(double u, double v) const {
                nullptr);
 }
 
+Eigen::Vector2d PhotogrammetricModel::IdealFromPixel(double u, double v,
+                                                     Eigen::Matrix2d& ideal_from_pixel) const {
+  Eigen::Matrix2d ideal_from_measured;
+  const Eigen::Vector2d ideal =
+      Ideal(*this, {(u - x0_px) / principal_distance_px, (v - y0_px) / principal_distance_px},
+            &ideal_from_measured);
+  ideal_from_pixel = ideal_from_measured / principal_distance_px;
+  return ideal;
+}
+
 std::optional<Eigen::Vector2d> PhotogrammetricModel::PixelFromIdeal(
     const Eigen::Vector2d& ideal) const {
   const double c = principal_distance_px;

@@ -41,6 +41,8 @@ struct PhotogrammetricModel {
 
   // Ideal normalised coordinates (X/Z, Y/Z) seen by pixel (u, v). Closed form.
   Eigen::Vector2d IdealFromPixel(double u, double v) const;
+  // The same, and d ideal / d (u, v) [1/px] (a renderer's pixel footprint, a fit's weights).
+  Eigen::Vector2d IdealFromPixel(double u, double v, Eigen::Matrix2d& ideal_from_pixel) const;
   // The pixel that sees ideal normalised coordinates `ideal` (Newton from the ideal point's own
   // pixel, or if that fails from the radial part's inverse, found by bisection). nullopt where
   // the model folds over (no unique pixel, far outside any real lens's field) or Newton does not

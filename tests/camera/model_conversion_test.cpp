@@ -104,6 +104,8 @@ TEST(ModelConversion, DiveLensToPhotogrammetricAndBackStaysWithinItsBound) {
   std::printf("photogrammetric -> OpenCV: max %.3f px, rms %.3f px\n", back.max_px, back.rms_px);
   EXPECT_LT(there.rms_px, 1.0);
   EXPECT_LT(central_px, 1.5);
+  EXPECT_GT(there.inside_circle_fraction, 0.999);
+  EXPECT_LT(there.inside_circle_fraction, 1.0) << "the far corners are beyond this lens's circle";
   // The far corners, where this lens is about to fold, are what a Fraser polynomial of degree 7
   // cannot follow.
   EXPECT_LT(there.max_px, 35);
@@ -168,6 +170,7 @@ TEST(ModelConversion, PhotogrammetricWithAffinityToOpenCvReportsWhatIsLost) {
   EXPECT_NE(report.lost.find("b1"), std::string::npos) << report.lost;
   EXPECT_GT(report.max_px, 0);
   EXPECT_LT(report.max_px, 2.0);  // measured 1.54 px, at the far corners
+  EXPECT_EQ(report.inside_circle_fraction, 1.0);
   EXPECT_LE(report.rms_px, report.max_px);
 }
 
