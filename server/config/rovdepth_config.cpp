@@ -22,6 +22,7 @@
 #include <variant>
 
 #include "base/log.h"
+#include "camera/model_conversion.h"
 #include "geometry/camera_chain.h"
 
 namespace rovdepth::config {
@@ -251,8 +252,27 @@ constexpr std::array<Field<Intrinsics>, 10> kIntrinsicsFields = {{
     {"p2", &Intrinsics::p2},
     {"k3", &Intrinsics::k3},
 }};
-static_assert(BindsEveryField(kIntrinsicsFields),
+// `photogrammetric`, the model in force when a camera is given as "model": "photogrammetric",
+// is bound beside the table (ReadCamera, WriteCamera).
+static_assert(kIntrinsicsFields.size() + 1 == FieldCount<Intrinsics>(),
               "CameraIntrinsics changed: bind every field here and in shared/config.schema.json");
+
+using camera::PhotogrammetricModel;
+constexpr std::array<Field<PhotogrammetricModel>, 10> kPhotogrammetricFields = {{
+    {"principal_distance_px", &PhotogrammetricModel::principal_distance_px},
+    {"x0_px", &PhotogrammetricModel::x0_px},
+    {"y0_px", &PhotogrammetricModel::y0_px},
+    {"k1", &PhotogrammetricModel::k1},
+    {"k2", &PhotogrammetricModel::k2},
+    {"k3", &PhotogrammetricModel::k3},
+    {"p1", &PhotogrammetricModel::p1},
+    {"p2", &PhotogrammetricModel::p2},
+    {"b1", &PhotogrammetricModel::b1},
+    {"b2", &PhotogrammetricModel::b2},
+}};
+static_assert(BindsEveryField(kPhotogrammetricFields),
+              "PhotogrammetricModel changed: bind every field here and in "
+              "shared/config.schema.json");
 
 // Copies the fields present in `section` into `options` (absent ones keep their defaults).
 // `extra_keys` are the section's keys that are not fields ("type", "preset", "status").
@@ -522,6 +542,64 @@ json WriteArm(const ArmConfig& arm) {
 constexpr int kMinImageSidePx = 16;
 constexpr int kMaxImageSidePx = 16384;
 
+// A principal point must lie inside the image (the schema bounds it by the largest image only).
+void RequirePrincipalPointInside(double u_px, double v_px, const std::string& path,
+                                 const char* u_key, const char* v_key, cv::Size image,
+                                 const std::string& where) {
+  for (const auto& [key, value, side] :
+       {std::tuple{u_key, u_px, image.width}, std::tuple{v_key, v_px, image.height}}) {
+    if (!(value < side)) {
+      throw Refusal{where + ": " + path + "/" + key + " = " + FormatNumber(value) +
+                    ": expected a principal point inside the image, 0 .. " + std::to_string(side) +
+                    " px"};
+    }
+  }
+}
+
+// Below this share of the image inside a photogrammetric model's image circle, the model folds
+// over within the image: not a lens anyone calibrated (a K's sign or unit mistaken, most likely).
+constexpr double kMinInsideCircleFraction = 0.9;
+
+// One camera of the rig in either model ($defs/intrinsics). A photogrammetric camera keeps its
+// model in force and gets its nearest OpenCV equivalent in the OpenCV fields.
+camera::CameraIntrinsics ReadCamera(const json& camera_json, const std::string& path,
+                                    cv::Size image, const std::string& where,
+                                    std::vector<std::string>& notes) {
+  camera::CameraIntrinsics camera;
+  if (camera_json.value("model", std::string("opencv")) != "photogrammetric") {
+    ReadFields(camera_json, kIntrinsicsFields, {"model"}, camera);
+    RequirePrincipalPointInside(camera.cx_px, camera.cy_px, path, "cx_px", "cy_px", image, where);
+    return camera;
+  }
+  PhotogrammetricModel model;
+  ReadFields(camera_json, kPhotogrammetricFields, {"model"}, model);
+  if (auto why = model.Check()) throw Refusal{where + ": " + path + ": " + *why};
+  RequirePrincipalPointInside(model.x0_px, model.y0_px, path, "x0_px", "y0_px", image, where);
+  camera::ConversionReport report;
+  camera = camera::OpenCvFromPhotogrammetric(model, image, &report);
+  camera.photogrammetric = model;
+  if (!(report.inside_circle_fraction >= kMinInsideCircleFraction)) {
+    throw Refusal{where + ": " + path + ": the photogrammetric model folds over inside the " +
+                  "image: only " + FormatNumber(100 * report.inside_circle_fraction, 3) +
+                  " % of it is inside the lens's image circle, expected at least " +
+                  FormatNumber(100 * kMinInsideCircleFraction, 3) +
+                  " % (K1..K3 are for coordinates divided by the principal distance, and "
+                  "correct measured to ideal: a lens with barrel distortion has K1 > 0)"};
+  }
+  notes.push_back(path + ": photogrammetric model; its nearest OpenCV equivalent, used only to " +
+                  "choose the rectified cameras, differs by " + FormatNumber(report.max_px, 3) +
+                  " px at most, " + FormatNumber(report.rms_px, 3) + " px RMS (" + report.lost +
+                  ")");
+  return camera;
+}
+
+json WriteCamera(const camera::CameraIntrinsics& camera) {
+  if (!camera.photogrammetric) return WriteFields(kIntrinsicsFields, camera);
+  json section = WriteFields(kPhotogrammetricFields, *camera.photogrammetric);
+  section["model"] = "photogrammetric";
+  return section;
+}
+
 camera::StereoRig ReadRig(const json& rig_json, const std::string& where,
                           std::vector<std::string>& notes) {
   camera::StereoRig rig;
@@ -537,18 +615,8 @@ camera::StereoRig ReadRig(const json& rig_json, const std::string& where,
   }
   for (const char* side : {"left", "right"}) {
     camera::CameraIntrinsics& camera = std::string_view(side) == "left" ? rig.left : rig.right;
-    ReadFields(rig_json.at(side), kIntrinsicsFields, {}, camera);
-    const std::string path = std::string("/rig/") + side;
-    if (!(camera.cx_px < rig.image_size.width)) {
-      throw Refusal{where + ": " + path + "/cx_px = " + FormatNumber(camera.cx_px) +
-                    ": expected a principal point inside the image, 0 .. " +
-                    std::to_string(rig.image_size.width) + " px"};
-    }
-    if (!(camera.cy_px < rig.image_size.height)) {
-      throw Refusal{where + ": " + path + "/cy_px = " + FormatNumber(camera.cy_px) +
-                    ": expected a principal point inside the image, 0 .. " +
-                    std::to_string(rig.image_size.height) + " px"};
-    }
+    camera =
+        ReadCamera(rig_json.at(side), std::string("/rig/") + side, rig.image_size, where, notes);
   }
   rig.right_from_left =
       ReadTransform(rig_json.at("right_from_left"), "/rig/right_from_left", where, notes);
@@ -566,8 +634,8 @@ camera::StereoRig ReadRig(const json& rig_json, const std::string& where,
 json WriteRig(const camera::StereoRig& rig) {
   return {{"image_width_px", rig.image_size.width},
           {"image_height_px", rig.image_size.height},
-          {"left", WriteFields(kIntrinsicsFields, rig.left)},
-          {"right", WriteFields(kIntrinsicsFields, rig.right)},
+          {"left", WriteCamera(rig.left)},
+          {"right", WriteCamera(rig.right)},
           {"right_from_left", WriteTransform(rig.right_from_left)}};
 }
 
@@ -689,10 +757,10 @@ RovdepthConfig Bind(const json& document, const fs::path& file, Validation valid
   // source and joints are discriminated unions in the schema: "type" picks the branch whose
   // fields follow.
   const json& source = document.at("source");
-  config.source_type = EnumFromName(source.at("type").get<std::string>(),
-                                    std::array{SourceType::kSynthetic, SourceType::kGige,
-                                               SourceType::kFiles, SourceType::kV4l2,
-                                               SourceType::kRecording});
+  config.source_type =
+      EnumFromName(source.at("type").get<std::string>(),
+                   std::array{SourceType::kSynthetic, SourceType::kGige, SourceType::kFiles,
+                              SourceType::kV4l2, SourceType::kRecording});
   switch (config.source_type) {
     case SourceType::kSynthetic:
       ReadFields(source, kSyntheticDiveFields, {"type"}, config.synthetic_dive);

@@ -29,3 +29,6 @@ add_test(NAME config/openapi COMMAND node --test ${CMAKE_CURRENT_SOURCE_DIR}/ope
 # joints.type canopen, candump and fixed bound, written back and refused (issue 9).
 rovdepth_test(config joints_config_test LABELS can SOURCES joints_config_test.cpp DEPS rovdepth_config)
 rovdepth_test(config source_config_test LABELS replay SOURCES source_config_test.cpp DEPS rovdepth_config)
+
+# A rig's cameras in OpenCV's or the photogrammetric model (issue 11 §1).
+rovdepth_test(config camera_model_config_test SOURCES camera_model_config_test.cpp DEPS rovdepth_config)

@@ -187,7 +187,10 @@ TEST(ShippedConfig, ToJsonWritesExactlyTheSchemasFields) {
   EXPECT_EQ(keys(effective["staleness"]), schema_keys("/properties/staleness"));
   EXPECT_EQ(keys(effective["server"]), schema_keys("/properties/server"));
   EXPECT_EQ(keys(effective["rig"]), schema_keys("/properties/rig"));
-  EXPECT_EQ(keys(effective["rig"]["left"]), schema_keys("/$defs/intrinsics"));
+  // An OpenCV camera: "model" is its default and is not written.
+  std::set<std::string> opencv_keys = schema_keys("/$defs/intrinsics_opencv");
+  opencv_keys.erase("model");
+  EXPECT_EQ(keys(effective["rig"]["left"]), opencv_keys);
   EXPECT_EQ(keys(effective["arm"]), schema_keys("/properties/arm"));
   EXPECT_EQ(keys(effective["rectification"]), schema_keys("/properties/rectification"));
   EXPECT_EQ(keys(effective["streams"]), schema_keys("/properties/streams"));

@@ -111,6 +111,19 @@ test("ajv accepts a joints section of each type", () => {
   }
 });
 
+// A camera in the photogrammetric model (README, Camera models).
+const photogrammetricCamera = () => ({
+  model: "photogrammetric", principal_distance_px: 700, x0_px: 641.2, y0_px: 481.7,
+  k1: 0.24, k2: 0.36, k3: -0.17, p1: 0.0012, p2: -0.0016, b1: 0.004, b2: -0.002,
+});
+
+test("ajv accepts cameras in either model, the OpenCV one with or without its tag", () => {
+  const config = clone(shippedConfig);
+  config.rig.left = photogrammetricCamera();
+  config.rig.right.model = "opencv";
+  assert.deepEqual(ajvViolations(validateConfig, config), []);
+});
+
 // Each case: [name, schema pointer, function making the bad document].
 const badConfigs = [
   ["unknown key", (c) => { c.matcher.sgbm.blok_size = 7; }],
@@ -157,6 +170,17 @@ const badConfigs = [
     c.joints = jointsOfEachType.candump(); c.joints.file = ""; c.joints.speed = 0; c.joints.loop = 1;
   }],
   ["fixed without q_deg, too fast", (c) => { c.joints = { type: "fixed", rate_hz: 1001 }; }],
+  // The cameras' models (if / then / else on "model", which may be omitted for OpenCV's).
+  ["photogrammetric bad values", (c) => {
+    c.rig.left = photogrammetricCamera(); c.rig.left.b2 = 0.5; c.rig.left.principal_distance_px = 0;
+  }],
+  ["photogrammetric with an OpenCV field, missing b1", (c) => {
+    c.rig.right = photogrammetricCamera(); delete c.rig.right.b1; c.rig.right.fx_px = 700;
+  }],
+  ["unknown camera model", (c) => { c.rig.left.model = "fisheye"; }],
+  ["camera model not a string", (c) => { c.rig.left.model = 5; }],
+  ["OpenCV camera with a photogrammetric field", (c) => { c.rig.left.b1 = 0.01; }],
+  ["camera not an object", (c) => { c.rig.right = [700, 700]; }],
 ].map(([name, edit]) => [name, "", edit, shippedConfig]);
 
 const badArms = [
@@ -181,6 +205,10 @@ test("ajv and our validator find the same violations in bad files", () => {
       assert.deepEqual(ourViolations(pointer, instance, folder, `case${index}`), expected, name);
     });
     assert.deepEqual(ourViolations("", shippedConfig, folder, "shipped"), []);
+    const photogrammetric = clone(shippedConfig);
+    photogrammetric.rig.left = photogrammetricCamera();
+    photogrammetric.rig.right.model = "opencv";
+    assert.deepEqual(ourViolations("", photogrammetric, folder, "photogrammetric"), []);
     for (const [name, joints] of Object.entries(jointsOfEachType)) {
       const config = clone(shippedConfig);
       config.joints = joints();
