@@ -36,10 +36,41 @@ constexpr size_t kNoiseTableSlackBytes = size_t{1} << 20;
 
 double Sqr(double x) { return x * x; }
 
+// The image circle of a photogrammetric camera, in measured coordinates divided by c: where the
+// radial correction ρ(1 + K1ρ² + K2ρ⁴ + K3ρ⁶) stops increasing (derivative 0.05, as
+// MonotoneRadius below for OpenCV's model). Capped at 3. Its ideal radius is the camera's
+// MonotoneRadius.
+double MeasuredRadiusLimit(const camera::PhotogrammetricModel& m) {
+  double rho = 0;
+  for (; rho < 3.0; rho += 1e-3) {
+    const double rho2 = rho * rho;
+    if (1 + rho2 * (3 * m.k1 + rho2 * (5 * m.k2 + rho2 * 7 * m.k3)) <= 0.05) break;
+  }
+  return rho;
+}
+
+double IdealRadiusLimit(const camera::PhotogrammetricModel& m) {
+  const double rho = MeasuredRadiusLimit(m), rho2 = rho * rho;
+  return rho * (1 + rho2 * (m.k1 + rho2 * (m.k2 + rho2 * m.k3)));
+}
+
+// Normalised ideal coordinates seen by pixel (u, v) under a photogrammetric camera, in closed
+// form, and d ideal / d pixel. False beyond its image circle (there the model folds over).
+bool PhotogrammetricRay(const camera::PhotogrammetricModel& m, double measured_radius_limit,
+                        double u, double v, Vector2d& xy, Matrix2d& xy_from_pixel) {
+  const double x = (u - m.x0_px) / m.principal_distance_px;
+  const double y = (v - m.y0_px) / m.principal_distance_px;
+  if (x * x + y * y >= measured_radius_limit * measured_radius_limit) return false;
+  xy = m.IdealFromPixel(u, v, xy_from_pixel);
+  return xy_from_pixel.determinant() > 0;
+}
+
 // The radius of the lens model's image circle in normalised undistorted coordinates: where
 // r * radial(r^2) stops increasing (a strongly distorting polynomial folds back beyond it;
-// pixels there see nothing). Capped at 3 (72 deg off axis).
+// pixels there see nothing). Capped at 3 (72 deg off axis). A photogrammetric camera's from its
+// own model.
 double MonotoneRadius(const camera::CameraIntrinsics& c) {
+  if (c.photogrammetric) return IdealRadiusLimit(*c.photogrammetric);
   double r = 0;
   for (; r < 3.0; r += 1e-3) {
     const double r2 = r * r;
@@ -113,7 +144,8 @@ class DisplayGamma {
 struct SyntheticDive::ViewGeometry {
   const camera::CameraIntrinsics* intrinsics = nullptr;
   double monotone_radius = 0;
-  Vector3d origin_in_camera = Vector3d::Zero();      // this camera's centre in {C}
+  double measured_radius_limit = 0;              // a photogrammetric camera's (MeasuredRadiusLimit)
+  Vector3d origin_in_camera = Vector3d::Zero();  // this camera's centre in {C}
   Matrix3d camera_from_view = Matrix3d::Identity();  // rotation: view frame -> {C}
   const DisplayGamma* gamma = nullptr;
 };
@@ -179,10 +211,16 @@ bool SyntheticDive::Render(double haze, int threads, cv::Mat& left, cv::Mat& rig
   left_view.gamma = gamma.get();
   left_view.intrinsics = &rig_.left;
   left_view.monotone_radius = left_monotone_radius_;
+  if (rig_.left.photogrammetric) {
+    left_view.measured_radius_limit = MeasuredRadiusLimit(*rig_.left.photogrammetric);
+  }
   ViewGeometry right_view;
   right_view.gamma = gamma.get();
   right_view.intrinsics = &rig_.right;
   right_view.monotone_radius = right_monotone_radius_;
+  if (rig_.right.photogrammetric) {
+    right_view.measured_radius_limit = MeasuredRadiusLimit(*rig_.right.photogrammetric);
+  }
   const geometry::RigidTransform left_from_right = rig_.right_from_left.inverse();
   right_view.origin_in_camera = left_from_right.translation_mm();
   right_view.camera_from_view = left_from_right.rotation();
@@ -378,9 +416,15 @@ void SyntheticDive::RenderRows(const ViewGeometry& view, double haze, int first_
     Vector2d xy((0 - c.cx_px) / c.fx_px, (v - c.cy_px) / c.fy_px);  // warm start, row by row
     bool have_guess = false;
     for (int u = 0; u < width; ++u) {
+      // The lens under the model in force: OpenCV's by Newton (jacobian = d distorted / d
+      // ideal), the photogrammetric one in closed form (jacobian = d ideal / d pixel).
       Matrix2d jacobian;
       if (!have_guess) xy = Vector2d((u - c.cx_px) / c.fx_px, (v - c.cy_px) / c.fy_px);
-      if (!Undistort(c, view.monotone_radius, u, v, xy, jacobian)) {
+      const bool seen = c.photogrammetric
+                            ? PhotogrammetricRay(*c.photogrammetric, view.measured_radius_limit, u,
+                                                 v, xy, jacobian)
+                            : Undistort(c, view.monotone_radius, u, v, xy, jacobian);
+      if (!seen) {
         pixel[u] = cv::Vec3b(0, 0, 0);  // outside the lens's image circle
         z[u] = 0;
         have_guess = false;
@@ -409,7 +453,8 @@ void SyntheticDive::RenderRows(const ViewGeometry& view, double haze, int first_
         // the surface: its angular size (lens Jacobian) times the range, stretched at oblique
         // incidence by 1/sqrt(cos) (the geometric mean of its two axes: fading texture by the
         // long axis would blank the far seabed, which is still well resolved across).
-        const Matrix2d xy_from_pixel = jacobian.inverse() * pixel_to_distorted;
+        const Matrix2d xy_from_pixel =
+            c.photogrammetric ? jacobian : Matrix2d(jacobian.inverse() * pixel_to_distorted);
         const double pixel_angle_rad =
             std::sqrt(std::abs(xy_from_pixel.determinant())) / std::pow(ray_norm, 1.5);
         const double footprint_mm =

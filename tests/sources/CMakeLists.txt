@@ -4,6 +4,10 @@ rovdepth_test(sources synthetic_dive_test
 rovdepth_test(sources simulated_arm_test
   SOURCES simulated_arm_test.cpp
   DEPS rovdepth_sources nlohmann_json::nlohmann_json GTest::gmock opencv_calib3d opencv_imgproc)
+# The dive through a rig in the photogrammetric model (issue 11 §1).
+rovdepth_test(sources photogrammetric_dive_test
+  SOURCES photogrammetric_dive_test.cpp
+  DEPS rovdepth_sources nlohmann_json::nlohmann_json opencv_imgproc)
 # Not a test: writes PNGs of the shipped dive for people to look at.
 add_executable(sources_dive_preview dive_preview.cpp)
 target_link_libraries(sources_dive_preview PRIVATE rovdepth_sources nlohmann_json::nlohmann_json
