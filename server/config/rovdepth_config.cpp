@@ -757,10 +757,10 @@ RovdepthConfig Bind(const json& document, const fs::path& file, Validation valid
   // source and joints are discriminated unions in the schema: "type" picks the branch whose
   // fields follow.
   const json& source = document.at("source");
-  config.source_type =
-      EnumFromName(source.at("type").get<std::string>(),
-                   std::array{SourceType::kSynthetic, SourceType::kGige, SourceType::kFiles,
-                              SourceType::kV4l2, SourceType::kRecording});
+  config.source_type = EnumFromName(source.at("type").get<std::string>(),
+                                    std::array{SourceType::kSynthetic, SourceType::kGige,
+                                               SourceType::kFiles, SourceType::kV4l2,
+                                               SourceType::kRecording});
   switch (config.source_type) {
     case SourceType::kSynthetic:
       ReadFields(source, kSyntheticDiveFields, {"type"}, config.synthetic_dive);
