@@ -17,6 +17,7 @@
 #include <numbers>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 #include <tuple>
 #include <type_traits>
 #include <variant>
@@ -251,7 +252,9 @@ constexpr std::array<Field<Intrinsics>, 10> kIntrinsicsFields = {{
     {"p2", &Intrinsics::p2},
     {"k3", &Intrinsics::k3},
 }};
-static_assert(BindsEveryField(kIntrinsicsFields),
+// `photogrammetric` is not a scalar field: it is bound beside the table (issue 11 §1; until then
+// the rig's cameras are read and written in OpenCV's form only).
+static_assert(kIntrinsicsFields.size() + 1 == FieldCount<Intrinsics>(),
               "CameraIntrinsics changed: bind every field here and in shared/config.schema.json");
 
 // Copies the fields present in `section` into `options` (absent ones keep their defaults).
@@ -689,10 +692,10 @@ RovdepthConfig Bind(const json& document, const fs::path& file, Validation valid
   // source and joints are discriminated unions in the schema: "type" picks the branch whose
   // fields follow.
   const json& source = document.at("source");
-  config.source_type = EnumFromName(source.at("type").get<std::string>(),
-                                    std::array{SourceType::kSynthetic, SourceType::kGige,
-                                               SourceType::kFiles, SourceType::kV4l2,
-                                               SourceType::kRecording});
+  config.source_type =
+      EnumFromName(source.at("type").get<std::string>(),
+                   std::array{SourceType::kSynthetic, SourceType::kGige, SourceType::kFiles,
+                              SourceType::kV4l2, SourceType::kRecording});
   switch (config.source_type) {
     case SourceType::kSynthetic:
       ReadFields(source, kSyntheticDiveFields, {"type"}, config.synthetic_dive);
@@ -1199,6 +1202,22 @@ void ResolveStatePaths(RovdepthConfig& config, const fs::path& state_dir_flag,
   }
   if (config.access.observer_token_file.empty()) {
     config.access.observer_token_file = config.state.directory / "observer.token";
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The rig alone, for the calibration tools (rovdepth-calibrate writes it, tests and the
+// renderer read it back).
+
+nlohmann::json RigToJson(const camera::StereoRig& rig) { return WriteRig(rig); }
+
+camera::StereoRig RigFromJson(const nlohmann::json& rig_json, const std::string& where) {
+  try {
+    Validate(rig_json, kRigSchema, where);
+    std::vector<std::string> notes;
+    return ReadRig(rig_json, where, notes);
+  } catch (const Refusal& refusal) {
+    throw std::invalid_argument(refusal.message);
   }
 }
 

@@ -25,8 +25,8 @@
 #include "pipeline/pipeline_options.h"
 #include "sources/canopen.h"
 #include "sources/file_stereo.h"
-#include "sources/recording.h"
 #include "sources/gige_stereo.h"
+#include "sources/recording.h"
 #include "sources/synthetic_dive_options.h"
 #include "stereo/elas_params.h"
 #include "stereo/sgbm_matcher.h"
@@ -216,5 +216,13 @@ const JsonSchema& ConfigSchema();
 // JSON pointers into ConfigSchema() of the two kinds of file.
 inline constexpr const char* kConfigFileSchema = "";
 inline constexpr const char* kArmFileSchema = "/$defs/arm_file";
+
+// The rig section alone ("rig" of a config file), for the calibration tools. RigToJson writes it
+// as ToJson does; RigFromJson checks it against the schema's rig and binds it as LoadConfig
+// does, throwing std::invalid_argument with one message ("WHERE: /rig/left/cx_px = 900: ...")
+// when it is not a usable rig.
+inline constexpr const char* kRigSchema = "/properties/rig";
+nlohmann::json RigToJson(const camera::StereoRig& rig);
+camera::StereoRig RigFromJson(const nlohmann::json& rig_json, const std::string& where);
 
 }  // namespace rovdepth::config
