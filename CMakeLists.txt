@@ -53,6 +53,8 @@ find_package(ZLIB REQUIRED)  # the point-cloud message (deflate; shared/cloud.md
 # GigE Vision cameras (server/sources/gige_stereo.*): Aravis, Debian's libaravis-dev.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
+# Calibration (server/calibration): the Rahman–Krouglicof solve, Debian's libceres-dev.
+find_package(Ceres 2.1 REQUIRED)
 
 set(ROVDEPTH_SOURCE_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
 # Which server/ modules and tests/ suites to configure (all by default). A narrower list lets

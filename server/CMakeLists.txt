@@ -6,7 +6,7 @@ target_link_libraries(rovdepth_command_line INTERFACE CLI11::CLI11)
 target_compile_definitions(rovdepth_command_line INTERFACE ROVDEPTH_VERSION="${PROJECT_VERSION}")
 
 # Modules in dependency order: each may use only the ones listed before it.
-foreach(module base geometry camera stereo depth sources pipeline config net app)
+foreach(module base geometry camera stereo depth sources pipeline config calibration net app)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt AND (NOT ROVDEPTH_ONLY OR module IN_LIST ROVDEPTH_ONLY))
     add_subdirectory(${module})
   endif()
