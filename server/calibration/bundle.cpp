@@ -280,7 +280,8 @@ BundleReport SolveBundle(Bundle& bundle, const Observations& observations,
   return report;
 }
 
-camera::CameraIntrinsics LinearOpenCvEquivalent(const camera::PhotogrammetricModel& model) {
+camera::CameraIntrinsics OpenCvEquivalent(const camera::PhotogrammetricModel& model,
+                                          cv::Size /*image_size*/) {
   camera::CameraIntrinsics intrinsics;
   intrinsics.fx_px = model.principal_distance_px / (1 + model.b1);
   intrinsics.fy_px = model.principal_distance_px;
@@ -291,10 +292,11 @@ camera::CameraIntrinsics LinearOpenCvEquivalent(const camera::PhotogrammetricMod
 }
 
 camera::CameraIntrinsics IntrinsicsFromParameters(CameraModel model,
-                                                  const std::vector<double>& parameters) {
+                                                  const std::vector<double>& parameters,
+                                                  cv::Size image_size) {
   if (model == CameraModel::kPhotogrammetric) {
     const auto photogrammetric = camera::PhotogrammetricModel::FromArray(parameters.data());
-    camera::CameraIntrinsics intrinsics = LinearOpenCvEquivalent(photogrammetric);
+    camera::CameraIntrinsics intrinsics = OpenCvEquivalent(photogrammetric, image_size);
     intrinsics.photogrammetric = photogrammetric;
     return intrinsics;
   }
@@ -355,7 +357,7 @@ Pose InitialPose(CameraModel model, const std::vector<double>& parameters,
                  const std::vector<cv::Point3f>& object, const std::vector<cv::Point2f>& corners) {
   cv::Vec3d rvec, tvec;
   if (model == CameraModel::kOpenCv) {
-    const camera::CameraIntrinsics intrinsics = IntrinsicsFromParameters(model, parameters);
+    const camera::CameraIntrinsics intrinsics = IntrinsicsFromParameters(model, parameters, {});
     cv::solvePnP(object, corners, intrinsics.CameraMatrix(), intrinsics.DistortionCoefficients(),
                  rvec, tvec, false, cv::SOLVEPNP_IPPE);
     cv::solvePnP(object, corners, intrinsics.CameraMatrix(), intrinsics.DistortionCoefficients(),

@@ -75,13 +75,16 @@ BundleReport SolveBundle(Bundle& bundle, const Observations& observations,
                          const BundleSettings& settings);
 
 // The cameras as the rig holds them: OpenCV's fields, or the photogrammetric model with its
-// OpenCV fields set to the exact linear part (LinearOpenCvEquivalent).
+// OpenCV fields set to OpenCvEquivalent's.
 camera::CameraIntrinsics IntrinsicsFromParameters(CameraModel model,
-                                                  const std::vector<double>& parameters);
-// fx = c/(1+b1), fy = c, skew = −b2, cx = x0, cy = y0, no distortion: exact for the model's
-// linear part (derivation in rahman_krouglicof.cpp). To be replaced by
-// camera::OpenCvFromPhotogrammetric (camera/model_conversion.h) when it lands.
-camera::CameraIntrinsics LinearOpenCvEquivalent(const camera::PhotogrammetricModel& model);
+                                                  const std::vector<double>& parameters,
+                                                  cv::Size image_size);
+// For now the exact linear part only: fx = c/(1+b1), fy = c, skew = −b2, cx = x0, cy = y0, no
+// distortion (derivation in rahman_krouglicof.cpp; `image_size` unused). To become
+// camera::OpenCvFromPhotogrammetric(model, image_size) (camera/model_conversion.h, the fitted
+// distortion) when that lands on main.
+camera::CameraIntrinsics OpenCvEquivalent(const camera::PhotogrammetricModel& model,
+                                          cv::Size image_size);
 
 // The residuals of one camera's corners in the IMAGE (detected − reprojected, px) and, for the
 // photogrammetric model, in the ideal plane (× c). `camera_from_world` is that camera's pose.

@@ -281,10 +281,11 @@ std::variant<Result, Refusal> Calibrate(const std::vector<View>& views, const Bo
   result.stereo = stereo;
   result.image_size = image_size;
   result.rig.image_size = image_size;
-  result.rig.left = internal::IntrinsicsFromParameters(solution.bundle.model, solution.bundle.left);
+  result.rig.left =
+      internal::IntrinsicsFromParameters(solution.bundle.model, solution.bundle.left, image_size);
   if (stereo) {
-    result.rig.right =
-        internal::IntrinsicsFromParameters(solution.bundle.model, solution.bundle.right);
+    result.rig.right = internal::IntrinsicsFromParameters(solution.bundle.model,
+                                                          solution.bundle.right, image_size);
     result.rig.right_from_left = internal::TransformFromPose(solution.bundle.right_from_left);
   }
   double left_sum = 0, right_sum = 0, ideal_sum = 0;

@@ -2,7 +2,7 @@
 // the photogrammetric model, unit-quaternion poses and the pair's pose, with the residuals in the
 // distortion-free image plane.
 //
-// The OpenCV fields of the result (LinearOpenCvEquivalent, bundle.cpp): with no distortion the
+// The OpenCV fields of the result (OpenCvEquivalent, bundle.cpp): with no distortion the
 // model reads X/Z = (1+b1)(u−x0)/c + b2(v−y0)/c, Y/Z = (v−y0)/c. OpenCV's pinhole with skew s
 // reads v = fy·Y/Z + cy and u = fx·(X/Z + s·Y/Z) + cx. Matching: fy = c, cy = y0, and
 // (u−x0)/fx = X/Z + s·Y/Z = (1+b1)(u−x0)/c + (b2 + s)(v−y0)/c for every u, v, so fx = c/(1+b1),

@@ -57,10 +57,12 @@ std::variant<Solution, Refusal> SolveZhang(const Observations& observations, cv:
     solution.standard_deviations["right"] = CameraSigmas(bundle.model, right.sigmas);
 
     progress.Report(0.7, "zhang: the pair's pose (cv::stereoCalibrate)");
-    cv::Mat k1(IntrinsicsFromParameters(bundle.model, bundle.left).CameraMatrix());
-    cv::Mat d1 = IntrinsicsFromParameters(bundle.model, bundle.left).DistortionCoefficients();
-    cv::Mat k2(IntrinsicsFromParameters(bundle.model, bundle.right).CameraMatrix());
-    cv::Mat d2 = IntrinsicsFromParameters(bundle.model, bundle.right).DistortionCoefficients();
+    cv::Mat k1(IntrinsicsFromParameters(bundle.model, bundle.left, image_size).CameraMatrix());
+    cv::Mat d1 =
+        IntrinsicsFromParameters(bundle.model, bundle.left, image_size).DistortionCoefficients();
+    cv::Mat k2(IntrinsicsFromParameters(bundle.model, bundle.right, image_size).CameraMatrix());
+    cv::Mat d2 =
+        IntrinsicsFromParameters(bundle.model, bundle.right, image_size).DistortionCoefficients();
     cv::Mat rotation, translation, essential, fundamental, per_view;
     cv::stereoCalibrate(objects, observations.left, observations.right, k1, d1, k2, d2, image_size,
                         rotation, translation, essential, fundamental, per_view,

@@ -27,9 +27,21 @@ if(TARGET rovdepth_stereo AND TARGET rovdepth_sources)
   target_include_directories(rovdepth-gige-bench PRIVATE ${ROVDEPTH_SOURCE_ROOT}/tests)
   target_link_libraries(rovdepth-gige-bench PRIVATE rovdepth_sources rovdepth_command_line)
   set_target_properties(rovdepth-gige-bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+  # Both calibration methods against OpenCV on opencv-doc's pairs (issue 11 §5).
+  set(calibration_bench "")
+  if(TARGET rovdepth_calibration)
+    add_executable(rovdepth-calibration-bench calibration_bench_main.cpp)
+    target_include_directories(rovdepth-calibration-bench PRIVATE ${ROVDEPTH_SOURCE_ROOT}/tests)
+    target_link_libraries(rovdepth-calibration-bench PRIVATE rovdepth_calibration opencv_imgcodecs
+      opencv_imgproc opencv_calib3d rovdepth_command_line)
+    set_target_properties(rovdepth-calibration-bench PROPERTIES
+      RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+    set(calibration_bench COMMAND rovdepth-calibration-bench)
+  endif()
   add_custom_target(bench
     COMMAND rovdepth-bench --out ${CMAKE_BINARY_DIR}/artifacts/bench
     COMMAND rovdepth-can-bench
+    ${calibration_bench}
     COMMAND ${CMAKE_COMMAND} -E env GIGE_SKIP_CODE=0
             ${ROVDEPTH_SOURCE_ROOT}/tests/support/in_gige_namespace.sh
             $<TARGET_FILE:rovdepth-gige-bench>
