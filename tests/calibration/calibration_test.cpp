@@ -328,6 +328,65 @@ TEST(CalibrationDetection, NoBoardIsNamedWithItsView) {
   EXPECT_EQ(std::get<View>(both).right.size(), 54u);
 }
 
+TEST(CalibrationDetection, FindsTheCentresOfADrawnCircleGrid) {
+  // 7x5 dark circles 40 px apart on a light ground, drawn large and shrunk (anti-aliased).
+  const int scale = 4, spacing = 40, margin = 60, cols = 7, rows = 5;
+  const int width = (cols - 1) * spacing + 2 * margin, height = (rows - 1) * spacing + 2 * margin;
+  cv::Mat big(height * scale, width * scale, CV_8UC1, cv::Scalar(230));
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      // Centre of output pixel x is big pixel 4x + 1.5.
+      const cv::Point centre((margin + c * spacing) * scale + 2,
+                             (margin + r * spacing) * scale + 2);
+      cv::circle(big, centre, 12 * scale, cv::Scalar(20), cv::FILLED, cv::LINE_AA);
+    }
+  }
+  cv::Mat image;
+  cv::resize(big, image, cv::Size(width, height), 0, 0, cv::INTER_AREA);
+  const Board grid{Board::Kind::kCircleGrid, cols, rows, 20};
+  const auto centres = DetectBoard(image, grid);
+  ASSERT_TRUE(centres.has_value());
+  ASSERT_EQ(centres->size(), 35u);
+  for (const cv::Point2f& centre : *centres) {
+    const double col = (centre.x - margin) / spacing, row = (centre.y - margin) / spacing;
+    EXPECT_NEAR(col, std::round(col), 0.2 / spacing) << centre;
+    EXPECT_NEAR(row, std::round(row), 0.2 / spacing) << centre;
+  }
+  // The same image is not a chessboard.
+  EXPECT_FALSE(DetectBoard(image, Board{Board::Kind::kChessboard, cols, rows, 20}).has_value());
+}
+
+TEST(CalibrationRahmanKrouglicof, StaysAccurateFromNoDistortionToStrongBarrel) {
+  // The paper's claim: robust whatever the degree of distortion. K1 from none to twice the
+  // synthetic rig's (at the image corner, r ≈ 1.1, K1 = 0.6 moves a point by ~80 %).
+  for (const double k1 : {0.0, 0.25, 0.6}) {
+    camera::StereoRig truth = PhotogrammetricRig();
+    truth.left.photogrammetric->k1 = k1;
+    truth.left.photogrammetric->k2 = k1 * 0.2;
+    truth.left.photogrammetric->k3 = k1 * 0.04;
+    const auto set = MakeViews(truth, NineBySix(), 12, false, 0.1, 11);
+    const Result result = Solved(Calibrate(set.views, NineBySix(), truth.image_size, false,
+                                           WithMethod(Method::kRahmanKrouglicof)));
+    ASSERT_TRUE(result.rig.left.photogrammetric.has_value()) << "K1 " << k1;
+    const camera::PhotogrammetricModel& got = *result.rig.left.photogrammetric;
+    const camera::PhotogrammetricModel& want = *truth.left.photogrammetric;
+    EXPECT_NEAR(got.principal_distance_px, want.principal_distance_px,
+                0.002 * want.principal_distance_px)
+        << "K1 " << k1;
+    // One camera alone: the principal point trades with the decentring terms, so it is held to
+    // its own standard deviation (which the covariance must then get right), not a fixed bound.
+    const double x0_sigma = result.standard_deviations["left"]["x0_px"].get<double>();
+    EXPECT_GT(x0_sigma, 0.1) << "K1 " << k1;
+    EXPECT_LT(x0_sigma, 2) << "K1 " << k1;
+    EXPECT_NEAR(got.x0_px, want.x0_px, 3.5 * x0_sigma) << "K1 " << k1;
+    EXPECT_NEAR(got.y0_px, want.y0_px,
+                3.5 * result.standard_deviations["left"]["y0_px"].get<double>())
+        << "K1 " << k1;
+    EXPECT_NEAR(got.k1, want.k1, 0.02) << "K1 " << k1;
+    EXPECT_LT(result.rms_px, 0.2) << "K1 " << k1;
+  }
+}
+
 TEST(CalibrationJson, TheRigPastesIntoAConfig) {
   const camera::StereoRig truth = DiveRig();
   const auto set = MakeViews(truth, NineBySix(), 8, true, 0.1);
