@@ -141,8 +141,13 @@ struct Result {
 std::variant<Result, Refusal> Calibrate(const std::vector<View>& views, const Board& board,
                                         cv::Size image_size, bool stereo, const Options& options);
 
-// The result as rovdepth-calibrate writes it: method, rms_px, rig (the config's rig shape; mono:
-// "camera" in the intrinsics shape), views, standard_deviations, seconds.
+// The result as rovdepth-calibrate writes it: method, stereo, rms_px, rms_left_px, rms_right_px
+// (stereo), rms_ideal_px (Rahman–Krouglicof), rig (config::RigToJson: the config's rig shape;
+// mono: "camera", the left camera in the intrinsics shape, with image_width_px/height_px),
+// photogrammetric ({"left": {"model": "photogrammetric", "principal_distance_px", ...},
+// "right"}: the model beside the rig, Rahman–Krouglicof only), views ([{file, rms_px,
+// rms_left_px, rms_right_px, used, outlier, camera_from_world {rotation, translation_mm},
+// residuals_left_px [[dx, dy], ...], residuals_right_px}]), standard_deviations, seconds.
 nlohmann::json ToJson(const Result& result);
 
 }  // namespace rovdepth::calibration
