@@ -110,7 +110,7 @@ struct ViewResult {
   double rms_left_px = 0, rms_right_px = 0;
   bool used = true;  // false when flagged an outlier and left out
   bool outlier = false;
-  // Per-corner reprojection residuals in the image [px], Board::ObjectPoints order.
+  // Per-corner residuals in the image, detected − reprojected [px], Board::ObjectPoints order.
   std::vector<cv::Point2f> residuals_left, residuals_right;
   geometry::RigidTransform camera_from_world;  // the board {W} in the left camera {C}
 };
