@@ -17,6 +17,7 @@
 #include <numbers>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 #include <tuple>
 #include <type_traits>
 #include <variant>
@@ -757,10 +758,10 @@ RovdepthConfig Bind(const json& document, const fs::path& file, Validation valid
   // source and joints are discriminated unions in the schema: "type" picks the branch whose
   // fields follow.
   const json& source = document.at("source");
-  config.source_type = EnumFromName(source.at("type").get<std::string>(),
-                                    std::array{SourceType::kSynthetic, SourceType::kGige,
-                                               SourceType::kFiles, SourceType::kV4l2,
-                                               SourceType::kRecording});
+  config.source_type =
+      EnumFromName(source.at("type").get<std::string>(),
+                   std::array{SourceType::kSynthetic, SourceType::kGige, SourceType::kFiles,
+                              SourceType::kV4l2, SourceType::kRecording});
   switch (config.source_type) {
     case SourceType::kSynthetic:
       ReadFields(source, kSyntheticDiveFields, {"type"}, config.synthetic_dive);
@@ -1267,6 +1268,22 @@ void ResolveStatePaths(RovdepthConfig& config, const fs::path& state_dir_flag,
   }
   if (config.access.observer_token_file.empty()) {
     config.access.observer_token_file = config.state.directory / "observer.token";
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The rig alone, for the calibration tools (rovdepth-calibrate writes it, tests and the
+// renderer read it back).
+
+nlohmann::json RigToJson(const camera::StereoRig& rig) { return WriteRig(rig); }
+
+camera::StereoRig RigFromJson(const nlohmann::json& rig_json, const std::string& where) {
+  try {
+    Validate(rig_json, kRigSchema, where);
+    std::vector<std::string> notes;
+    return ReadRig(rig_json, where, notes);
+  } catch (const Refusal& refusal) {
+    throw std::invalid_argument(refusal.message);
   }
 }
 
