@@ -1,9 +1,9 @@
 # The composition root: wiring shared by the server and the tools, then the executables.
 rovdepth_module(app
   SOURCES composition.cpp control_service.cpp layout_store.cpp pipeline_backend.cpp evaluation.cpp
-          recorder.cpp
+          recorder.cpp calibration_service.cpp
   DEPS rovdepth_config rovdepth_pipeline rovdepth_net rovdepth_sources rovdepth_stereo
-       opencv_imgcodecs)
+       rovdepth_calibration opencv_imgcodecs)
 
 add_executable(rovdepth main.cpp)
 target_link_libraries(rovdepth PRIVATE rovdepth_app rovdepth_command_line)

@@ -258,6 +258,26 @@ uint64_t Rig::Apply(const config::RovdepthConfig& next) {
   return applies_from_frame;
 }
 
+std::variant<uint64_t, std::string> Rig::ApplyCalibration(const camera::StereoRig& rig) {
+  std::lock_guard lock(apply_mutex_);
+  const cv::Size running = config.rig.image_size;
+  if (rig.image_size != running)
+    return "the calibration is of " + std::to_string(rig.image_size.width) + "x" +
+           std::to_string(rig.image_size.height) + " px images, the running rig's are " +
+           std::to_string(running.width) + "x" + std::to_string(running.height) +
+           " px (a calibration of the cameras at another size cannot rectify these frames)";
+  auto rectifier = std::make_shared<const camera::Rectifier>(rig, config.rectification);
+  const uint64_t applies_from_frame = pipeline->Apply(SettingsOf(config), std::move(rectifier));
+  config.rig = rig;
+  AppliedChanges changes;
+  changes.rectifier = true;
+  changes.applies_from_frame = applies_from_frame;
+  last_applied_ = changes;
+  log::Info("rig", "calibration applied from frame ", applies_from_frame, ": baseline ",
+            rig.baseline_mm(), " mm, left f ", rig.left.fx_px, " px");
+  return applies_from_frame;
+}
+
 config::RovdepthConfig Rig::running_config() const {
   std::lock_guard lock(apply_mutex_);
   return config;

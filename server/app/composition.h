@@ -7,6 +7,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <variant>
 
 #include "config/rovdepth_config.h"
 #include "pipeline/frame_processor.h"
@@ -108,6 +109,14 @@ struct Rig {
   // settings take a restart, and ControlService refuses them before calling this (Apply ignores
   // them). Thread-safe; calls are serialised.
   uint64_t Apply(const config::RovdepthConfig& next);
+  // A new calibration for the running rig (issue 11 §4): the rectifier rebuilt from `rig` with the
+  // running rectification options, on the calling thread (about 20 ms of map building at
+  // 1280x960), and swapped in at a frame boundary like Apply's; frames keep coming meanwhile.
+  // Returns applies_from_frame, or the reason it was refused (another image size than the
+  // running rig's: that takes a restart with the new size in the config). The running config's
+  // rig becomes `rig`, so a later rectification change and a recording's manifest use it.
+  // Thread-safe; serialised with Apply.
+  std::variant<uint64_t, std::string> ApplyCalibration(const camera::StereoRig& rig);
   AppliedChanges last_applied() const;
   // A copy of `config`, safe beside Apply on another thread.
   config::RovdepthConfig running_config() const;

@@ -213,6 +213,20 @@ void ControlService::SetChangeListener(std::function<void(const json& event)> li
   listener_ = std::move(listener);
 }
 
+void ControlService::AdoptCalibration(const camera::StereoRig& rig) {
+  std::lock_guard lock(mutex_);
+  config::RovdepthConfig calibrated = running_;
+  calibrated.rig = rig;
+  const json rig_json = config::ToJson(calibrated).at("rig");
+  for (json* document : {&accepted_document_, &started_document_, &file_document_}) {
+    for (const char* key : {"left", "right", "right_from_left"})
+      (*document)["rig"][key] = rig_json.at(key);
+  }
+  running_.rig.left = rig.left;
+  running_.rig.right = rig.right;
+  running_.rig.right_from_left = rig.right_from_left;
+}
+
 json ControlService::Params() {
   std::lock_guard lock(mutex_);
   return accepted_document_;

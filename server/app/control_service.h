@@ -74,6 +74,12 @@ class ControlService final : public net::ParameterApi {
   // {"type": "params", "revision", "applies_from_frame", "changed": [pointers], "params"}.
   void SetChangeListener(std::function<void(const nlohmann::json& event)> listener);
 
+  // A calibration the rig now runs (CalibrationService's apply): the params document, the running
+  // config and the base of params.json take its cameras and their pose (not the image size), so
+  // that GET /api/v1/params shows what runs and params.json never holds a rig (which the config
+  // file keeps: a save writes it there, and a restart reads it back from there).
+  void AdoptCalibration(const camera::StereoRig& rig);
+
   nlohmann::json Params() override;
   nlohmann::json ParamsSchema() override;
   net::ApiAnswer PatchParams(const nlohmann::json& merge_patch, net::Role role) override;
@@ -109,7 +115,7 @@ class ControlService final : public net::ParameterApi {
   std::string NowText() const;
 
   const config::RovdepthConfig file_config_;
-  const nlohmann::json file_document_;  // ToJson(file_config_)
+  nlohmann::json file_document_;  // ToJson(file_config_), its rig as AdoptCalibration left it
   const std::filesystem::path state_directory_;
   ApplyFunction apply_;
   Clock clock_;

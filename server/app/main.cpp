@@ -14,6 +14,7 @@
 
 #include <opencv2/core/utility.hpp>
 
+#include "app/calibration_service.h"
 #include "app/command_line.h"
 #include "app/composition.h"
 #include "app/control_service.h"
@@ -166,7 +167,19 @@ int main(int argc, char** argv) {
   app::Recorder recorder(control.state_directory() / "recordings", *rig->pipeline,
                          *rig->joint_source,
                          [&rig] { return config::ToJson(rig->running_config()); });
-  net::HttpServer server(server_options, backend, &control, &layouts, &recorder);
+  // Calibration from the dashboard (/api/v1/calibration*): views in the state directory, the
+  // result applied to the running rig and saved to the config file.
+  app::CalibrationServiceOptions calibration_options;
+  calibration_options.folder = control.state_directory() / "calibration";
+  calibration_options.config_file = file_config.file;
+  app::CalibrationService calibration(calibration_options, *rig->pipeline,
+                                      [&rig, &control](const camera::StereoRig& calibrated) {
+                                        auto applied = rig->ApplyCalibration(calibrated);
+                                        if (std::holds_alternative<uint64_t>(applied))
+                                          control.AdoptCalibration(calibrated);
+                                        return applied;
+                                      });
+  net::HttpServer server(server_options, backend, &control, &layouts, &recorder, &calibration);
   if (auto why = server.Start()) {
     log::Error("rovdepth", *why);
     return 1;

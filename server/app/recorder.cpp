@@ -54,7 +54,7 @@ Recorder::~Recorder() {
 }
 
 void Recorder::Untap() {
-  pipeline_.SetFrameTap({});
+  pipeline_.SetFrameTap("recording", {});
   joints_.SetCanFrameTap({});
 }
 
@@ -103,7 +103,8 @@ net::ApiAnswer Recorder::Start(const std::string& name, uint64_t min_free_bytes,
     return Error(500, "recording_failed", error);
   }
   sources::RecordingWriter* writer = writer_.get();
-  pipeline_.SetFrameTap([writer](const sources::StereoFrame& frame) { writer->Add(frame); });
+  pipeline_.SetFrameTap("recording",
+                        [writer](const sources::StereoFrame& frame) { writer->Add(frame); });
   joints_.SetCanFrameTap([writer](const can_frame& frame, sources::SteadyTime received) {
     writer->AddCanFrame(frame, received);
   });

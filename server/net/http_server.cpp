@@ -334,12 +334,13 @@ const char* NameOf(SnapshotKind kind) {
 class HttpServer::Impl {
  public:
   Impl(const ServerOptions& options, Backend& backend, ParameterApi* parameters, LayoutApi* layouts,
-       RecordingApi* recordings)
+       RecordingApi* recordings, CalibrationApi* calibration)
       : options_(options),
         backend_(backend),
         parameters_(parameters),
         layouts_(layouts),
         recordings_(recordings),
+        calibration_(calibration),
         access_(options.access),
         wake_target_(std::make_shared<WakeTarget>()),
         websockets_(backend, WebSocketOptions{static_cast<size_t>(options.write_chunk_bytes),
@@ -406,6 +407,7 @@ class HttpServer::Impl {
   void ServeParameterRoute(Session& session, const nlohmann::json* body);
   void ServeLayoutRoute(Session& session, const nlohmann::json* body);
   void ServeRecordingRoute(Session& session, const nlohmann::json* body);
+  void ServeCalibrationRoute(Session& session, const nlohmann::json* body);
   void ServeSession(Session& session, const nlohmann::json* body);
 
   // Responses.
@@ -444,9 +446,10 @@ class HttpServer::Impl {
 
   const ServerOptions options_;
   Backend& backend_;
-  ParameterApi* const parameters_;  // may be nullptr
-  LayoutApi* const layouts_;        // may be nullptr
-  RecordingApi* const recordings_;  // may be nullptr
+  ParameterApi* const parameters_;     // may be nullptr
+  LayoutApi* const layouts_;           // may be nullptr
+  RecordingApi* const recordings_;     // may be nullptr
+  CalibrationApi* const calibration_;  // may be nullptr
   AccessControl access_;
   std::shared_ptr<WakeTarget> wake_target_;
   std::atomic<bool> stop_requested_{false};
@@ -675,6 +678,13 @@ int HttpServer::Impl::OnRequest(lws* wsi, PerSessionData* data, std::string_view
     RespondError(session, 404, "not_found", "no recording on this server");
     return 0;
   }
+  if ((decision.handler == RouteHandler::kCalibration ||
+       decision.handler == RouteHandler::kCalibrationAction) &&
+      !calibration_) {
+    session.close_after = session.close_after || body_unread;
+    RespondError(session, 404, "not_found", "no calibration on this server");
+    return 0;
+  }
   if (decision.body_type.empty()) {
     Dispatch(session, decision.rest, nullptr);
     return 0;
@@ -810,6 +820,10 @@ void HttpServer::Impl::Dispatch(Session& session, std::string_view rest,
     case RouteHandler::kRecording:
       ServeRecordingRoute(session, body);
       break;
+    case RouteHandler::kCalibration:
+    case RouteHandler::kCalibrationAction:
+      ServeCalibrationRoute(session, body);
+      break;
   }
 }
 
@@ -906,6 +920,23 @@ void HttpServer::Impl::ServeRecordingRoute(Session& session, const nlohmann::jso
                      std::string("the recorder failed: ") + error.what());
   }
   RespondError(session, 500, "internal_error", "the recorder failed (see the server log)");
+}
+
+void HttpServer::Impl::ServeCalibrationRoute(Session& session, const nlohmann::json* body) {
+  const Role role = session.role.value_or(Role::kObserver);
+  static const nlohmann::json kNoBody = nlohmann::json::object();
+  // An exception from the implementation is its bug: a 500 for this request, the server goes on.
+  try {
+    if (session.handler == RouteHandler::kCalibrationAction)
+      RespondAnswer(session, calibration_->Control(session.name, body ? *body : kNoBody, role));
+    else
+      RespondJson(session, 200, calibration_->Calibration());
+    return;
+  } catch (const std::exception& error) {
+    error_log_.Write(log::Level::kError, "net",
+                     std::string("the calibration failed: ") + error.what());
+  }
+  RespondError(session, 500, "internal_error", "the calibration failed (see the server log)");
 }
 
 void HttpServer::Impl::ServeSession(Session& session, const nlohmann::json* body) {
@@ -1502,8 +1533,9 @@ std::optional<std::string> ServerOptions::Check() const {
 }
 
 HttpServer::HttpServer(const ServerOptions& options, Backend& backend, ParameterApi* parameters,
-                       LayoutApi* layouts, RecordingApi* recordings)
-    : impl_(std::make_unique<Impl>(options, backend, parameters, layouts, recordings)) {}
+                       LayoutApi* layouts, RecordingApi* recordings, CalibrationApi* calibration)
+    : impl_(
+          std::make_unique<Impl>(options, backend, parameters, layouts, recordings, calibration)) {}
 HttpServer::~HttpServer() = default;
 std::optional<std::string> HttpServer::Start() { return impl_->Start(); }
 int HttpServer::port() const { return impl_->port(); }

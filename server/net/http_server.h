@@ -15,6 +15,7 @@
 
 #include "net/access.h"
 #include "net/backend.h"
+#include "net/calibration_api.h"
 #include "net/layout_api.h"
 #include "net/parameter_api.h"
 #include "net/recording_api.h"
@@ -44,9 +45,11 @@ struct ServerOptions {
 class HttpServer {
  public:
   // `parameters` (may be nullptr: /api/v1/params* and /api/v1/presets* then answer 404) and
-  // `layouts` (may be nullptr: /api/v1/layouts* answer 404) must outlive the server.
+  // `layouts` (may be nullptr: /api/v1/layouts* answer 404), `recordings` and `calibration`
+  // (likewise for /api/v1/recording and /api/v1/calibration*) must outlive the server.
   HttpServer(const ServerOptions& options, Backend& backend, ParameterApi* parameters = nullptr,
-             LayoutApi* layouts = nullptr, RecordingApi* recordings = nullptr);
+             LayoutApi* layouts = nullptr, RecordingApi* recordings = nullptr,
+             CalibrationApi* calibration = nullptr);
   // Closes every connection (the backend sees SetOverlayViewers(0)); call after Run returned.
   ~HttpServer();
   HttpServer(const HttpServer&) = delete;

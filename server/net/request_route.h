@@ -30,17 +30,19 @@ enum class RouteHandler {
   kDistanceStream,
   kSharedFile,
   kWebFile,
-  kParams,         // GET, PATCH /api/v1/params
-  kParamsSchema,   // GET /api/v1/params/schema
-  kParamsHistory,  // GET /api/v1/params/history
-  kPresets,        // GET /api/v1/presets
-  kPreset,         // GET, PUT, DELETE /api/v1/presets/{name}
-  kPresetApply,    // POST /api/v1/presets/{name}/apply
-  kSession,        // GET, POST, DELETE /api/v1/session
-  kOpenApi,        // GET /api/v1/openapi.json (shared/openapi.json)
-  kLayouts,        // GET /api/v1/layouts
-  kLayout,         // GET, PUT, DELETE /api/v1/layouts/{name}
-  kRecording,      // GET, POST /api/v1/recording
+  kParams,             // GET, PATCH /api/v1/params
+  kParamsSchema,       // GET /api/v1/params/schema
+  kParamsHistory,      // GET /api/v1/params/history
+  kPresets,            // GET /api/v1/presets
+  kPreset,             // GET, PUT, DELETE /api/v1/presets/{name}
+  kPresetApply,        // POST /api/v1/presets/{name}/apply
+  kSession,            // GET, POST, DELETE /api/v1/session
+  kOpenApi,            // GET /api/v1/openapi.json (shared/openapi.json)
+  kLayouts,            // GET /api/v1/layouts
+  kLayout,             // GET, PUT, DELETE /api/v1/layouts/{name}
+  kRecording,          // GET, POST /api/v1/recording
+  kCalibration,        // GET /api/v1/calibration
+  kCalibrationAction,  // POST /api/v1/calibration/{action}
 };
 
 // Whether a query fragment ("name=value" as lws splits the query at '&') carries a credential:

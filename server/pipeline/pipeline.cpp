@@ -259,9 +259,10 @@ PipelineSettings Pipeline::settings() const {
   return settings_;
 }
 
-void Pipeline::SetFrameTap(FrameTap tap) {
+void Pipeline::SetFrameTap(const std::string& owner, FrameTap tap) {
   std::lock_guard lock(tap_mutex_);
-  tap_ = std::move(tap);
+  std::erase_if(taps_, [&](const auto& entry) { return entry.first == owner; });
+  if (tap) taps_.emplace_back(owner, std::move(tap));
 }
 
 PipelineSnapshot Pipeline::Snapshot() const {
@@ -416,7 +417,7 @@ void Pipeline::CaptureLoop() {
       last_grabbed_sequence_.store(static_cast<int64_t>(captured.raw.sequence));
       {
         std::lock_guard tap_lock(tap_mutex_);
-        if (tap_) tap_(captured.raw);
+        for (const auto& [owner, tap] : taps_) tap(captured.raw);
       }
       captured.rectified.parts = processor_->parts();
       const auto grabbed = Clock::now();

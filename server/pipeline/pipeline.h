@@ -24,6 +24,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "base/encoded_image.h"
@@ -172,9 +173,11 @@ class Pipeline {
   };
   std::shared_ptr<const DistanceImage> LatestDistance() const;
   // Called on the capture thread with every frame the source delivers, before any stage (a
-  // recording's writer: it must only copy, never wait on a disk). Empty: none. Any thread.
+  // recording's writer, the calibration's detector: each must only copy, never wait on a disk).
+  // One tap per `owner` ("recording", "calibration"), so that one never removes another's; an
+  // empty tap removes the owner's. Any thread.
   using FrameTap = std::function<void(const sources::StereoFrame&)>;
-  void SetFrameTap(FrameTap tap);
+  void SetFrameTap(const std::string& owner, FrameTap tap);
   PipelineSnapshot Snapshot() const;
 
   PipelineSettings settings() const;
@@ -255,8 +258,8 @@ class Pipeline {
 
   sources::StereoSource& source_;
   std::mutex tap_mutex_;
-  FrameTap tap_;
-  sources::SteadyTime started_at_{};  // of the newest Start()
+  std::vector<std::pair<std::string, FrameTap>> taps_;  // by owner, guarded by tap_mutex_
+  sources::SteadyTime started_at_{};                    // of the newest Start()
   const sources::JointSource& joints_;
   std::unique_ptr<FrameProcessor> processor_;
 

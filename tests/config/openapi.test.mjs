@@ -88,6 +88,10 @@ test('every route of the server table is described', () => {
   for (const path of exact) assert.ok(document.paths[path], `${path} is not in the document`);
   for (const path of ['/api/v1/presets/{name}', '/api/v1/presets/{name}/apply', '/shared/{file}', '/',
                       '/api/v1/layouts/{name}',
+                      // The actions of the calibration's {action} route.
+                      '/api/v1/calibration/capture', '/api/v1/calibration/auto', '/api/v1/calibration/run',
+                      '/api/v1/calibration/drop', '/api/v1/calibration/apply', '/api/v1/calibration/save',
+                      '/api/v1/calibration/reset', '/api/v1/calibration/board',
                       // Answered by the point-cloud and video work of the same issue.
                       '/ws/v1/telemetry', '/ws/v1/cloud', '/api/v1/snapshot/cloud.ply',
                       '/stream/overlay.mjpg', '/stream/left.mjpg', '/stream/right.mjpg',
