@@ -53,4 +53,6 @@ if(TARGET rovdepth)
   rovdepth_browser_page_test(dashboard_video 900)
   rovdepth_browser_page_test(dashboard_cloud 1200)
   rovdepth_browser_page_test(dashboard_params 360)
+  # Issue 11 §4: the Calibrate window on opencv-doc's chessboard pairs (skipped without them).
+  rovdepth_browser_page_test(dashboard_calibrate 360)
 endif()

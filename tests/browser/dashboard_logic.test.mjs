@@ -73,7 +73,10 @@ test('layouts: the named three with their windows; start from ?layout=, the last
   assert.deepEqual(ids('control'), ['overlay', 'cloud', 'params']);
   assert.deepEqual(ids('approach'), ['left', 'distance', 'cloud']);
   assert.deepEqual(ids('fine'), ['overlay']);
-  assert.equal(layouts.WINDOW_IDS.length, 8);
+  assert.equal(layouts.WINDOW_IDS.length, 9);
+  // calibrate: from the window menu only, in no named layout.
+  assert.ok(layouts.WINDOW_IDS.includes('calibrate'));
+  assert.ok(layouts.LAYOUT_NAMES.every((name) => !ids(name).includes('calibrate')));
   assert.deepEqual(layouts.startLayout('?layout=approach', 'fine'), {name: 'approach', saved: false});
   assert.deepEqual(layouts.startLayout('', 'fine'), {name: 'fine', saved: false});
   assert.deepEqual(layouts.startLayout('', null), {name: 'control', saved: false});
@@ -361,4 +364,55 @@ test('recording: the state in words; only the pilot may start or stop; a fault s
   assert.equal(full.bad, true);
   assert.equal(full.detail,
                'last: dive-1: 42 frames, 3 dropped, 12 MB, 4 s — stopped: disk full: 498 MB free, the limit is 512 MB');
+});
+
+test('calibration: which of the flow\'s buttons a session may press, and the state in words', async () => {
+  const {calibrationView, boardOutline} = await import(new URL('lib/calibration.js', web));
+  const pilot = {canWrite: true, readOnlyReason: null};
+  const observer = {canWrite: false, readOnlyReason: 'Observer: read-only.'};
+  const corners = (found) => ({found, corners: found ? Array.from({length: 54}, (_, i) => [i, i]) : []});
+  const base = {
+    board: {cols: 9, rows: 6, square_mm: 25}, image: {width_px: 640, height_px: 480},
+    auto: {on: false, captured: 0},
+    detection: {sequence: 12, age_ms: 40, seconds: 0.05, still_s: 0.4, left: corners(true), right: corners(false),
+                left_rectified: []},
+    coverage: {cols: 16, rows: 12, left: {counts: [], fraction: 0}, right: {counts: [], fraction: 0}},
+    session: null, views: [], run: {state: 'idle', progress: 0, stage: '', method: null, error: null},
+    result: null, applied: null, saved: null,
+  };
+  const unknown = calibrationView(null, pilot);
+  assert.equal(unknown.capture.disabled, true);
+  const halfSeen = calibrationView(base, pilot);
+  assert.equal(halfSeen.capture.disabled, true, 'the board must be seen in both');
+  assert.match(halfSeen.capture.title, /both cameras/);
+  assert.equal(halfSeen.detection, 'Board seen in the left camera, not seen in the right (frame 12, still 0.4 s)');
+  const seen = calibrationView({...base, detection: {...base.detection, right: corners(true)}}, pilot);
+  assert.equal(seen.capture.disabled, false);
+  assert.equal(seen.run.disabled, true);
+  assert.match(seen.run.title, /at least 3 views \(0 so far\)/);
+  const view = (n, rms) => ({name: `view-0${n}`, sequence: n, left_file: '', right_file: '', rms_left_px: rms,
+                             rms_right_px: rms, used: rms === null ? null : true, outlier: false});
+  const three = {...base, views: [view(1, null), view(2, null), view(3, null)]};
+  assert.equal(calibrationView(three, pilot).run.disabled, false);
+  assert.equal(calibrationView(three, pilot, {busy: true}).run.disabled, true, 'one request at a time');
+  const running = calibrationView({...three, run: {state: 'running', progress: 0.42, stage: 'stereo', method: 'zhang', error: null}}, pilot);
+  assert.equal(running.progress, '42 % — stereo');
+  assert.equal(running.run.disabled, true);
+  assert.equal(running.drop.disabled, true);
+  const done = calibrationView({...base, views: [view(1, 0.2), view(2, 0.25), view(3, 0.3)],
+                                run: {state: 'done', progress: 1, stage: 'done', method: 'zhang', error: null},
+                                result: {rms_px: 0.2512}}, pilot);
+  assert.equal(done.progress, 'zhang: rms 0.251 px over 3 views');
+  assert.equal(done.apply.disabled, false);
+  assert.deepEqual(done.views[0], {name: 'view-01', left: '0.200 px', right: '0.200 px', note: 'used', bad: false});
+  assert.equal(calibrationView({...three, run: {...three.run, state: 'failed', error: 'degenerate poses'}}, pilot).progress,
+               'Refused: degenerate poses');
+  const readOnly = calibrationView({...three, result: {rms_px: 0.2}}, observer);
+  for (const key of ['capture', 'auto', 'run', 'apply', 'save', 'drop']) {
+    assert.equal(readOnly[key].disabled, true, key);
+    assert.equal(readOnly[key].title, 'Observer: read-only.', key);
+  }
+  const board = Array.from({length: 54}, (_, i) => [i % 9, Math.floor(i / 9)]);
+  assert.deepEqual(boardOutline(board, base.board), [[0, 0], [8, 0], [8, 5], [0, 5]]);
+  assert.deepEqual(boardOutline(board.slice(1), base.board), []);
 });

@@ -6,12 +6,14 @@ if(TARGET rovdepth)
   add_executable(integration_dive_truth dive_truth_main.cpp)
   target_link_libraries(integration_dive_truth PRIVATE rovdepth_app)
   find_program(NODE_EXECUTABLE node REQUIRED)
-  # Every *.test.mjs but live_control, can_joints, gige and recording: tests of their own below.
+  # Every *.test.mjs but live_control, can_joints, gige, recording and calibration: tests of their
+  # own below.
   file(GLOB http_test_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.test.mjs)
   list(REMOVE_ITEM http_test_files ${CMAKE_CURRENT_SOURCE_DIR}/live_control.test.mjs
                                    ${CMAKE_CURRENT_SOURCE_DIR}/can_joints.test.mjs
                                    ${CMAKE_CURRENT_SOURCE_DIR}/gige.test.mjs
-                                   ${CMAKE_CURRENT_SOURCE_DIR}/recording.test.mjs)
+                                   ${CMAKE_CURRENT_SOURCE_DIR}/recording.test.mjs
+                                   ${CMAKE_CURRENT_SOURCE_DIR}/calibration.test.mjs)
   add_test(NAME integration/http
     COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${http_test_files})
   set_tests_properties(integration/http PROPERTIES
@@ -50,6 +52,17 @@ if(TARGET rovdepth)
     ENVIRONMENT "ROVDEPTH_BIN=$<TARGET_FILE:rovdepth>"
     TIMEOUT 300
     LABELS "integration;replay;timing"
+    RUN_SERIAL TRUE)
+  # Issue 11 §4: opencv-doc's chessboard pairs calibrated over REST, applied, saved and restarted;
+  # skipped (77) without opencv-doc. Its detection and solve share the cores: run alone.
+  add_test(NAME integration/calibration
+    COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec
+            ${CMAKE_CURRENT_SOURCE_DIR}/calibration.test.mjs)
+  set_tests_properties(integration/calibration PROPERTIES
+    ENVIRONMENT "ROVDEPTH_BIN=$<TARGET_FILE:rovdepth>"
+    TIMEOUT 300
+    LABELS "integration;calibration"
+    SKIP_RETURN_CODE 77
     RUN_SERIAL TRUE)
   # Issue 9 §2: two arv-fake-gv-camera-0.8 feed config/fake-gige.json; one is killed and
   # restarted. In a network namespace of its own (127.0.0.2 on its loopback); skipped where the

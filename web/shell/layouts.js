@@ -1,7 +1,8 @@
 // The dashboard's windows and named layouts, and what a kept or saved layout must look like.
 // Pure (no DOM, no dockview): the dock (dock.js) turns these steps into addPanel calls.
 
-/** The eight windows in menu order; the title is the tab's until the module names its own. */
+/** The nine windows in menu order; the title is the tab's until the module names its own.
+ * calibrate is in no named layout: it is opened from the window menu when calibrating. */
 export const WINDOWS = Object.freeze([
   {id: 'overlay', title: 'Overlay'},
   {id: 'left', title: 'Left camera'},
@@ -11,6 +12,7 @@ export const WINDOWS = Object.freeze([
   {id: 'params', title: 'Parameters'},
   {id: 'status', title: 'Status'},
   {id: 'joints', title: 'Joints'},
+  {id: 'calibrate', title: 'Calibrate'},
 ]);
 export const WINDOW_IDS = Object.freeze(WINDOWS.map((w) => w.id));
 

@@ -1,0 +1,179 @@
+// The Calibrate window in headless Chromium against the real server fed with opencv-doc's
+// chessboard pairs (source.type files, 640x480): opened from the window menu, it draws the board
+// the server detects over the left video (54 corner dots and the outline, where the server says
+// they are), the pilot captures views with its button, runs Zhang and sees the progress and the
+// residuals per view, drops one, applies; the observer sees the same window with every button
+// disabled and the reason, and the page writes nothing. Skipped (77) without opencv-doc.
+import assert from 'node:assert/strict';
+import {existsSync, mkdirSync, mkdtempSync, readFileSync, rmSync, symlinkSync, writeFileSync} from 'node:fs';
+import {tmpdir} from 'node:os';
+import path from 'node:path';
+import {after, before, test} from 'node:test';
+
+import {openBrowser, REPO, screenshot, startServer} from './harness.mjs';
+
+const DATA = '/usr/share/doc/opencv-doc/examples/data';
+const PAIRS = [1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14].map((n) => String(n).padStart(2, '0'));
+if (!PAIRS.every((n) => existsSync(`${DATA}/left${n}.jpg`) && existsSync(`${DATA}/right${n}.jpg`))) {
+  console.log(`# skipped: opencv-doc's chessboard pairs are not in ${DATA}`);
+  process.exit(77);
+}
+const PILOT_TOKEN = 'pilot-calibrate-test-0123456789abcdef';
+const OBSERVER_TOKEN = 'observer-calibrate-test-0123456789abcdef';
+const WRITE_METHODS = new Set(['PATCH', 'PUT', 'POST', 'DELETE']);
+
+let dir;
+let server;
+
+function filesConfig() {
+  const diveFile = path.join(REPO, 'config/synthetic-dive.json');
+  const config = JSON.parse(readFileSync(diveFile, 'utf8'));
+  config.arm = path.resolve(path.dirname(diveFile), config.arm);
+  const guess = {fx_px: 500, fy_px: 500, cx_px: 320, cy_px: 240, skew: 0, k1: 0, k2: 0, p1: 0, p2: 0, k3: 0};
+  config.rig = {image_width_px: 640, image_height_px: 480, left: guess, right: {...guess},
+                right_from_left: {rotation: [[1, 0, 0], [0, 1, 0], [0, 0, 1]], translation_mm: [-80, 0, 0]}};
+  // Each pair held for 1 s (4 frames at 4 fps): time to see it drawn and capture it.
+  const frames = path.join(dir, 'frames');
+  mkdirSync(frames);
+  for (const n of PAIRS) {
+    for (let r = 0; r < 4; ++r) {
+      symlinkSync(`${DATA}/left${n}.jpg`, path.join(frames, `left_${n}_${r}.jpg`));
+      symlinkSync(`${DATA}/right${n}.jpg`, path.join(frames, `right_${n}_${r}.jpg`));
+    }
+  }
+  config.source = {type: 'files', left: `${frames}/left_*.jpg`, right: `${frames}/right_*.jpg`, fps: 4, loop: true};
+  config.matcher = {type: 'sgbm', sgbm: {...config.matcher.sgbm, disp_max: 63, threads: 1}};
+  const file = path.join(dir, 'config.json');
+  writeFileSync(file, JSON.stringify(config, null, 1));
+  return file;
+}
+
+async function api(method, route, body, token = PILOT_TOKEN) {
+  const response = await fetch(new URL(route, server.url), {
+    method,
+    headers: {authorization: `Bearer ${token}`, ...(body === undefined ? {} : {'content-type': 'application/json'})},
+    body: body === undefined ? undefined : JSON.stringify(body),
+  });
+  const text = await response.text();
+  return {status: response.status, body: text ? JSON.parse(text) : null};
+}
+
+/** Signs in with `token` and opens the Calibrate window alone, from the window menu. */
+async function openCalibrate(token) {
+  const opened = await openBrowser();
+  const {page} = opened;
+  await page.goto(`${server.url}?layout=control`);
+  await page.waitForFunction(() => window.rovdepth?.ctx, null, {timeout: 15000});
+  const outcome = await page.evaluate((t) => window.rovdepth.ctx.signIn(t), token);
+  assert.equal(outcome.ok, true, `sign-in refused: ${JSON.stringify(outcome)}`);
+  await page.evaluate(() => {
+    for (const id of window.rovdepth.dock.openWindows()) window.rovdepth.dock.close(id);
+  });
+  await page.locator('#windows-button').click();
+  await page.locator('[data-window-toggle="calibrate"]').click();
+  await page.locator('[data-window="calibrate"] button[name="capture"]').waitFor({state: 'attached', timeout: 15000});
+  return opened;
+}
+
+before(async () => {
+  dir = mkdtempSync(path.join(tmpdir(), 'rovdepth-browser-calibrate-'));
+  server = await startServer({args: ['--config', filesConfig()],
+                              env: {ROVDEPTH_PILOT_TOKEN: PILOT_TOKEN, ROVDEPTH_OBSERVER_TOKEN: OBSERVER_TOKEN}});
+});
+
+after(async () => {
+  await server?.stop();
+  rmSync(dir, {recursive: true, force: true});
+});
+
+test('pilot: the detection drawn on the video; capture, run with progress, residuals, drop, apply', async () => {
+  const {page, close} = await openCalibrate(PILOT_TOKEN);
+  try {
+    const panel = page.locator('[data-window="calibrate"]');
+    // The board drawn: 54 dots where the server's rectified corners are, the outline around them.
+    await page.waitForFunction(() => document.querySelector('[data-window="calibrate"] .calib-overlay')
+        ?.dataset.corners === '54', null, {timeout: 20000});
+    await panel.locator('.vw-canvas[data-sequence]').waitFor({state: 'attached', timeout: 20000});
+    const drawn = await page.evaluate(() => {
+      const svg = document.querySelector('[data-window="calibrate"] .calib-overlay');
+      const box = svg.getBoundingClientRect();
+      const dot = svg.querySelector('circle').getBoundingClientRect();
+      return {viewBox: svg.getAttribute('viewBox'), outline: svg.querySelector('polygon').getAttribute('points'),
+              width: box.width, height: box.height, dot: {x: dot.x - box.x, y: dot.y - box.y}};
+    });
+    assert.equal(drawn.viewBox, '0 0 640 480');
+    assert.equal(drawn.outline.split(' ').length, 4);
+    assert.ok(drawn.width > 100 && Math.abs(drawn.width / drawn.height - 4 / 3) < 0.02, JSON.stringify(drawn));
+    assert.ok(drawn.dot.x > 0 && drawn.dot.x < drawn.width && drawn.dot.y > 0 && drawn.dot.y < drawn.height);
+    await screenshot(page, 'dashboard_calibrate_detection.png');
+
+    // Capture a view of four different pairs with the button, each when the board is seen.
+    const capture = panel.locator('button[name="capture"]');
+    const sequences = new Set();
+    for (let tries = 0; sequences.size < 4 && tries < 200; ++tries) {
+      await page.waitForFunction(() => !document.querySelector('[data-window="calibrate"] button[name="capture"]').disabled,
+                                 null, {timeout: 20000});
+      const answer = page.waitForResponse((r) => r.url().endsWith('/api/v1/calibration/capture'), {timeout: 10000});
+      await capture.click();
+      const response = await answer;
+      if (response.status() === 201) sequences.add((await response.json()).sequence);
+      await page.waitForTimeout(1100);  // the next pair
+    }
+    assert.equal(sequences.size, 4);
+    await page.waitForFunction(() => document.querySelectorAll('[data-window="calibrate"] tbody tr').length === 4,
+                               null, {timeout: 10000});
+    assert.ok(Number(await panel.locator('canvas[data-side="left"]').getAttribute('data-fraction')) > 0);
+
+    await panel.locator('select[name="method"]').selectOption('zhang');
+    await panel.locator('button[name="run"]').click();
+    await page.waitForFunction(() => document.querySelector('[data-window="calibrate"]').dataset.run === 'done',
+                               null, {timeout: 60000});
+    assert.match(await panel.locator('.calib-progress-text').textContent(), /^zhang: rms 0\.\d{3} px over 4 views$/);
+    const rows = await panel.locator('tbody tr').evaluateAll((trs) => trs.map((tr) => tr.innerText));
+    for (const row of rows) assert.match(row, /view-\d\d\s+\d+\.\d{3} px\s+\d+\.\d{3} px\s+used/);
+
+    const first = await panel.locator('tbody tr').first().getAttribute('data-view');
+    await panel.locator(`button[data-view="${first}"]`).click();
+    await page.waitForFunction(() => document.querySelectorAll('[data-window="calibrate"] tbody tr').length === 3,
+                               null, {timeout: 10000});
+    assert.equal((await api('GET', 'api/v1/calibration')).body.views.length, 3);
+
+    await panel.locator('button[name="apply"]').click();
+    await page.waitForFunction(() => /Applied to the running rig from frame \d+/.test(
+        document.querySelector('[data-window="calibrate"] .calib-outcome').textContent), null, {timeout: 10000});
+    await screenshot(page, 'dashboard_calibrate_pilot.png');
+  } finally {
+    await close();
+  }
+});
+
+test('observer: the same window, read-only with the reason, and nothing written', async () => {
+  const {page, close} = await openCalibrate(OBSERVER_TOKEN);
+  try {
+    const writes = [];
+    page.on('request', (request) => {
+      if (WRITE_METHODS.has(request.method()) && !request.url().endsWith('/api/v1/session'))
+        writes.push(`${request.method()} ${request.url()}`);
+    });
+    const panel = page.locator('[data-window="calibrate"]');
+    await panel.locator('.calib-readonly').waitFor({state: 'visible', timeout: 10000});
+    const reason = await page.evaluate(() => window.rovdepth.ctx.session.readOnlyReason);
+    assert.ok(reason);
+    assert.equal(await panel.locator('.calib-readonly').textContent(), `Read-only: ${reason}`);
+    // It still sees what the detector sees, and the views the pilot captured.
+    await page.waitForFunction(() => document.querySelector('[data-window="calibrate"] .calib-overlay')
+        ?.dataset.corners === '54', null, {timeout: 20000});
+    await page.waitForFunction(() => document.querySelectorAll('[data-window="calibrate"] tbody tr').length === 3,
+                               null, {timeout: 10000});
+    const enabled = await panel.locator('button:not([disabled]), select:not([disabled])').count();
+    assert.equal(enabled, 0, `${enabled} controls enabled for an observer`);
+    assert.equal(await panel.locator('button[name="capture"]').getAttribute('title'), reason);
+    await page.waitForTimeout(1000);
+    assert.deepEqual(writes, [], 'the page wrote for an observer');
+    const forced = await api('POST', 'api/v1/calibration/capture', {}, OBSERVER_TOKEN);
+    assert.equal(forced.status, 403);
+    await screenshot(page, 'dashboard_calibrate_observer.png');
+  } finally {
+    await close();
+  }
+});
