@@ -26,6 +26,9 @@ if(TARGET rovdepth-evaluate)
   set_tests_properties(app/evaluate_tool_one_frame PROPERTIES LABELS accuracy TIMEOUT 600)
 endif()
 
+# The Calibrate window's coverage grid and stillness (app/calibration_service.h).
+rovdepth_test(app calibration_service_test SOURCES calibration_service_test.cpp DEPS rovdepth_app)
+
 # The server keeps serving, and says so in the status and on the video, while a stage throws.
 rovdepth_test(app serving_through_failures_test SOURCES serving_through_failures_test.cpp
   DEPS rovdepth_app opencv_imgcodecs)

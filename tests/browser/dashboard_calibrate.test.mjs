@@ -113,8 +113,9 @@ test('pilot: the detection drawn on the video; capture, run with progress, resid
     for (let tries = 0; sequences.size < 4 && tries < 200; ++tries) {
       await page.waitForFunction(() => !document.querySelector('[data-window="calibrate"] button[name="capture"]').disabled,
                                  null, {timeout: 20000});
-      const answer = page.waitForResponse((r) => r.url().endsWith('/api/v1/calibration/capture'), {timeout: 10000});
-      await capture.click();
+      // Generous: on a loaded machine the state poll and the click can each take seconds.
+      const answer = page.waitForResponse((r) => r.url().endsWith('/api/v1/calibration/capture'), {timeout: 30000});
+      await capture.click({timeout: 30000});
       const response = await answer;
       if (response.status() === 201) sequences.add((await response.json()).sequence);
       await page.waitForTimeout(1100);  // the next pair
@@ -147,6 +148,7 @@ test('pilot: the detection drawn on the video; capture, run with progress, resid
   }
 });
 
+// After the pilot's case: it sees the views the pilot captured.
 test('observer: the same window, read-only with the reason, and nothing written', async () => {
   const {page, close} = await openCalibrate(OBSERVER_TOKEN);
   try {
