@@ -97,14 +97,23 @@ test('pilot: the detection drawn on the video; capture, run with progress, resid
     const drawn = await page.evaluate(() => {
       const svg = document.querySelector('[data-window="calibrate"] .calib-overlay');
       const box = svg.getBoundingClientRect();
-      const dot = svg.querySelector('circle').getBoundingClientRect();
+      const circle = svg.querySelector('circle');
+      const dot = circle.getBoundingClientRect();
+      const frame = svg.parentElement.getBoundingClientRect();  // the box of the video's image
       return {viewBox: svg.getAttribute('viewBox'), outline: svg.querySelector('polygon').getAttribute('points'),
-              width: box.width, height: box.height, dot: {x: dot.x - box.x, y: dot.y - box.y}};
+              width: box.width, height: box.height, frame: {width: frame.width, height: frame.height},
+              dot: {x: dot.x + dot.width / 2 - box.x, y: dot.y + dot.height / 2 - box.y},
+              pixel: {u: Number(circle.getAttribute('cx')), v: Number(circle.getAttribute('cy'))}};
     });
     assert.equal(drawn.viewBox, '0 0 640 480');
     assert.equal(drawn.outline.split(' ').length, 4);
     assert.ok(drawn.width > 100 && Math.abs(drawn.width / drawn.height - 4 / 3) < 0.02, JSON.stringify(drawn));
-    assert.ok(drawn.dot.x > 0 && drawn.dot.x < drawn.width && drawn.dot.y > 0 && drawn.dot.y < drawn.height);
+    // Over the image exactly: a dot at pixel (u, v) is drawn at (u, v) of the image's box.
+    assert.ok(Math.abs(drawn.width - drawn.frame.width) < 1 && Math.abs(drawn.height - drawn.frame.height) < 1);
+    assert.ok(Math.abs(drawn.dot.x - drawn.pixel.u * drawn.width / 640) < 1.5, JSON.stringify(drawn));
+    assert.ok(Math.abs(drawn.dot.y - drawn.pixel.v * drawn.height / 480) < 1.5, JSON.stringify(drawn));
+    const corner = (await api('GET', 'api/v1/calibration')).body.detection.left_rectified;
+    assert.equal(corner.length, 54);
     await screenshot(page, 'dashboard_calibrate_detection.png');
 
     // Capture a view of four different pairs with the button, each when the board is seen.

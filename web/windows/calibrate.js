@@ -149,6 +149,12 @@ export function mountWindow(root, ctx) {
       outline.dataset.key = key;
       overlay.dataset.corners = String(corners.length);
     }
+    // The detection lags the video by its own time and the poll's: on a newer frame than its own
+    // the board is drawn faded, since it may have moved since.
+    const onScreen = Number(video.lastFrame?.info.sequence);
+    const behind = Number.isFinite(onScreen) && state?.detection ? onScreen - state.detection.sequence : 0;
+    setClass(overlay, 'calib-stale', behind > 2);
+    overlay.dataset.sequence = String(state?.detection?.sequence ?? '');
     setText(detection, view.detection);
     setClass(detection, 'found', view.seenInBoth);
   }
