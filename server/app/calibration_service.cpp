@@ -489,9 +489,7 @@ net::ApiAnswer CalibrationService::Apply() {
     return Error(409, "calibration_mismatch", "not applied: " + *why);
   std::lock_guard lock(mutex_);
   applied_from_frame_ = std::get<uint64_t>(applied);
-  return {
-      200,
-      {{"applies_from_frame", *applied_from_frame_}, {"rig", result_json_.value("rig", json())}}};
+  return {200, {{"applies_from_frame", *applied_from_frame_}, {"rig", config::RigToJson(rig)}}};
 }
 
 net::ApiAnswer CalibrationService::Save() {
@@ -514,9 +512,7 @@ net::ApiAnswer CalibrationService::Save() {
                  "not saved: the calibration is of " + SizeText(rig.image_size) + " px images, " +
                      file.string() + "'s rig of " + SizeText(loaded.config->rig.image_size) +
                      " px");
-  config::RovdepthConfig calibrated = *loaded.config;
-  calibrated.rig = rig;
-  document["rig"] = config::ToJson(calibrated).at("rig");
+  document["rig"] = config::RigToJson(rig);
   if (config::LoadResult check = config::ConfigFromJson(document, file); !check.ok())
     return Error(500, "save_failed", "the calibrated config would not load: " + check.error);
 
