@@ -184,12 +184,23 @@ describe('calibrating the running rig over REST', () => {
     assert.ok(enough.coverage.left.fraction > before.coverage.left.fraction);
   });
 
+  it('runs Rahman–Krouglicof to a sub-pixel RMS', async () => {
+    const done = await runTo('rahman-krouglicof');
+    assert.equal(done.run.state, 'done', done.run.error);
+    assert.equal(done.run.method, 'rahman-krouglicof');
+    assert.equal(done.result.method, 'rahman-krouglicof');
+    assert.ok(done.result.rms_px > 0 && done.result.rms_px < 1, `rms ${done.result.rms_px} px`);
+    console.log(`# rahman-krouglicof: rms ${done.result.rms_px} px over ${done.views.length} views in ${done.result.seconds} s`);
+  });
+
   it('runs Zhang to a sub-pixel RMS, with residuals per view; a dropped view leaves the next run', async () => {
     const done = await runTo('zhang');
     assert.equal(done.run.state, 'done', done.run.error);
     assert.equal(done.run.progress, 1);
     result = done.result;
+    assert.equal(result.method, 'zhang');
     assert.ok(result.rms_px > 0 && result.rms_px < 1, `rms ${result.rms_px} px`);
+    console.log(`# zhang: rms ${result.rms_px} px over ${done.views.length} views in ${result.seconds} s`);
     for (const view of done.views) {
       assert.ok(view.rms_left_px > 0 && view.rms_left_px < 3, JSON.stringify(view));
       assert.ok(view.rms_right_px > 0 && view.rms_right_px < 3, JSON.stringify(view));
