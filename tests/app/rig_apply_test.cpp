@@ -1,6 +1,7 @@
 // Rig::Apply (issue 8): compares the running config with the next one field by field and acts by
 // component (live settings, rebuilt rectifier, rebuilt matcher, camera controls, nothing for
-// restart-only fields); the status shows each change from applies_from_frame on.
+// restart-only fields); the status shows each change from applies_from_frame on. And
+// Rig::ApplyCalibration (issue 11 §4): a new rig's rectifier swapped in while frames keep coming.
 
 #include <chrono>
 #include <thread>
@@ -148,6 +149,48 @@ TEST(RigApply, ActsByComponentAndTheStatusShowsItFromTheReturnedFrame) {
 
   const pipeline::PipelineSnapshot s = rig->pipeline->Snapshot();
   for (const auto& health : s.stage_health) EXPECT_EQ(health.errors, 0u) << health.stage;
+  rig->Stop();
+}
+
+TEST(RigApply, ACalibrationOfTheSameSizeRectifiesFromTheReturnedFrameAnotherSizeIsRefused) {
+  cv::setNumThreads(1);
+  config::RovdepthConfig config = SmallDiveConfig();
+  std::string error;
+  std::unique_ptr<Rig> rig = BuildRig(config, error);
+  ASSERT_NE(rig, nullptr) << error;
+  rig->Start();
+  StatusFrom(*rig, 1);
+  const double focal_before = rig->pipeline->parts()->rectifier->geometry().focal_px;
+
+  camera::StereoRig other_size = config.rig;
+  other_size.image_size = {config.rig.image_size.width * 2, config.rig.image_size.height * 2};
+  const auto refused = rig->ApplyCalibration(other_size);
+  ASSERT_TRUE(std::holds_alternative<std::string>(refused));
+  EXPECT_NE(std::get<std::string>(refused).find("the running rig's are 320x240 px"),
+            std::string::npos)
+      << std::get<std::string>(refused);
+  EXPECT_EQ(rig->running_config().rig.image_size, config.rig.image_size);
+
+  camera::StereoRig calibrated = config.rig;
+  calibrated.left.fx_px *= 1.1;
+  calibrated.left.fy_px *= 1.1;
+  calibrated.right.fx_px *= 1.1;
+  calibrated.right.fy_px *= 1.1;
+  const auto applied = rig->ApplyCalibration(calibrated);
+  ASSERT_TRUE(std::holds_alternative<uint64_t>(applied));
+  const uint64_t from = std::get<uint64_t>(applied);
+  EXPECT_TRUE(rig->last_applied().rectifier);
+  EXPECT_EQ(rig->running_config().rig.left.fx_px, calibrated.left.fx_px);
+  const auto parts = rig->pipeline->parts();
+  EXPECT_EQ(parts->rectifier->rig().left.fx_px, calibrated.left.fx_px);
+  EXPECT_GT(parts->rectifier->geometry().focal_px, focal_before * 1.05);
+  // Frames keep coming, rectified with the new calibration.
+  StatusFrom(*rig, from + 2);
+  EXPECT_EQ(rig->pipeline->Snapshot().rectified->focal_px, parts->rectifier->geometry().focal_px);
+  // A later rectification change keeps the calibration.
+  config.rectification.alpha = 0.5;
+  rig->Apply(config);
+  EXPECT_EQ(rig->pipeline->parts()->rectifier->rig().left.fx_px, calibrated.left.fx_px);
   rig->Stop();
 }
 
