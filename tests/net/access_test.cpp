@@ -689,6 +689,9 @@ TEST(DecideRoute, ParameterRoutesNeedReadOrWrite) {
       {Method::kGet, "/api/v1/session", RouteHandler::kSession, Need::kIdentify, ""},
       {Method::kHead, "/api/v1/session", RouteHandler::kSession, Need::kIdentify, ""},
       {Method::kGet, "/api/v1/openapi.json", RouteHandler::kOpenApi, Need::kNothing, ""},
+      {Method::kGet, "/api/v1/calibration", RouteHandler::kCalibration, Need::kRead, ""},
+      {Method::kPost, "/api/v1/calibration/capture", RouteHandler::kCalibrationAction, Need::kWrite,
+       "application/json"},
       {Method::kGet, "/api/v1/status", RouteHandler::kStatus, Need::kRead, ""},
       {Method::kGet, "/stream/overlay.mjpg", RouteHandler::kOverlayStream, Need::kRead, ""},
       {Method::kGet, "/index.html", RouteHandler::kWebFile, Need::kNothing, ""},
@@ -708,6 +711,11 @@ TEST(DecideRoute, ParameterRoutesNeedReadOrWrite) {
   }
   EXPECT_EQ(Decide(Method::kPost, "/api/v1/presets/turbid/apply").name, "turbid");
   EXPECT_EQ(Decide(Method::kGet, "/api/v1/presets/a.b_c-D9").name, "a.b_c-D9");
+  EXPECT_EQ(Decide(Method::kPost, "/api/v1/calibration/run").name, "run");
+  // The calibration's actions are writes only; the state is read at /api/v1/calibration.
+  EXPECT_EQ(Decide(Method::kGet, "/api/v1/calibration/run").error->status, 405);
+  EXPECT_EQ(Decide(Method::kPost, "/api/v1/calibration").error->status, 405);
+  EXPECT_EQ(Decide(Method::kPost, "/api/v1/calibration/a/b").error->status, 404);
 }
 
 TEST(DecideRoute, PresetNamesAreChecked) {
