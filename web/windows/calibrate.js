@@ -76,6 +76,7 @@ export function mountWindow(root, ctx) {
     canvas.height = 120;
     canvas.dataset.side = side;
     setAttr(canvas, 'role', 'img');
+    setAttr(canvas, 'aria-label', `${side} coverage`);
     const caption = make('figcaption', '', `${side} coverage`);
     figure.append(canvas, caption);
     coverage.append(figure);
@@ -85,7 +86,7 @@ export function mountWindow(root, ctx) {
   const table = make('table', 'calib-views');
   const head = make('thead');
   const headRow = make('tr');
-  for (const title of ['view', 'rms left', 'rms right', 'in the result', ''])
+  for (const title of ['view', 'rms left', 'rms right', 'in the result', 'drop'])
     headRow.append(make('th', '', title));
   head.append(headRow);
   const body = make('tbody');
