@@ -154,6 +154,7 @@ describe('calibrating the running rig over REST', () => {
     assert.equal(seen.detection.left.corners.length, 54);
     assert.equal(seen.detection.right.corners.length, 54);
     assert.equal(seen.detection.left_rectified.length, 54);
+    console.log(`# detection of the board in both 640x480 images: ${seen.detection.seconds} s`);
     for (const [u, v] of seen.detection.left.corners) assert.ok(u >= 0 && u < 640 && v >= 0 && v < 480, `${u},${v}`);
     const first = await call('POST', '/api/v1/calibration/capture', { body: {} });
     assert.equal(first.status, 201, JSON.stringify(first.body));
@@ -238,9 +239,11 @@ describe('calibrating the running rig over REST', () => {
       fPxBefore = frames.at(-1).fPx;
       const observer = await call('POST', '/api/v1/calibration/apply', { token: OBSERVER, body: {} });
       assert.equal(observer.status, 403);
+      const applyStart = Date.now();
       const applied = await call('POST', '/api/v1/calibration/apply', { body: {} });
       assert.equal(applied.status, 200, JSON.stringify(applied.body));
       const from = applied.body.applies_from_frame;
+      console.log(`# apply answered in ${Date.now() - applyStart} ms`);
       while (!frames.some((f) => f.sequence >= from + 2)) {
         assert.ok(Date.now() < deadline + 15000, `no frame from ${from} on: ${JSON.stringify(frames.slice(-3))}`);
         await sleep(100);
