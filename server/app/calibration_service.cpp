@@ -9,6 +9,7 @@
 #include <ctime>
 #include <fstream>
 #include <sstream>
+#include <utility>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -220,6 +221,9 @@ void CalibrationService::DetectLoop() {
   auto next_due = std::chrono::steady_clock::now();
   uint64_t last_sequence = 0;
   bool any = false;
+  // The detection replaced last: once nobody holds it (a capture writing its pair), its images
+  // become the tap's buffers again, so that the capture thread copies without allocating.
+  std::shared_ptr<const Detection> replaced;
   for (;;) {
     bool interested = false;
     {
@@ -236,11 +240,18 @@ void CalibrationService::DetectLoop() {
       if (stopping_) return;
       if (!pending_full_) continue;
       pending_full_ = false;
-      // The copies move into the detection; the tap allocates the next ones.
+      // The copies move into the detection; the tap copies the next ones into the buffers of
+      // the detection before last when it is free, else into new ones.
       detection->left = std::move(pending_.left);
       detection->right = std::move(pending_.right);
       pending_.left = cv::Mat();
       pending_.right = cv::Mat();
+      if (replaced && replaced.use_count() == 1 && !replaced->left.empty() &&
+          !replaced->right.empty()) {
+        pending_.left = replaced->left;
+        pending_.right = replaced->right;
+      }
+      replaced.reset();
       detection->sequence = pending_.sequence;
     }
     if (any && detection->sequence == last_sequence) continue;
@@ -273,7 +284,7 @@ void CalibrationService::DetectLoop() {
                 CoverageGrid::CellsOf(*detection->right_corners, board_, size)));
         capture_now = views_.empty() || fresh >= options_.min_new_cells;
       }
-      detection_ = detection;
+      replaced = std::exchange(detection_, detection);
     }
     if (capture_now) {
       const net::ApiAnswer answer = CaptureDetection(*detection, true);
