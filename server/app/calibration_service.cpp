@@ -194,8 +194,11 @@ void CalibrationService::Detect(Detection& detection) const {
     board = board_;
   }
   const auto start = std::chrono::steady_clock::now();
-  detection.left_corners = calibration::DetectBoard(detection.left, board);
-  detection.right_corners = calibration::DetectBoard(detection.right, board);
+  // The live preview's quick detector; a run detects its views again with the accurate one.
+  detection.left_corners =
+      calibration::DetectBoard(detection.left, board, calibration::DetectionMode::kFast);
+  detection.right_corners =
+      calibration::DetectBoard(detection.right, board, calibration::DetectionMode::kFast);
   detection.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (!detection.left_corners) return;
@@ -421,7 +424,11 @@ net::ApiAnswer CalibrationService::Run(const json& body) {
                      " captured, expected at least 3 (capture the board at varied poses)");
   if (run_thread_.joinable()) run_thread_.join();  // done: returns at once
   std::vector<calibration::View> views;
-  for (const CapturedView& view : views_) views.push_back({view.name, view.left, view.right});
+  std::vector<std::pair<std::filesystem::path, std::filesystem::path>> files;
+  for (const CapturedView& view : views_) {
+    views.push_back({view.name, view.left, view.right});
+    files.emplace_back(view.left_file, view.right_file);
+  }
   const cv::Size image_size = pipeline_.parts()->rectifier->rig().image_size;
   run_state_ = RunState::kRunning;
   run_progress_ = 0;
@@ -430,14 +437,37 @@ net::ApiAnswer CalibrationService::Run(const json& body) {
   run_method_ = calibration::MethodName(method);
   const calibration::Board board = board_;
   const std::filesystem::path folder = session_folder_;
-  run_thread_ = std::thread([this, views = std::move(views), board, image_size, method, folder] {
+  run_thread_ = std::thread([this, views = std::move(views), files = std::move(files), board,
+                             image_size, method, folder]() mutable {
     LowerPriority();
-    calibration::Options options;
-    options.method = method;
-    options.progress = [this](double fraction, const std::string& stage) {
+    const auto report = [this](double fraction, const std::string& stage) {
       std::lock_guard lock(mutex_);
       run_progress_ = std::clamp(fraction, 0.0, 1.0);
       run_stage_ = stage;
+    };
+    // The corners of the live preview's quick detector, replaced by the accurate detector's
+    // from the saved pair (a third of the way: the slow part of a small run). A view where the
+    // accurate detector misses keeps its quick corners.
+    constexpr double kDetectShare = 0.35;
+    for (size_t i = 0; i < views.size(); ++i) {
+      report(kDetectShare * i / views.size(), "detecting corners accurately " +
+                                                  std::to_string(i + 1) + "/" +
+                                                  std::to_string(views.size()));
+      try {
+        const auto left = calibration::DetectBoard(cv::imread(files[i].first.string()), board);
+        const auto right = calibration::DetectBoard(cv::imread(files[i].second.string()), board);
+        if (left && right) {
+          views[i].left = *left;
+          views[i].right = *right;
+        }
+      } catch (const cv::Exception& error) {
+        log::Warning("calibration", views[i].name, ": accurate detection failed: ", error.what());
+      }
+    }
+    calibration::Options options;
+    options.method = method;
+    options.progress = [&report](double fraction, const std::string& stage) {
+      report(kDetectShare + (1 - kDetectShare) * fraction, stage);
     };
     std::variant<calibration::Result, calibration::Refusal> outcome;
     try {

@@ -1,5 +1,6 @@
 // The target and its detection (calibration.h: Board, DetectBoard, DetectView).
 
+#include <algorithm>
 #include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -73,7 +74,31 @@ std::optional<std::string> Board::Check() const {
   return std::nullopt;
 }
 
-std::optional<std::vector<cv::Point2f>> DetectBoard(const cv::Mat& image, const Board& board) {
+namespace {
+
+std::optional<std::vector<cv::Point2f>> DetectChessboardFast(const cv::Mat& grey, cv::Size size) {
+  constexpr int kMaxWidthPx = 800;
+  const double scale = grey.cols > kMaxWidthPx ? double(kMaxWidthPx) / grey.cols : 1.0;
+  cv::Mat small = grey;
+  if (scale < 1) cv::resize(grey, small, cv::Size(), scale, scale, cv::INTER_AREA);
+  std::vector<cv::Point2f> corners;
+  if (!cv::findChessboardCorners(
+          small, size, corners,
+          cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK)) {
+    return std::nullopt;
+  }
+  for (cv::Point2f& corner : corners) corner *= 1 / scale;
+  // A window well inside one square at full size, however large the board appears.
+  const int window = std::max(2, static_cast<int>(std::lround(3 / scale)));
+  cv::cornerSubPix(grey, corners, cv::Size(window, window), cv::Size(-1, -1),
+                   cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 30, 0.01));
+  return corners;
+}
+
+}  // namespace
+
+std::optional<std::vector<cv::Point2f>> DetectBoard(const cv::Mat& image, const Board& board,
+                                                    DetectionMode mode) {
   if (image.empty() || board.Check()) return std::nullopt;
   const cv::Mat grey = Grey(image);
   const cv::Size size(board.cols, board.rows);
@@ -82,6 +107,7 @@ std::optional<std::vector<cv::Point2f>> DetectBoard(const cv::Mat& image, const 
     if (!cv::findCirclesGrid(grey, size, corners, cv::CALIB_CB_SYMMETRIC_GRID)) return std::nullopt;
     return corners;
   }
+  if (mode == DetectionMode::kFast) return DetectChessboardFast(grey, size);
   // Flags chosen by measurement on opencv-doc's pairs (calibration.h).
   if (cv::findChessboardCornersSB(grey, size, corners, cv::CALIB_CB_ACCURACY)) return corners;
   if (cv::findChessboardCornersSB(grey, size, corners,

@@ -75,7 +75,15 @@ struct Refusal {
 // cornerSubPix), then CALIB_CB_NORMALIZE_IMAGE | CALIB_CB_ACCURACY for an image that fails
 // (also 26 of 26 alone; EXHAUSTIVE found fewer, 25). Circle grids: cv::findCirclesGrid,
 // symmetric, dark circles on a light ground.
-std::optional<std::vector<cv::Point2f>> DetectBoard(const cv::Mat& image, const Board& board);
+//
+// kFast is for a live preview several times a second: the classic detector with its quick
+// rejection of frames without a board (cv::findChessboardCorners, CALIB_CB_FAST_CHECK) on the
+// image scaled to at most 800 px wide, then cv::cornerSubPix at full size. Measured at 640x480
+// on opencv-doc's images: 4-17 ms, against 0.6-1 s for kAccurate, at 0.408 px calibration RMS
+// instead of 0.234 px — so calibrations re-detect their views with kAccurate.
+enum class DetectionMode { kAccurate, kFast };
+std::optional<std::vector<cv::Point2f>> DetectBoard(const cv::Mat& image, const Board& board,
+                                                    DetectionMode mode = DetectionMode::kAccurate);
 
 // One view: where it came from and the corners seen in it (right empty for mono).
 struct View {

@@ -304,6 +304,24 @@ TEST(CalibrationDetection, FindsTheCornersOfADrawnBoard) {
   }
 }
 
+TEST(CalibrationDetection, TheFastModeFindsTheCornersOfALargeImageAndRejectsABlankOne) {
+  cv::Point2d first;
+  // 1280 px wide: the fast mode detects on a copy scaled to 800 px, refines at full size.
+  const cv::Mat image = DrawnChessboard(9, 6, 120, &first);
+  ASSERT_GT(image.cols, 1000);
+  const auto corners = DetectBoard(image, NineBySix(), DetectionMode::kFast);
+  ASSERT_TRUE(corners.has_value());
+  ASSERT_EQ(corners->size(), 54u);
+  const double square = 120;
+  for (const cv::Point2f& corner : *corners) {
+    const double col = (corner.x - first.x) / square, row = (corner.y - first.y) / square;
+    EXPECT_NEAR(col, std::round(col), 0.2 / square) << corner;
+    EXPECT_NEAR(row, std::round(row), 0.2 / square) << corner;
+  }
+  const cv::Mat blank(image.size(), CV_8UC1, cv::Scalar(128));
+  EXPECT_FALSE(DetectBoard(blank, NineBySix(), DetectionMode::kFast).has_value());
+}
+
 TEST(CalibrationDetection, ABoardOfAnotherSizeIsAMismatch) {
   cv::Point2d first;
   const cv::Mat image = DrawnChessboard(9, 6, 40, &first);

@@ -111,13 +111,21 @@ TEST_F(CalibrateTool, MonoOnRenderedViewsBothMethods) {
     EXPECT_EQ(result["method"], method);
     EXPECT_FALSE(result.contains("rig"));
     ASSERT_TRUE(result.contains("camera"));
-    EXPECT_NEAR(result["camera"]["fx_px"].get<double>(), kFocalPx, 0.01 * kFocalPx) << method;
-    EXPECT_NEAR(result["camera"]["cx_px"].get<double>(), kCx, 5) << method;
+    // The camera in the config's form: OpenCV's for Zhang, the photogrammetric model for
+    // Rahman–Krouglicof (its principal distance is fy, its x0 the principal point).
+    const bool photogrammetric = std::string(method) == "rahman-krouglicof";
+    EXPECT_EQ(result["camera"].value("model", "opencv"),
+              photogrammetric ? "photogrammetric" : "opencv")
+        << method;
+    EXPECT_NEAR(result["camera"][photogrammetric ? "principal_distance_px" : "fx_px"].get<double>(),
+                kFocalPx, 0.01 * kFocalPx)
+        << method;
+    EXPECT_NEAR(result["camera"][photogrammetric ? "x0_px" : "cx_px"].get<double>(), kCx, 5)
+        << method;
     EXPECT_LT(result["rms_px"].get<double>(), 0.3) << method;
     EXPECT_EQ(result["views"].size(), 8u);
     EXPECT_EQ(result["views"][4]["file"], "left_05.png");
     EXPECT_EQ(result["board"]["cols"], 7);
-    EXPECT_EQ(result.contains("photogrammetric"), std::string(method) == "rahman-krouglicof");
     for (const char* suffix : {".residuals.png", ".coverage.png"}) {
       const fs::path picture = dir() / (std::string(method) + suffix);
       const cv::Mat image = cv::imread(picture.string());
