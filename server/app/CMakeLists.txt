@@ -1,7 +1,7 @@
 # The composition root: wiring shared by the server and the tools, then the executables.
 rovdepth_module(app
   SOURCES composition.cpp control_service.cpp layout_store.cpp pipeline_backend.cpp evaluation.cpp
-          recorder.cpp
+          recorder.cpp rig_file.cpp
   DEPS rovdepth_config rovdepth_pipeline rovdepth_net rovdepth_sources rovdepth_stereo
        opencv_imgcodecs)
 

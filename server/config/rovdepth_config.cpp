@@ -251,7 +251,9 @@ constexpr std::array<Field<Intrinsics>, 10> kIntrinsicsFields = {{
     {"p2", &Intrinsics::p2},
     {"k3", &Intrinsics::k3},
 }};
-static_assert(BindsEveryField(kIntrinsicsFields),
+// CameraIntrinsics::photogrammetric (its last field, not a number) is not in this table: the
+// config does not read it yet (issue 11 §1 binds it as "model": "photogrammetric").
+static_assert(kIntrinsicsFields.size() + 1 == FieldCount<Intrinsics>(),
               "CameraIntrinsics changed: bind every field here and in shared/config.schema.json");
 
 // Copies the fields present in `section` into `options` (absent ones keep their defaults).

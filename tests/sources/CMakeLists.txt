@@ -46,3 +46,7 @@ set_tests_properties(sources/gige_stereo PROPERTIES LABELS "unit;gige;timing" RU
 rovdepth_test(sources recording_test LABELS replay
   SOURCES recording_test.cpp
   DEPS rovdepth_sources opencv_imgcodecs opencv_videoio nlohmann_json::nlohmann_json)
+# The synthetic calibration target (issue 11 §3): poses, pattern, and detected corners within
+# about 0.1 px of the true projections.
+rovdepth_test(sources calibration_target_test SOURCES calibration_target_test.cpp
+  DEPS rovdepth_sources rovdepth_config opencv_calib3d)
