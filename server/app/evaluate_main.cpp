@@ -9,6 +9,7 @@
 
 #include "app/command_line.h"
 #include "app/evaluation.h"
+#include "app/rig_file.h"
 #include "config/rovdepth_config.h"
 
 namespace {
@@ -21,6 +22,7 @@ struct Arguments {
   int frames = 5;
   std::filesystem::path out = "evaluation";
   std::optional<rovdepth::config::MatcherType> matcher;
+  std::filesystem::path calibration;  // empty: the pipeline uses the config's rig
 };
 
 // Parses the command line into `args`; nullopt: evaluate, otherwise the exit status.
@@ -29,7 +31,8 @@ std::optional<int> ParseArguments(int argc, char** argv, Arguments& args) {
   using rovdepth::app::NotEmpty;
   using rovdepth::app::OneOf;
   rovdepth::app::CommandLine command_line(
-      "rovdepth-evaluate", "[--config FILE] [--frames N] [--out DIR] [--matcher elas|sgbm]",
+      "rovdepth-evaluate",
+      "[--config FILE] [--frames N] [--out DIR] [--matcher elas|sgbm] [--calibration FILE]",
       "Measures the depth accuracy of rovdepth on its synthetic dive, whose exact geometry is the\n"
       "ground truth (the paper's section 6.1 used a laser scanner): the dive is rendered once, N\n"
       "frames with fresh sensor noise go through the server's own rectify/match/depth chain, and\n"
@@ -39,7 +42,11 @@ std::optional<int> ParseArguments(int argc, char** argv, Arguments& args) {
       "that got one), RMSE and bias of the camera-frame depth, the stereo-geometry prediction\n"
       "dZ = Z^2 dd / (f B) for dd = 0.25, 0.5 and 1 px, and the RMSE of the distance from the\n"
       "tool tip for three poses of the simulated arm (retracted, mid-way, approach); then the\n"
-      "nearest-surface readout against its true value per pose.",
+      "nearest-surface readout against its true value per pose.\n"
+      "\n"
+      "With --calibration FILE (any JSON with a \"rig\" in the config's shape, e.g. a\n"
+      "rovdepth-calibrate output) the dive still renders with the config's true rig, and the\n"
+      "pipeline rectifies and reprojects with FILE's: the cost of a calibration's errors.",
       "Progress goes to stderr. Exit status: 0 done; 2 bad command line, or a config that cannot\n"
       "be evaluated; 1 when the output files cannot be written.");
   CLI::App& app = command_line.app();
@@ -56,6 +63,10 @@ std::optional<int> ParseArguments(int argc, char** argv, Arguments& args) {
       app.add_option("--matcher", matcher, "matcher (default: the config's matcher.type)")
           ->type_name("elas|sgbm")
           ->check(OneOf({"elas", "sgbm"}));
+  app.add_option("--calibration", args.calibration,
+                 "the rig the pipeline uses (default: the config's, which the dive renders with)")
+      ->type_name("FILE")
+      ->check(NotEmpty("a file"));
   if (auto exit_code = command_line.Parse(argc, argv)) return exit_code;
   if (matcher_option->count() > 0) args.matcher = rovdepth::config::MatcherTypeFromName(matcher);
   return std::nullopt;
@@ -81,6 +92,17 @@ int main(int argc, char** argv) {
 
   app::EvaluationOptions options;
   options.frames = args.frames;
+  if (!args.calibration.empty()) {
+    std::string why;
+    const auto calibrated = app::ConfigWithRigFromFile(args.calibration, config, why);
+    if (!calibrated) {
+      std::cerr << "rovdepth-evaluate: --calibration " << why << "\n";
+      return kExitBadInput;
+    }
+    options.pipeline_rig = calibrated->rig;
+    std::cerr << "rovdepth-evaluate: the pipeline uses the rig of " << args.calibration.string()
+              << "\n";
+  }
   // One line per tenth of each stage: readable in a terminal and in a CI log alike.
   std::string last_stage;
   int last_tenth = -1;

@@ -195,7 +195,8 @@ std::optional<double> PoseResult::MeanNearestMm() const {
 
 RectifiedGroundTruth ComputeRectifiedGroundTruth(const sources::SyntheticDive& dive,
                                                  const camera::RectifiedGeometry& rectified,
-                                                 int threads, const EvaluationProgress& progress) {
+                                                 int threads, const EvaluationProgress& progress,
+                                                 const camera::CameraIntrinsics* pipeline_left) {
   assert(threads >= 1 && threads <= 64);
   assert(rectified.focal_px > 0);
   const Clock::time_point start = Clock::now();
@@ -221,7 +222,19 @@ RectifiedGroundTruth ComputeRectifiedGroundTruth(const sources::SyntheticDive& d
       for (int u = 0; u < size.width; ++u) {
         const Eigen::Vector3d ray_in_rectified((u - rectified.cx_px) / rectified.focal_px,
                                                (v - rectified.cy_px) / rectified.focal_px, 1);
-        const Eigen::Vector3d ray = (camera_from_rectified * ray_in_rectified).normalized();
+        Eigen::Vector3d ray = (camera_from_rectified * ray_in_rectified).normalized();
+        if (pipeline_left != nullptr) {
+          // The raw pixel the pipeline's model samples for this rectified pixel, and what the
+          // true lens sees there.
+          const cv::Point2d raw = pipeline_left->Project(ray);
+          const auto ideal = dive.rig().left.IdealFromPixel(raw.x, raw.y);
+          if (!ideal) {
+            point_row[u] = cv::Vec3f(nan, nan, nan);
+            depth_row[u] = depth::kNoDistance;
+            continue;
+          }
+          ray = Eigen::Vector3d(ideal->x(), ideal->y(), 1).normalized();
+        }
         const double distance_mm = dive.RayDistance(Eigen::Vector3d::Zero(), ray);
         if (!std::isfinite(distance_mm) || distance_mm <= 0) {
           point_row[u] = cv::Vec3f(nan, nan, nan);
@@ -257,6 +270,14 @@ std::unique_ptr<DiveEvaluator> DiveEvaluator::Create(const config::RovdepthConfi
     error = "evaluation options: " + *why;
     return nullptr;
   }
+  if (options.pipeline_rig && options.pipeline_rig->image_size != config.rig.image_size) {
+    error = "evaluation options: pipeline_rig is " +
+            std::to_string(options.pipeline_rig->image_size.width) + "x" +
+            std::to_string(options.pipeline_rig->image_size.height) + ": expected the dive's " +
+            std::to_string(config.rig.image_size.width) + "x" +
+            std::to_string(config.rig.image_size.height);
+    return nullptr;
+  }
   std::unique_ptr<DiveEvaluator> evaluator(new DiveEvaluator());
   evaluator->config_ = config;
   // Frames as fast as they are matched: the fastest pacing the dive allows (its Check()).
@@ -265,9 +286,13 @@ std::unique_ptr<DiveEvaluator> DiveEvaluator::Create(const config::RovdepthConfi
   evaluator->dive_ = MakeSyntheticDive(evaluator->config_, error,
                                        [&](double fraction) { render_progress.Report(fraction); });
   if (!evaluator->dive_) return nullptr;
-  evaluator->rectified_ = camera::Rectifier(config.rig).geometry();
-  evaluator->ground_truth_ = ComputeRectifiedGroundTruth(*evaluator->dive_, evaluator->rectified_,
-                                                         options.ground_truth_threads, progress);
+  // From here on config_ is what the pipeline runs with; the dive keeps the rig it rendered.
+  if (options.pipeline_rig) evaluator->config_.rig = *options.pipeline_rig;
+  evaluator->pipeline_rig_differs_ = options.pipeline_rig.has_value();
+  evaluator->rectified_ = camera::Rectifier(evaluator->config_.rig).geometry();
+  evaluator->ground_truth_ = ComputeRectifiedGroundTruth(
+      *evaluator->dive_, evaluator->rectified_, options.ground_truth_threads, progress,
+      options.pipeline_rig ? &evaluator->config_.rig.left : nullptr);
   return evaluator;
 }
 
@@ -287,6 +312,7 @@ EvaluationReport DiveEvaluator::Evaluate(config::MatcherType matcher,
   report.baseline_mm = rectified_.baseline_mm;
   report.marine_snow = config.synthetic_dive.marine_snow;
   report.noise_sigma_dn = config.synthetic_dive.noise_sigma_dn;
+  report.pipeline_rig_differs = pipeline_rig_differs_;
   report.theory_disparity_errors_px = options.theory_disparity_errors_px;
   report.render_seconds = dive_->render_seconds();
   report.ground_truth_seconds = ground_truth_.seconds;
@@ -440,6 +466,9 @@ std::string FormatEvaluationTable(const EvaluationReport& report) {
       << " DN, marine snow " << (report.marine_snow ? "on" : "off")
       << "); rectified f = " << Format("%.1f", report.focal_px)
       << " px, B = " << Format("%.1f", report.baseline_mm) << " mm\n";
+  if (report.pipeline_rig_differs)
+    out << "the pipeline rectifies and reprojects with a given calibration; the dive renders with "
+           "the config's true rig\n";
   out << "pixels summed over the frames; depth = camera-frame z, tool = distance from the tool "
          "tip: RMSE, bias (estimated - true) and median |error| in mm; gross = share of the "
          "depths off by more than a 3 px disparity error; theory dZ = Z^2 dd / (f B) at the bin "

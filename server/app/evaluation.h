@@ -57,6 +57,12 @@ struct EvaluationOptions {
   // (0, 16].
   std::vector<double> theory_disparity_errors_px = {0.25, 0.5, 1.0};
   int ground_truth_threads = 2;  // threads for the one-off ground truth, 1 .. 64
+  // The calibration the pipeline rectifies and reprojects with, when it is not the rig the dive
+  // renders with (e.g. one estimated from rendered views: issue 11 §5). The ground truth then
+  // follows each rectified pixel through this rig's left camera to its raw pixel, and takes that
+  // raw pixel's TRUE ray: the surface the pixel really sees. Same image size as the config's rig
+  // (DiveEvaluator::Create refuses another).
+  std::optional<camera::StereoRig> pipeline_rig;
 
   // Why these options are unusable (naming the field, its value and the allowed range), or
   // nullopt.
@@ -76,11 +82,14 @@ struct RectifiedGroundTruth {
 };
 
 // Ray casts the dive once per rectified left pixel (see the top of this file) on `threads`
-// threads. Preconditions: `rectified` belongs to the dive's rig; 1 <= threads <= 64.
-RectifiedGroundTruth ComputeRectifiedGroundTruth(const sources::SyntheticDive& dive,
-                                                 const camera::RectifiedGeometry& rectified,
-                                                 int threads,
-                                                 const EvaluationProgress& progress = {});
+// threads. Preconditions: `rectified` belongs to the dive's rig, or to a rig whose left camera is
+// `pipeline_left` (then a rectified pixel's ray is the true ray of the raw pixel that
+// pipeline_left puts it at: none where that pixel is beyond the true lens's image circle);
+// 1 <= threads <= 64.
+RectifiedGroundTruth ComputeRectifiedGroundTruth(
+    const sources::SyntheticDive& dive, const camera::RectifiedGeometry& rectified, int threads,
+    const EvaluationProgress& progress = {},
+    const camera::CameraIntrinsics* pipeline_left = nullptr);
 
 inline constexpr double kGrossDisparityErrorPx = 3.0;
 
@@ -135,6 +144,7 @@ struct EvaluationReport {
   double baseline_mm = 0;  // rectified
   bool marine_snow = false;
   double noise_sigma_dn = 0;
+  bool pipeline_rig_differs = false;  // EvaluationOptions::pipeline_rig was given
   std::vector<RangeBinStats> bins;
   RangeBinStats all_bins;  // the union of the bins (first edge .. last edge)
   std::vector<PoseResult> poses;
@@ -158,7 +168,8 @@ struct EvaluationReport {
 class DiveEvaluator {
  public:
   // Renders the dive of `config` (its rig, arm, camera mount and dive settings; frame pacing is
-  // lifted so that frames come as fast as they are matched) and computes the ground truth.
+  // lifted so that frames come as fast as they are matched) and computes the ground truth. With
+  // options.pipeline_rig, the pipeline (rectification, matching, reprojection) uses that rig.
   // nullptr and `error` when the options or the config cannot be evaluated.
   static std::unique_ptr<DiveEvaluator> Create(const config::RovdepthConfig& config,
                                                const EvaluationOptions& options, std::string& error,
@@ -176,7 +187,8 @@ class DiveEvaluator {
  private:
   DiveEvaluator() = default;
 
-  config::RovdepthConfig config_;
+  config::RovdepthConfig config_;  // as the pipeline runs it (options.pipeline_rig applied)
+  bool pipeline_rig_differs_ = false;
   std::unique_ptr<sources::SyntheticDive> dive_;
   camera::RectifiedGeometry rectified_;
   RectifiedGroundTruth ground_truth_;
