@@ -27,13 +27,43 @@ if(TARGET rovdepth_stereo AND TARGET rovdepth_sources)
   target_include_directories(rovdepth-gige-bench PRIVATE ${ROVDEPTH_SOURCE_ROOT}/tests)
   target_link_libraries(rovdepth-gige-bench PRIVATE rovdepth_sources rovdepth_command_line)
   set_target_properties(rovdepth-gige-bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+  # Both calibration methods against rendered views with known truth (issue 11 §5), when the
+  # calibration library is configured.
+  set(calibration_bench_command "")
+  set(calibration_bench_depends "")
+  if(TARGET rovdepth_calibration AND TARGET rovdepth_app)
+    add_executable(rovdepth-calibration-accuracy calibration_accuracy_main.cpp)
+    target_link_libraries(rovdepth-calibration-accuracy PRIVATE rovdepth_calibration
+      rovdepth_app opencv_imgcodecs opencv_imgproc rovdepth_command_line)
+    set_target_properties(rovdepth-calibration-accuracy PROPERTIES
+      RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+    target_compile_definitions(rovdepth-calibration-accuracy PRIVATE
+      ROVDEPTH_CALIBRATION_ARTIFACT_DIR="${CMAKE_BINARY_DIR}/artifacts/calibration-accuracy")
+    set(calibration_bench_command
+      COMMAND rovdepth-calibration-accuracy --refine --dive
+      COMMAND rovdepth-calibration-accuracy --refine --truth-model photogrammetric)
+    set(calibration_bench_depends rovdepth-calibration-accuracy)
+    # A generous pass/fail: 10 views at k1 0 and -0.28, corners refined, each method within a
+    # few times the issue's targets on views rendered through its own camera model (the
+    # program's --check), once per model. The dive run end to end with the calibrated rigs
+    # (--dive) is in the bench only: it misses its 10 % target today (README).
+    foreach(truth_model opencv photogrammetric)
+      add_test(NAME bench/calibration_accuracy_quick_${truth_model}
+        COMMAND rovdepth-calibration-accuracy --quick --refine --check --truth-model ${truth_model}
+          --out ${CMAKE_BINARY_DIR}/artifacts/calibration-accuracy-quick)
+      set_tests_properties(bench/calibration_accuracy_quick_${truth_model} PROPERTIES
+        LABELS "bench;accuracy" TIMEOUT 600)
+    endforeach()
+  endif()
   add_custom_target(bench
     COMMAND rovdepth-bench --out ${CMAKE_BINARY_DIR}/artifacts/bench
     COMMAND rovdepth-can-bench
     COMMAND ${CMAKE_COMMAND} -E env GIGE_SKIP_CODE=0
             ${ROVDEPTH_SOURCE_ROOT}/tests/support/in_gige_namespace.sh
             $<TARGET_FILE:rovdepth-gige-bench>
+    ${calibration_bench_command}
     DEPENDS rovdepth-bench rovdepth-can-bench rovdepth-gige-bench
+            ${calibration_bench_depends}
     USES_TERMINAL
     COMMENT "Timing ELAS and SGBM at 1280x960")
   add_test(NAME bench/quick
