@@ -30,7 +30,8 @@ class EvaluateTool : public ::testing::Test {
 TEST_F(EvaluateTool, HelpDescribesTheFlags) {
   const ToolRun run = Run({"--help"});
   EXPECT_EQ(run.exit_status, 0);
-  for (const char* flag : {"--config FILE", "--frames N", "--out DIR", "--matcher elas|sgbm"})
+  for (const char* flag :
+       {"--config FILE", "--frames N", "--out DIR", "--matcher elas|sgbm", "--calibration FILE"})
     EXPECT_NE(run.out.find(flag), std::string::npos) << flag << "\n" << run.out;
   EXPECT_EQ(run.err, "");
 }
@@ -68,6 +69,29 @@ TEST_F(EvaluateTool, MissingOrBadConfigExits2) {
   EXPECT_EQ(run.exit_status, 2);
   EXPECT_NE(run.err.find("broken.json"), std::string::npos) << run.err;
   EXPECT_FALSE(fs::exists(folder_ / "evaluation")) << "nothing is written for a bad config";
+}
+
+TEST_F(EvaluateTool, MissingOrBadCalibrationExits2BeforeRendering) {
+  const std::string out = (folder_ / "evaluation").string();
+  ToolRun run = Run({"--calibration", (folder_ / "absent.json").string(), "--out", out});
+  EXPECT_EQ(run.exit_status, 2);
+  EXPECT_NE(
+      run.err.find("--calibration " + (folder_ / "absent.json").string() + ": cannot be read"),
+      std::string::npos)
+      << run.err;
+
+  std::ofstream(folder_ / "no-rig.json") << R"({"method": "zhang", "rms_px": 0.2})";
+  run = Run({"--calibration", (folder_ / "no-rig.json").string(), "--out", out});
+  EXPECT_EQ(run.exit_status, 2);
+  EXPECT_NE(run.err.find("expected a JSON object with a \"rig\""), std::string::npos) << run.err;
+
+  std::ofstream(folder_ / "bad-rig.json") << R"({"rig": {"image_width_px": 1280}})";
+  run = Run({"--calibration", (folder_ / "bad-rig.json").string(), "--out", out});
+  EXPECT_EQ(run.exit_status, 2);
+  EXPECT_NE(run.err.find("bad-rig.json"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("rig"), std::string::npos) << run.err;
+  EXPECT_EQ(run.err.find("rendering"), std::string::npos) << "refused before rendering";
+  EXPECT_FALSE(fs::exists(folder_ / "evaluation"));
 }
 
 }  // namespace

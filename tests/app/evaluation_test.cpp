@@ -191,3 +191,23 @@ TEST(EvaluationReport, PlotIsDrawnAndWritten) {
 
 }  // namespace
 }  // namespace rovdepth::app
+
+namespace rovdepth::app {
+namespace {
+
+// A calibration for the pipeline of another image size than the dive's is refused (before the
+// dive is rendered).
+TEST(DiveEvaluator, RefusesAPipelineRigOfAnotherSize) {
+  const config::LoadResult loaded =
+      config::LoadConfig(std::filesystem::path(ROVDEPTH_SOURCE_DIR) / "config/synthetic-dive.json");
+  ASSERT_TRUE(loaded.ok()) << loaded.error;
+  EvaluationOptions options;
+  options.pipeline_rig = loaded.config->rig;
+  options.pipeline_rig->image_size = {640, 480};
+  std::string error;
+  EXPECT_EQ(DiveEvaluator::Create(*loaded.config, options, error), nullptr);
+  EXPECT_EQ(error, "evaluation options: pipeline_rig is 640x480: expected the dive's 1280x960");
+}
+
+}  // namespace
+}  // namespace rovdepth::app

@@ -72,6 +72,7 @@ struct Row {
   double seen_rms_px = 0, seen_max_px = 0;
   int field_undefined = 0;  // grid pixels the truth maps and the estimate does not
   double baseline_error_mm = 0;
+  double rotation_error_deg = 0;  // of right_from_left
   double seconds = 0;
   std::optional<calibration::Result> result;  // when calibrated
 };
@@ -175,6 +176,8 @@ Row Evaluate(double k1, calibration::Method method, const camera::StereoRig& tru
   row.field_rms_px = points > 0 ? std::sqrt(sum_sq / points) : 0;
   row.seen_rms_px = seen_points > 0 ? std::sqrt(seen_sum_sq / seen_points) : 0;
   row.baseline_error_mm = std::abs(result.rig.baseline_mm() - truth.baseline_mm());
+  row.rotation_error_deg =
+      result.rig.right_from_left.RotationAngleToRad(truth.right_from_left) * 180 / 3.14159265358979;
   return row;
 }
 
@@ -209,29 +212,29 @@ std::string FormatRow(const Row& row) {
   }
   std::snprintf(line, sizeof line,
                 "%6.2f  %-17s  %5d  %7.3f  %9.4f  %8.3f  %9.3f  %9.3f  %8.3f  %8.3f  %9d  %8.3f  "
-                "%7.2f\n",
+                "%8.4f  %7.2f\n",
                 row.k1, calibration::MethodName(row.method), row.views_used, row.rms_px,
                 row.principal_distance_percent, row.principal_point_px, row.field_rms_px,
                 row.field_max_px, row.seen_rms_px, row.seen_max_px, row.field_undefined,
-                row.baseline_error_mm, row.seconds);
+                row.baseline_error_mm, row.rotation_error_deg, row.seconds);
   return line;
 }
 
 const char* kTableHeader =
     "    k1  method             views   rms px    f err %     pp px  field rms  field max  "
-    "seen rms  seen max  undefined  B err mm  solve s\n";
+    "seen rms  seen max  undefined  B err mm   R err °  solve s\n";
 
 std::string Csv(const std::vector<Row>& rows) {
   std::ostringstream csv;
   csv << "k1,method,calibrated,views_used,rms_px,principal_distance_error_percent,"
          "principal_point_error_px,field_rms_px,field_max_px,seen_field_rms_px,seen_field_max_px,"
-         "field_undefined_points,baseline_error_mm,seconds\n";
+         "field_undefined_points,baseline_error_mm,rotation_error_deg,seconds\n";
   for (const Row& row : rows)
     csv << row.k1 << "," << calibration::MethodName(row.method) << "," << row.calibrated << ","
         << row.views_used << "," << row.rms_px << "," << row.principal_distance_percent << ","
         << row.principal_point_px << "," << row.field_rms_px << "," << row.field_max_px << ","
         << row.seen_rms_px << "," << row.seen_max_px << "," << row.field_undefined << ","
-        << row.baseline_error_mm << "," << row.seconds << "\n";
+        << row.baseline_error_mm << "," << row.rotation_error_deg << "," << row.seconds << "\n";
   return csv.str();
 }
 
