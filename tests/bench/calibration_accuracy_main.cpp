@@ -238,8 +238,8 @@ std::string Csv(const std::vector<Row>& rows) {
   return csv.str();
 }
 
-// Three panels against |k1|: principal distance error, principal point error, distortion-field
-// error (RMS solid, max dashed), Zhang in blue and Rahman-Krouglicof in red.
+// Three panels against |k1| (log scales): principal distance error, principal point error,
+// distortion-field error (RMS solid, max dashed), Zhang in blue and Rahman-Krouglicof in red.
 cv::Mat Plot(const std::vector<Row>& rows, const std::vector<double>& levels) {
   const cv::Size panel(520, 420);
   cv::Mat image(panel.height + 70, panel.width * 3, CV_8UC3, cv::Scalar(255, 255, 255));
@@ -265,20 +265,26 @@ cv::Mat Plot(const std::vector<Row>& rows, const std::vector<double>& levels) {
     double top = panels[p].target * 1.5;
     for (const Row& row : rows) {
       if (!row.calibrated) continue;
-      top = std::max(top, row.*(panels[p].value));
+      top = std::max(top, row.*(panels[p].value));  // the largest value drawn
       if (panels[p].dashed) top = std::max(top, row.*(panels[p].dashed));
     }
-    top = top > 0 ? top * 1.1 : 1;
+    // A log scale from a tenth of the target (or 0.01) to the next decade above the largest
+    // value: a method that fails outright must not flatten the others to the axis.
+    const double bottom_value = panels[p].target > 0 ? panels[p].target / 10 : 0.01;
+    const double log_bottom = std::log10(bottom_value);
+    const double log_top = std::max(log_bottom + 1, std::ceil(std::log10(std::max(top, 1e-12))));
     const auto at = [&](double level, double value) {
+      const double fraction =
+          (std::log10(std::max(value, bottom_value)) - log_bottom) / (log_top - log_bottom);
       return cv::Point(area.x + cvRound(std::abs(level) / max_level * area.width),
-                       area.y + area.height - cvRound(std::min(value, top) / top * area.height));
+                       area.y + area.height - cvRound(fraction * area.height));
     };
-    for (int tick = 0; tick <= 4; ++tick) {
-      const double value = top * tick / 4;
+    for (double decade = log_bottom; decade <= log_top + 1e-9; decade += 1) {
+      const double value = std::pow(10.0, decade);
       const cv::Point left = at(0, value);
       cv::line(image, left, {area.x + area.width, left.y}, grid, 1);
       char label[32];
-      std::snprintf(label, sizeof label, "%.3g", value);
+      std::snprintf(label, sizeof label, "%g", value);
       cv::putText(image, label, {area.x - 60, left.y + 5}, font, 0.4, black, 1, cv::LINE_AA);
     }
     for (double level : levels) {
