@@ -66,8 +66,9 @@ std::optional<int> ParseArguments(int argc, char** argv, Arguments& args) {
       "   \"views\": [{\"left\", \"right\", \"camera_from_world\"}]}\n"
       "camera_from_world maps the board frame {W} (origin at the first inner corner, x along the\n"
       "cols, y along the rows, z = 0 on the board) to the left camera {C}. The poses aim the\n"
-      "board at the image centre, corners and edges in turn, tilted up to 45 deg; every inner\n"
-      "corner stays 24 px inside both images.",
+      "board at the image centre, corners and edges in turn, tilted 12 .. 35 deg; every inner\n"
+      "corner stays 24 px inside both images, and the board's white margin inside them. The\n"
+      "images get a 0.6 px Gaussian blur (the optics) before the noise.",
       "Progress goes to stderr. Exit status: 0 done; 1 the output cannot be written; 2 bad\n"
       "command line, a rig that cannot be used, or a board no pose of which fits both images.");
   CLI::App& app = command_line.app();

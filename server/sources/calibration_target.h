@@ -75,7 +75,8 @@ class CalibrationTargetRenderer {
   // options.views poses (from options.seed) that together cover the image, its corners included:
   // the board's centre aimed in turn at the centre, corners and edges of the left image, at
   // distances where it would span 35 .. 60 % of the image width at the centre, tilted 12 .. 35 deg
-  // about both board axes, so that the set is not degenerate (Zhang needs tilt). Every inner
+  // about a random axis in its plane and turned up to 20 deg in it, so that the set is not
+  // degenerate (Zhang needs tilt). Every inner
   // corner lies inside both images by options.margin_px and inside both lenses' image circles,
   // and the white margin's outer edge inside both images (detectors need the margin).
   // nullopt and why when no such pose can be found (e.g. a board too large for the rig).
