@@ -195,10 +195,11 @@ int Run(int argc, char** argv) {
       "\n"
       "FILE.json holds method, rms_px (stereo: of both cameras), rms_left_px, rms_right_px,\n"
       "the rig in the config's \"rig\" shape (mono: \"camera\"), every view (file, RMS, used,\n"
-      "outlier, camera_from_world, residuals), the standard deviations and the seconds taken.\n"
-      "Progress goes to stderr.",
+      "outlier, camera_from_world, residuals), skipped_views (file, reason: the board was not\n"
+      "seen whole in it), the standard deviations and the seconds taken. Progress goes to\n"
+      "stderr.",
       "exit status: 0 done; 1 an output could not be written; 2 bad command line or bad input\n"
-      "(no files, unreadable images, the target not found, a board size mismatch, too few or\n"
+      "(no files, unreadable images, a board size mismatch, too few views with the board seen,\n"
       "degenerate views), with the reason on stderr.");
   CommandLine command_line;
   if (auto exit_code = ParseCommandLine(argc, argv, command_line, parser)) return *exit_code;
@@ -241,6 +242,7 @@ int Run(int argc, char** argv) {
   }
 
   std::vector<calibration::View> views;
+  json skipped = json::array();  // views left out: {"file", "reason"}
   cv::Size image_size;
   for (size_t i = 0; i < left_files.size(); ++i) {
     const std::string name = fs::path(left_files[i]).filename().string();
@@ -266,8 +268,15 @@ int Run(int argc, char** argv) {
     const cv::Mat right = stereo ? images[1] : cv::Mat();
     auto view = calibration::DetectView(static_cast<int>(i + 1), name, left, right, board);
     if (const auto* refusal = std::get_if<calibration::Refusal>(&view)) {
-      std::cerr << kName << ": " << refusal->reason << "\n";
-      return kExitBadInput;
+      // A view where the board is not seen whole is left out, as a person would drop the photo;
+      // a board size mismatch is the command line's mistake and holds for every view.
+      if (refusal->cause != calibration::Refusal::Cause::kBoardNotSeen) {
+        std::cerr << kName << ": " << refusal->reason << "\n";
+        return kExitBadInput;
+      }
+      std::cerr << kName << ": skipped: " << refusal->reason << "\n";
+      skipped.push_back({{"file", name}, {"reason", refusal->reason}});
+      continue;
     }
     views.push_back(std::get<calibration::View>(std::move(view)));
   }
@@ -287,6 +296,7 @@ int Run(int argc, char** argv) {
   const calibration::Result& result = std::get<calibration::Result>(outcome);
 
   json document = calibration::ToJson(result);
+  document["skipped_views"] = skipped;
   document["board"] = {{"kind", command_line.circles ? "circle_grid" : "chessboard"},
                        {"cols", board.cols},
                        {"rows", board.rows},

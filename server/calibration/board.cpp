@@ -133,14 +133,17 @@ std::variant<View, Refusal> DetectView(int number, const std::string& name, cons
     if (!corners) {
       if (const auto seen = SizeSeenInstead(image, board)) {
         return Refusal{"board size mismatch: in " + where + " the board is not found as " +
-                       SizeText(board.cols, board.rows) + " but is as " +
-                       SizeText(seen->width, seen->height) + " inner corners: expected --board " +
-                       SizeText(seen->width, seen->height) +
-                       "? (count the inner corners, where four squares meet)"};
+                           SizeText(board.cols, board.rows) + " but is as " +
+                           SizeText(seen->width, seen->height) +
+                           " inner corners: expected --board " +
+                           SizeText(seen->width, seen->height) +
+                           "? (count the inner corners, where four squares meet)",
+                       Refusal::Cause::kBoardSizeMismatch};
       }
       return Refusal{"no corners found in " + where + ": expected the whole " +
-                     SizeText(board.cols, board.rows) +
-                     " board in sight, sharp and not cut by the image border"};
+                         SizeText(board.cols, board.rows) +
+                         " board in sight, sharp and not cut by the image border",
+                     Refusal::Cause::kBoardNotSeen};
     }
     (is_left ? view.left : view.right) = std::move(*corners);
   }

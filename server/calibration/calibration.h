@@ -66,6 +66,10 @@ struct Board {
 // "too few views: 2 usable, expected at least 3", "degenerate poses: ...".
 struct Refusal {
   std::string reason;
+  // For DetectView's callers: a view whose board is not seen can be left out, a size mismatch
+  // holds for every view.
+  enum class Cause { kOther, kBoardNotSeen, kBoardSizeMismatch };
+  Cause cause = Cause::kOther;
 };
 
 // Corners of `board` in `image` (grey or BGR), sub-pixel, in Board::ObjectPoints order; nullopt

@@ -226,6 +226,24 @@ TEST_F(CalibrateTool, RefusesBadCommandLines) {
   EXPECT_FALSE(fs::exists(out));
 }
 
+TEST_F(CalibrateTool, AViewWithoutTheBoardIsSkippedAndListed) {
+  RenderViews(dir(), 5);
+  // The third photo missed the board: a grey frame of the same size.
+  const cv::Mat third = cv::imread((dir() / "left_03.png").string());
+  cv::imwrite((dir() / "left_03.png").string(),
+              cv::Mat(third.size(), third.type(), cv::Scalar(90)));
+  const fs::path out = dir() / "skip.json";
+  const ProgramRun run = Calibrate(dir(), {"mono", "--left", Pattern(), "--board", "7x5",
+                                           "--square", "30", "--out", out.string()});
+  ASSERT_EQ(run.exit_status, 0) << run.err;
+  EXPECT_THAT(run.err, HasSubstr("skipped: no corners found in view 3 (left_03.png)"));
+  const json result = ReadJson(out);
+  EXPECT_EQ(result["views"].size(), 4u);
+  ASSERT_EQ(result["skipped_views"].size(), 1u);
+  EXPECT_EQ(result["skipped_views"][0]["file"], "left_03.png");
+  EXPECT_LT(result["rms_px"].get<double>(), 0.3);
+}
+
 TEST_F(CalibrateTool, RefusesBadInput) {
   RenderViews(dir(), 3);
   const std::string out = (dir() / "out.json").string();
