@@ -281,13 +281,13 @@ BundleReport SolveBundle(Bundle& bundle, const Observations& observations,
   return report;
 }
 
-
 camera::CameraIntrinsics IntrinsicsFromParameters(CameraModel model,
                                                   const std::vector<double>& parameters,
                                                   cv::Size image_size) {
   if (model == CameraModel::kPhotogrammetric) {
     const auto photogrammetric = camera::PhotogrammetricModel::FromArray(parameters.data());
-    camera::CameraIntrinsics intrinsics = camera::OpenCvFromPhotogrammetric(photogrammetric, image_size);
+    camera::CameraIntrinsics intrinsics =
+        camera::OpenCvFromPhotogrammetric(photogrammetric, image_size);
     intrinsics.photogrammetric = photogrammetric;
     return intrinsics;
   }

@@ -334,7 +334,6 @@ nlohmann::json ResidualsJson(const std::vector<cv::Point2f>& residuals) {
   return out;
 }
 
-
 }  // namespace
 
 nlohmann::json ToJson(const Result& result) {
