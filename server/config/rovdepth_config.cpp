@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <exception>
 #include <fstream>
 #include <iomanip>
 #include <numbers>
@@ -61,10 +62,13 @@ struct Field {
   Member<Options> member;
 };
 
-// Converts to anything; only ever used unevaluated, to count an aggregate's fields.
+// Converts to anything; only ever used unevaluated, to count an aggregate's fields. Defined (never
+// called) because clang counts a use inside std::optional's constructor as one that needs a body.
 struct AnyMember {
   template <class T>
-  operator T() const;  // NOLINT: implicit on purpose
+  [[noreturn]] operator T() const {  // NOLINT: implicit on purpose
+    std::terminate();
+  }
 };
 
 template <class Aggregate, class... Members>
