@@ -10,7 +10,7 @@ import {tmpdir} from 'node:os';
 import path from 'node:path';
 import {after, before, test} from 'node:test';
 
-import {openBrowser, REPO, screenshot, startServer} from './harness.mjs';
+import {openSignedInBrowser, REPO, screenshot, startServer} from './harness.mjs';
 
 const DATA = '/usr/share/doc/opencv-doc/examples/data';
 const PAIRS = [1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14].map((n) => String(n).padStart(2, '0'));
@@ -60,12 +60,8 @@ async function api(method, route, body, token = PILOT_TOKEN) {
 
 /** Signs in with `token` and opens the Calibrate window alone, from the window menu. */
 async function openCalibrate(token) {
-  const opened = await openBrowser();
+  const opened = await openSignedInBrowser(server.url, token);
   const {page} = opened;
-  await page.goto(`${server.url}?layout=control`);
-  await page.waitForFunction(() => window.rovdepth?.ctx, null, {timeout: 15000});
-  const outcome = await page.evaluate((t) => window.rovdepth.ctx.signIn(t), token);
-  assert.equal(outcome.ok, true, `sign-in refused: ${JSON.stringify(outcome)}`);
   await page.evaluate(() => {
     for (const id of window.rovdepth.dock.openWindows()) window.rovdepth.dock.close(id);
   });

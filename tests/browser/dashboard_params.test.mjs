@@ -7,7 +7,7 @@
 import assert from 'node:assert/strict';
 import {after, before, test} from 'node:test';
 
-import {openBrowser, screenshot, startServer} from './harness.mjs';
+import {openSignedInBrowser, screenshot, startServer} from './harness.mjs';
 
 const PILOT_TOKEN = 'pilot-params-test-0123456789abcdef';
 const OBSERVER_TOKEN = 'observer-params-test-0123456789abcdef';
@@ -56,12 +56,8 @@ async function waitFor(what, predicate, timeoutMs = 10000) {
  * `alone`: then closes every window but this one.
  */
 async function openSignedIn(token, {alone = true} = {}) {
-  const opened = await openBrowser();
+  const opened = await openSignedInBrowser(server.url, token);
   const {page} = opened;
-  await page.goto(`${server.url}?layout=control`);
-  await page.waitForFunction(() => window.rovdepth?.ctx, null, {timeout: 15000});
-  const outcome = await page.evaluate((t) => window.rovdepth.ctx.signIn(t), token);
-  assert.equal(outcome.ok, true, `sign-in refused: ${JSON.stringify(outcome)}`);
   await page.locator('[data-window="params"] [name="/overlay/alpha"]')
       .waitFor({state: 'attached', timeout: 15000});
   if (alone) {

@@ -107,6 +107,23 @@ export async function openBrowser() {
   return {context, page, close};
 }
 
+/**
+ * A fresh browser on `url` with the control layout, signed in with `token` through the page's
+ * own sign-in: what openBrowser returns.
+ */
+export async function openSignedInBrowser(url, token) {
+  const opened = await openBrowser();
+  const {page} = opened;
+  await page.goto(`${url}?layout=control`);
+  await page.waitForFunction(() => window.rovdepth?.ctx, null, {timeout: 15000});
+  const outcome = await page.evaluate((t) => window.rovdepth.ctx.signIn(t), token);
+  if (!outcome.ok) {
+    await opened.close();
+    throw new Error(`sign-in refused: ${JSON.stringify(outcome)}`);
+  }
+  return opened;
+}
+
 /** Saves a screenshot of the page into ARTIFACTS and returns its path. */
 export async function screenshot(page, name, options = {}) {
   mkdirSync(ARTIFACTS, {recursive: true});
