@@ -15,6 +15,7 @@ import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import WebSocket from 'ws';
 
+import { apiCall, pollUntil } from './http_client.mjs';
 import { responseValidator } from './openapi_check.mjs';
 import { startServer } from './server.mjs';
 
@@ -76,31 +77,18 @@ describe('calibrating the running rig over REST', () => {
   let fPxAfter;
 
   async function call(method, route, { token = PILOT, body, template } = {}) {
-    const headers = {};
-    if (token) headers.authorization = `Bearer ${token}`;
-    if (body !== undefined) headers['content-type'] = 'application/json';
-    const response = await fetch(`${server.baseUrl}${route}`, {
-      method, headers, body: body === undefined ? undefined : JSON.stringify(body),
-    });
-    const text = await response.text();
-    const parsed = text ? JSON.parse(text) : null;
-    const verdict = check({ method, route: template ?? route, status: response.status,
-                            contentType: response.headers.get('content-type'), body: parsed });
-    assert.ok(verdict.valid, `${method} ${route} ${response.status} is not as documented: ` +
-                             `${verdict.errors.join('; ')}\n${text.slice(0, 2000)}`);
-    return { status: response.status, body: parsed };
+    const answer = await apiCall(server.baseUrl, method, route, { token, body });
+    const verdict = check({ method, route: template ?? route, status: answer.status,
+                            contentType: answer.contentType, body: answer.body });
+    assert.ok(verdict.valid, `${method} ${route} ${answer.status} is not as documented: ` +
+                             `${verdict.errors.join('; ')}\n${answer.text.slice(0, 2000)}`);
+    return { status: answer.status, body: answer.body };
   }
   const state = async (token = PILOT) => (await call('GET', '/api/v1/calibration', { token })).body;
 
-  async function waitFor(predicate, what, timeoutMs) {
-    const deadline = Date.now() + timeoutMs;
-    for (;;) {
-      const current = await state();
-      if (predicate(current)) return current;
-      assert.ok(Date.now() < deadline, `${what} within ${timeoutMs} ms: ${JSON.stringify(current).slice(0, 1500)}`);
-      await sleep(100);
-    }
-  }
+  const waitFor = async (predicate, what, timeoutMs) =>
+    (await pollUntil(() => state(), predicate, what,
+                     { timeoutMs, intervalMs: 100, describe: (s) => JSON.stringify(s).slice(0, 1500) })).status;
   const runTo = async (method) => {
     const started = await call('POST', '/api/v1/calibration/run', { body: { method } });
     assert.equal(started.status, 202, JSON.stringify(started.body));

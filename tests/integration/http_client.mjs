@@ -95,6 +95,20 @@ export function percentile(values, p) {
   return sorted[rank];
 }
 
+// One JSON API request with an optional bearer token and JSON body: { status, contentType,
+// text, body } (body parsed, null when empty).
+export async function apiCall(baseUrl, method, route, { token, body } = {}) {
+  const headers = {};
+  if (token) headers.authorization = `Bearer ${token}`;
+  if (body !== undefined) headers['content-type'] = 'application/json';
+  const response = await fetch(`${baseUrl}${route}`, {
+    method, headers, body: body === undefined ? undefined : JSON.stringify(body),
+  });
+  const text = await response.text();
+  return { status: response.status, contentType: response.headers.get('content-type'), text,
+           body: text ? JSON.parse(text) : null };
+}
+
 // Reads `read()` (a status, say) until `predicate` holds; resolves { status, atMs } at the first
 // read that holds, else fails naming `what` and `describe(last)`.
 export async function pollUntil(read, predicate, what,

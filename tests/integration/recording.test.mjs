@@ -13,7 +13,7 @@ import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import WebSocket from 'ws';
 
-import { smallDive } from './http_client.mjs';
+import { apiCall, smallDive } from './http_client.mjs';
 import { startServer } from './server.mjs';
 
 const PILOT = 'pilot-token-for-recording-tests-0123456789';
@@ -37,14 +37,8 @@ function smallDiveConfig(dir) {
 }
 
 async function call(server, method, route, { token = PILOT, body } = {}) {
-  const headers = {};
-  if (token) headers.authorization = `Bearer ${token}`;
-  if (body !== undefined) headers['content-type'] = 'application/json';
-  const response = await fetch(`${server.baseUrl}${route}`, {
-    method, headers, body: body === undefined ? undefined : JSON.stringify(body),
-  });
-  const text = await response.text();
-  return { status: response.status, body: text ? JSON.parse(text) : null };
+  const { status, body: parsed } = await apiCall(server.baseUrl, method, route, { token, body });
+  return { status, body: parsed };
 }
 
 // Every telemetry frame's nearest surface, by frame sequence, until stop() is called.
