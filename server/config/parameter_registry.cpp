@@ -444,7 +444,8 @@ std::vector<Parameter> MakeParameters() {
        std::nullopt,
        {},
        json(ElasParams::Robotics().subsampling),
-       "Match every second row and column only, half-size output [on/off].",
+       "Match every second row and column only, half-size output, each value shown over its 2x2 "
+       "pixels [on/off].",
        Effect::kRebuild},
       {"/matcher/elas/subpixel",
        ParameterType::kBoolean,

@@ -88,6 +88,15 @@ void FrameProcessor::Match(RectifiedFrame& in, MatchedFrame& out) {
   const auto start = Clock::now();
   matcher.Match(in.left_grey, in.right_grey, out.disparity);
   out.stage_times.push_back({"match", MsSince(start)});
+  if (out.disparity.size() != in.left_grey.size()) {
+    // A subsampling matcher (ELAS's `subsampling`) gives every second row and column, each with
+    // a full-resolution disparity: each value stands for its 2x2 pixels, so that distances,
+    // overlay and cloud keep the image's size. Nearest keeps the invalid marks invalid.
+    const auto upsample_start = Clock::now();
+    cv::resize(out.disparity, upsampled_, in.left_grey.size(), 0, 0, cv::INTER_NEAREST);
+    std::swap(out.disparity, upsampled_);
+    out.stage_times.push_back({"upsample", MsSince(upsample_start)});
+  }
   std::swap(out.right_rectified_grey, in.right_grey);
   for (const auto& stage : matcher.stage_times())
     out.stage_times.push_back({"match." + stage.stage, stage.ms});

@@ -130,6 +130,7 @@ class FrameProcessor {
   geometry::ArmModel arm_;
   geometry::RigidTransform base_from_camera_;
   RectifiedFrame rectified_;  // RectifyAndMatch only
+  cv::Mat upsampled_;         // Match: a subsampled disparity brought to the image's size
   depth::NearestSurfaceEstimator nearest_estimator_;
   std::optional<depth::DistanceColormap> colormap_;
 };

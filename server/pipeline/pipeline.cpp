@@ -568,9 +568,9 @@ std::string Pipeline::BannerFor(const MatchedFrame& frame,
 }
 
 bool Pipeline::DueForPublication(const ProductKey& key, double max_fps, sources::SteadyTime now) {
-  auto [it, first] = last_product_time_.try_emplace(key, now);
-  if (!first && now - it->second < std::chrono::duration<double>(1.0 / max_fps)) return false;
-  it->second = now;
+  PublicationPace& pace = product_pace_[key];
+  if (!pace.Due(now, max_fps)) return false;
+  pace.Published(now, max_fps);
   return true;
 }
 
@@ -782,9 +782,8 @@ void Pipeline::DepthIteration(DepthState& state) {
     encode_wanted = overlay_viewers_ > 0 || snapshot_wanted;
     distance_png_wanted = distance_png_wanted_;
     // The plain overlay stream at most at streams.overlay.max_fps (a snapshot takes any frame).
-    overlay_stream_due = snapshot_wanted || Clock::now() - last_overlay_time_ >=
-                                                std::chrono::duration<double>(
-                                                    1.0 / settings_now.streams.overlay.max_fps);
+    overlay_stream_due =
+        snapshot_wanted || overlay_pace_.Due(Clock::now(), settings_now.streams.overlay.max_fps);
   }
   const bool overlay_products_wanted = products_.AnyOf(ProductKind::kOverlayVideo);
   if (!got) {
@@ -827,7 +826,7 @@ void Pipeline::DepthIteration(DepthState& state) {
   if (encode_wanted && overlay_stream_due &&
       PublishOverlay(depth.overlay_bgr, current, &depth, banner)) {
     std::lock_guard lock(mutex_);
-    last_overlay_time_ = Clock::now();
+    overlay_pace_.Published(Clock::now(), settings_now.streams.overlay.max_fps);
   }
   PublishVideoProducts(current, &depth, banner, frame_settings);
   PublishCloudProducts(current, depth, frame_settings);

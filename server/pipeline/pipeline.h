@@ -12,6 +12,7 @@
 // parts they began with. Replaced parts are released on the pipeline's "retire" thread once no
 // frame holds them (a matcher's destructor joins its threads).
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <chrono>
@@ -125,6 +126,28 @@ struct PipelineSnapshot {
   // Of the newest Apply: its revision, and the first frame sequence processed with it.
   uint64_t applied_revision = 0;
   uint64_t applies_from_frame = 0;
+};
+
+// At most `max_fps` on average, without thinning a feed that is a little slower but uneven: a
+// frame is due from half an interval before its slot, and each publication moves the slot on by
+// one interval (from now, once it has fallen behind). A plain "an interval since the last" test
+// halves a 22 fps feed at a 30 fps limit, since every frame that comes early is dropped.
+class PublicationPace {
+ public:
+  bool Due(sources::SteadyTime now, double max_fps) const {
+    return !next_slot_ || now >= *next_slot_ - Interval(max_fps) / 2;
+  }
+  void Published(sources::SteadyTime now, double max_fps) {
+    const auto interval = Interval(max_fps);
+    next_slot_ = std::max(next_slot_.value_or(now), now) + interval;
+  }
+
+ private:
+  static std::chrono::nanoseconds Interval(double max_fps) {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(
+        std::chrono::duration<double>(1.0 / max_fps));
+  }
+  std::optional<sources::SteadyTime> next_slot_;
 };
 
 class Pipeline {
@@ -284,7 +307,7 @@ class Pipeline {
   std::function<void()> on_publish_;
   int overlay_viewers_ = 0;
   sources::SteadyTime snapshot_wanted_until_{};
-  sources::SteadyTime last_overlay_time_{};  // of the plain overlay stream's last frame
+  PublicationPace overlay_pace_;  // of the plain overlay stream
   bool distance_png_wanted_ = false;
   // Written only by the encode thread before publishing; everyone else gets them as const.
   std::shared_ptr<EncodedImage> latest_jpeg_;
@@ -302,9 +325,10 @@ class Pipeline {
   std::shared_ptr<EncodedImage> spare_jpeg_;
   std::shared_ptr<EncodedImage> spare_distance_png_;
   // Products (depth thread only, but for the registry): per variant, when it was last
-  // published, and per cloud variant the message published last and the one before (reused).
+  // published (its pace), and per cloud variant the message published last and the one before
+  // (reused).
   ProductRegistry products_;
-  std::map<ProductKey, sources::SteadyTime> last_product_time_;
+  std::map<ProductKey, PublicationPace> product_pace_;
   uint64_t product_sequence_ = 0;
   std::array<std::shared_ptr<EncodedImage>, 2> published_cloud_, spare_cloud_;
   depth::CloudEncoder cloud_encoder_;

@@ -135,9 +135,18 @@ class FailableMatcher final : public stereo::Matcher {
     // The error OpenCV itself raises for a failed check, as a real matcher would meet it.
     if (fail) CV_Error(cv::Error::StsInternal, "matcher broke (test)");
     sgbm_.Match(left, right, disparity);
+    if (half_size) {
+      // As ELAS with `subsampling` gives it: every second row and column.
+      cv::Mat half(disparity.rows / 2, disparity.cols / 2, CV_32FC1);
+      for (int r = 0; r < half.rows; ++r)
+        for (int c = 0; c < half.cols; ++c)
+          half.at<float>(r, c) = disparity.at<float>(2 * r, 2 * c);
+      disparity = half;
+    }
   }
   std::vector<stereo::StageTime> stage_times() const override { return sgbm_.stage_times(); }
   std::atomic<bool> fail{false};
+  std::atomic<bool> half_size{false};  // every second row and column, like a subsampling matcher
   std::atomic<int> calls{0};
 
  private:

@@ -71,6 +71,76 @@ TEST(Pipeline, FramesFlowAndAreEncodedOnlyWhenWatched) {
   h.pipeline.Stop();
 }
 
+// The streams' max_fps: an uneven feed below the limit keeps every frame; a faster one is held
+// to the limit on average. (The pace it replaced dropped every frame that came early, and so
+// sent a 22 fps feed at 11-12 fps under a 30 fps limit.)
+TEST(PublicationPace, KeepsAnUnevenSlowerFeedAndHoldsAFasterOneToTheLimit) {
+  const auto start = Clock::now();
+  const auto at = [&](double ms) {
+    return start + std::chrono::duration_cast<Clock::duration>(
+                       std::chrono::duration<double, std::milli>(ms));
+  };
+  // 22 fps on average from a 30 fps camera: intervals of 33 and 66 ms, alternately 33, 33, 66...
+  PublicationPace pace;
+  int published = 0, frames = 0;
+  double t = 0;
+  for (int i = 0; i < 220; ++i, ++frames) {
+    t += (i % 3 == 2) ? 66.7 : 33.3;
+    if (pace.Due(at(t), 30)) {
+      pace.Published(at(t), 30);
+      ++published;
+    }
+  }
+  EXPECT_EQ(published, frames);
+  // 60 fps at a 30 fps limit, over 10 s: 30 per second (and half a slot of slack).
+  PublicationPace fast;
+  published = 0;
+  for (int i = 1; i <= 600; ++i) {
+    if (fast.Due(at(i * 1000.0 / 60), 30)) {
+      fast.Published(at(i * 1000.0 / 60), 30);
+      ++published;
+    }
+  }
+  EXPECT_LE(published, 301);
+  EXPECT_GE(published, 299);
+  // After a pause the slot starts again from now: no burst of "owed" frames.
+  PublicationPace paused;
+  paused.Published(at(0), 10);
+  EXPECT_FALSE(paused.Due(at(40), 10));
+  EXPECT_TRUE(paused.Due(at(50), 10));
+  paused.Published(at(5000), 10);
+  EXPECT_FALSE(paused.Due(at(5040), 10));
+}
+
+// ELAS's `subsampling` (a registry parameter) gives a half-size disparity; the pipeline brings
+// it to the image's size, so that the distances, the reading and the overlay stay whole.
+TEST(Pipeline, AHalfSizeDisparityIsBroughtToTheImageSize) {
+  Harness h;
+  h.matcher->half_size = true;
+  h.pipeline.SetOverlayViewers(1);
+  h.pipeline.Start();
+  PipelineSnapshot s = h.WaitFor([](const PipelineSnapshot& s) { return s.frame_sequence >= 5; });
+  ASSERT_GE(s.frame_sequence, 5u);
+  EXPECT_FALSE(s.stage_health[static_cast<int>(Stage::kDepth)].down)
+      << s.stage_health[static_cast<int>(Stage::kDepth)].last_error;
+  EXPECT_EQ(s.stage_health[static_cast<int>(Stage::kDepth)].errors, 0u)
+      << s.stage_health[static_cast<int>(Stage::kDepth)].last_error;
+  ASSERT_TRUE(s.nearest_surface_mm.has_value());
+  // The reading's disc covers 200 pixels, now 50 values each standing for four: a little wider.
+  EXPECT_NEAR(*s.nearest_surface_mm, kNearestPlaneMm, 3 * kNearestPlaneToleranceMm);
+  EXPECT_GT(s.valid_pixel_fraction, 0.5);
+  bool upsampled = false;
+  for (const auto& stage : s.stage_times) upsampled = upsampled || stage.stage == "upsample";
+  EXPECT_TRUE(upsampled);
+  const auto distance = h.pipeline.LatestDistance();
+  ASSERT_NE(distance, nullptr);
+  h.WaitFor([&](const PipelineSnapshot&) { return h.pipeline.LatestOverlayJpeg() != nullptr; });
+  const auto jpeg = h.pipeline.LatestOverlayJpeg();
+  ASSERT_NE(jpeg, nullptr);
+  EXPECT_EQ(cv::imdecode(jpeg->bytes, cv::IMREAD_COLOR).size(), cv::Size(320, 240));
+  h.pipeline.Stop();
+}
+
 TEST(Pipeline, ReportsTheTimeOfEveryStageInOrder) {
   Harness h;
   h.pipeline.SetOverlayViewers(1);
