@@ -105,8 +105,9 @@ std::optional<int> ParseArguments(int argc, char** argv, Arguments& args) {
       ->type_name("DN")
       ->check(CLI::Range(0.0, 20.0).description(""));
   app.add_option("--k1", args.k1,
-                 "rescale both lenses' radial distortion to this k1 (k2, k3 scaled by\n"
-                 "the same factor, so the lens keeps its shape), -1 .. 1")
+                 "rescale the lenses' radial distortion so that the left one's k1 is K\n"
+                 "(both lenses' k1, k2, k3 scaled by one factor: each keeps its shape and\n"
+                 "the pair its difference), -1 .. 1")
       ->type_name("K")
       ->check(CLI::Range(-1.0, 1.0).description(""));
   if (auto exit_code = command_line.Parse(argc, argv)) return exit_code;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -97,6 +98,26 @@ std::optional<std::vector<cv::Point2f>> DetectChessboardFast(const cv::Mat& grey
 
 }  // namespace
 
+// cv::cornerSubPix over what findChessboardCornersSB found: the saddle point fitted on the
+// gradients of a window as wide as ~0.6 of the shortest corner spacing (never reaching a
+// neighbour). Measured: opencv-doc's 13 pairs 0.256 -> 0.20 px stereo RMS, the rendered dive's
+// views a third less principal-distance error (tests/bench/calibration_accuracy_main.cpp).
+void RefineCorners(const cv::Mat& grey, cv::Size size, std::vector<cv::Point2f>& corners) {
+  double spacing = std::numeric_limits<double>::max();
+  for (int row = 0; row < size.height; ++row) {
+    for (int col = 0; col < size.width; ++col) {
+      const cv::Point2f& corner = corners[row * size.width + col];
+      if (col + 1 < size.width)
+        spacing = std::min(spacing, cv::norm(corners[row * size.width + col + 1] - corner));
+      if (row + 1 < size.height)
+        spacing = std::min(spacing, cv::norm(corners[(row + 1) * size.width + col] - corner));
+    }
+  }
+  const int half = std::clamp(static_cast<int>(0.3 * spacing), 2, 12);
+  const cv::TermCriteria stop(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 50, 1e-4);
+  cv::cornerSubPix(grey, corners, cv::Size(half, half), cv::Size(-1, -1), stop);
+}
+
 std::optional<std::vector<cv::Point2f>> DetectBoard(const cv::Mat& image, const Board& board,
                                                     DetectionMode mode) {
   if (image.empty() || board.Check()) return std::nullopt;
@@ -109,12 +130,13 @@ std::optional<std::vector<cv::Point2f>> DetectBoard(const cv::Mat& image, const 
   }
   if (mode == DetectionMode::kFast) return DetectChessboardFast(grey, size);
   // Flags chosen by measurement on opencv-doc's pairs (calibration.h).
-  if (cv::findChessboardCornersSB(grey, size, corners, cv::CALIB_CB_ACCURACY)) return corners;
-  if (cv::findChessboardCornersSB(grey, size, corners,
-                                  cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_ACCURACY)) {
-    return corners;
+  if (!cv::findChessboardCornersSB(grey, size, corners, cv::CALIB_CB_ACCURACY) &&
+      !cv::findChessboardCornersSB(grey, size, corners,
+                                   cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_ACCURACY)) {
+    return std::nullopt;
   }
-  return std::nullopt;
+  RefineCorners(grey, size, corners);
+  return corners;
 }
 
 std::variant<View, Refusal> DetectView(int number, const std::string& name, const cv::Mat& left,

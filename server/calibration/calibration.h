@@ -4,10 +4,14 @@
 // orientations, the photogrammetric model (camera/photogrammetric_model.h) — with Ceres.
 // Mono and stereo. Used by rovdepth-calibrate and by the server's Calibrate window (REST).
 //
-// Zhang: cv::calibrateCamera per camera (k1 k2 p1 p2 k3, default flags), then, for a stereo
-// pair, cv::stereoCalibrate with those intrinsics fixed (its default). The per-view poses of the
-// stereo solve (which OpenCV 4.6 does not return) are re-fitted with Ceres over both images with
-// everything else held, so that the per-corner residuals are those of the stereo solution.
+// Zhang: cv::calibrateCamera per camera (k1 k2 p1 p2 k3, default flags, run to convergence),
+// then, for a stereo pair, cv::stereoCalibrate with those intrinsics fixed for the pair's pose,
+// then cv::stereoCalibrate again with everything free from there: the joint solution is what
+// the rig gets (the single-camera ones left the synthetic dive's depth up to 3.8x worse than the
+// true rig's over 8 rendered pose sets; jointly 0.92-1.10x). The per-view poses of the stereo solve
+// (which OpenCV 4.6 does not return) are re-fitted with Ceres over both images with everything else
+// held, so that the per-corner residuals and the standard deviations are those of the stereo
+// solution.
 //
 // Rahman–Krouglicof. What the paper's abstract states and is implemented as stated:
 //  - parameters are estimated by minimising the error between reconstructed and measured image
@@ -33,7 +37,7 @@
 // Both: a view whose RMS exceeds Options::outlier_factor × the median view's is flagged and the
 // calibration solved again without it (if 3 views remain). Standard deviations are the square
 // roots of the covariance's diagonal scaled by the residual variance (OpenCV's for Zhang's
-// intrinsics, ceres::Covariance for the rest); rotations as a rotation vector in degrees.
+// mono intrinsics, ceres::Covariance for the rest); rotations as a rotation vector in degrees.
 
 #include <functional>
 #include <optional>

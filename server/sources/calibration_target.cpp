@@ -120,16 +120,21 @@ std::optional<camera::StereoRig> WithRadialDistortionScaled(const camera::Stereo
               " camera uses the photogrammetric model: only an OpenCV-model lens is rescaled";
       return std::nullopt;
     }
-    if (camera->k1 == 0) {
-      if (k1 == 0) continue;
-      error = std::string("the ") + side + " camera has k1 = 0: nothing to scale k2, k3 from";
-      return std::nullopt;
-    }
-    const double factor = k1 / camera->k1;
-    camera->k1 = k1;
+  }
+  if (rig.left.k1 == 0) {
+    if (k1 == 0 && rig.right.k1 == 0) return scaled;
+    error = "the left camera has k1 = 0: nothing to scale k2, k3 from";
+    return std::nullopt;
+  }
+  // One factor for both: the pair's own difference (the dive's right lens is a little weaker)
+  // stays, and the left camera's k1 names the level, so --k1 at the rig's own value is the rig.
+  const double factor = k1 / rig.left.k1;
+  for (camera::CameraIntrinsics* camera : {&scaled.left, &scaled.right}) {
+    camera->k1 *= factor;
     camera->k2 *= factor;
     camera->k3 *= factor;
   }
+  scaled.left.k1 = k1;  // exactly, not through the factor's rounding
   return scaled;
 }
 

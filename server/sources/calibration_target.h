@@ -51,10 +51,11 @@ struct CalibrationTargetOptions {
 // The inner corners in {W}, row by row (calibration::Board::ObjectPoints' order).
 std::vector<Eigen::Vector3d> BoardCorners(const CalibrationTargetOptions& options);
 
-// The rig's radial distortion rescaled to k1 = `k1`: each camera's (k1, k2, k3) multiplied by
-// k1 / its own k1, so the lens keeps its shape and only its strength changes (k1 = 0: none;
-// p1, p2 are kept). nullopt and why when a camera has k1 = 0 but `k1` is not 0 (nothing to scale
-// from) or a camera uses the photogrammetric model.
+// The rig's radial distortion rescaled so that the left camera's k1 is `k1`: both cameras'
+// (k1, k2, k3) multiplied by k1 / the left's k1, so each lens keeps its shape, the pair its
+// difference, and only the strength changes (k1 = 0: none; p1, p2 are kept; the rig's own k1
+// gives the rig). nullopt and why when the left camera has k1 = 0 but the rig has distortion to
+// scale, or a camera uses the photogrammetric model.
 std::optional<camera::StereoRig> WithRadialDistortionScaled(const camera::StereoRig& rig, double k1,
                                                             std::string& error);
 

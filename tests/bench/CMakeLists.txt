@@ -51,18 +51,19 @@ if(TARGET rovdepth_stereo AND TARGET rovdepth_sources)
     target_compile_definitions(rovdepth-calibration-accuracy PRIVATE
       ROVDEPTH_CALIBRATION_ARTIFACT_DIR="${CMAKE_BINARY_DIR}/artifacts/calibration-accuracy")
     set(calibration_bench_command
-      COMMAND rovdepth-calibration-accuracy --refine --dive
-      COMMAND rovdepth-calibration-accuracy --refine --truth-model photogrammetric)
+      COMMAND rovdepth-calibration-accuracy --dive
+      COMMAND rovdepth-calibration-accuracy --dive --truth-model photogrammetric)
     set(calibration_bench_depends rovdepth-calibration-accuracy)
-    # A generous pass/fail: 10 views at k1 0 and -0.28, corners refined, each method within a
-    # few times the issue's targets on views rendered through its own camera model (the
-    # program's --check), once per model. The dive run end to end with the calibrated rigs
-    # (--dive) is in the bench only: it misses its 10 % target today (README).
+    # A generous pass/fail once per lens model: 15 views at k1 0 and -0.28, each method within a
+    # few times the issue's targets on views rendered through its own camera model; and the dive
+    # run end to end, its depth RMSE with the calibration of the lens's own model within 10 % of
+    # the true rig's per range (the program's --check).
     foreach(truth_model opencv photogrammetric)
-      add_test(NAME bench/calibration_accuracy_quick_${truth_model}
-        COMMAND rovdepth-calibration-accuracy --quick --refine --check --truth-model ${truth_model}
-          --out ${CMAKE_BINARY_DIR}/artifacts/calibration-accuracy-quick)
-      set_tests_properties(bench/calibration_accuracy_quick_${truth_model} PROPERTIES
+      add_test(NAME bench/calibration_dive_${truth_model}
+        COMMAND rovdepth-calibration-accuracy --views 15 --k1 0,-0.28 --dive --check
+          --truth-model ${truth_model}
+          --out ${CMAKE_BINARY_DIR}/artifacts/calibration-dive-${truth_model})
+      set_tests_properties(bench/calibration_dive_${truth_model} PROPERTIES
         LABELS "bench;accuracy" TIMEOUT 600)
     endforeach()
   endif()

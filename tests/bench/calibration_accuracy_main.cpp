@@ -240,12 +240,15 @@ std::string Csv(const std::vector<Row>& rows) {
 
 // Three panels against |k1| (log scales): principal distance error, principal point error,
 // distortion-field error (RMS solid, max dashed), Zhang in blue and Rahman-Krouglicof in red.
-cv::Mat Plot(const std::vector<Row>& rows, const std::vector<double>& levels) {
+cv::Mat Plot(const std::vector<Row>& rows, const std::vector<double>& levels,
+             const std::string& truth_model) {
   const cv::Size panel(520, 420);
   cv::Mat image(panel.height + 70, panel.width * 3, CV_8UC3, cv::Scalar(255, 255, 255));
   const cv::Scalar blue(200, 90, 20), red(40, 40, 210), black(0, 0, 0), grid(225, 225, 225);
   const int font = cv::FONT_HERSHEY_SIMPLEX;
-  cv::putText(image, "Calibration against truth: error vs lens distortion (rendered views)",
+  cv::putText(image,
+              "Calibration against truth: error vs lens distortion (views rendered through " +
+                  truth_model + "-model lenses)",
               {20, 30}, font, 0.7, black, 1, cv::LINE_AA);
   double max_level = 0;
   for (double level : levels) max_level = std::max(max_level, std::abs(level));
@@ -341,15 +344,23 @@ cv::Mat Plot(const std::vector<Row>& rows, const std::vector<double>& levels) {
 // RMSE exceeds the true run's by more than 10 % in a bin of 0.5 .. 1.5 m with enough pixels.
 // The first run is the reference (no pipeline_rig); the true rig given as a calibration checks
 // the evaluation itself (the ground truth through raw pixels): its ratio must be 1.00.
-bool CompareDiveRuns(
-    const config::RovdepthConfig& dive_config,
-    const std::vector<std::pair<std::string, std::optional<camera::StereoRig>>>& runs,
-    std::string& table) {
+constexpr double kDiveK1 = -0.28;  // the left lens of config/synthetic-dive.json
+
+struct DiveRun {
+  std::string name;
+  std::optional<camera::StereoRig> pipeline_rig;  // nullopt: the dive's own
+  bool judged = true;  // held to 10 %: a method whose model is the lens's
+};
+
+// The dive rendered with `true_rig` and processed with each run's rig.
+bool CompareDiveRuns(const config::RovdepthConfig& dive_config, const camera::StereoRig& true_rig,
+                     const std::vector<DiveRun>& runs, std::string& table) {
   config::RovdepthConfig config = dive_config;
+  config.rig = true_rig;
   config.synthetic_dive.marine_snow = false;
   config.matcher_type = config::MatcherType::kElas;
   std::vector<std::pair<std::string, app::EvaluationReport>> reports;
-  for (const auto& [name, rig] : runs) {
+  for (const auto& [name, rig, judged] : runs) {
     app::EvaluationOptions options;
     options.frames = 2;
     options.pipeline_rig = rig;
@@ -385,7 +396,7 @@ bool CompareDiveRuns(
     for (size_t r = 1; r < reports.size(); ++r) {
       const app::RangeBinStats& other = reports[r].second.bins[b];
       const double ratio = bin.depth_rmse_mm > 0 ? other.depth_rmse_mm / bin.depth_rmse_mm : 0;
-      const bool ok = !judged || ratio <= 1.10;
+      const bool ok = !judged || !runs[r].judged || ratio <= 1.10;
       passed = passed && ok;
       std::snprintf(line, sizeof line, "  %8.2f (%4.2f)%s", other.depth_rmse_mm, ratio,
                     ok ? "  " : " !");
@@ -393,6 +404,10 @@ bool CompareDiveRuns(
     }
     text << (judged ? "" : "   (not judged)") << "\n";
   }
+  for (const DiveRun& run : runs)
+    if (!run.judged)
+      text << run.name
+           << ": not judged (its camera model is not the lens's; shown for comparison)\n";
   table += text.str();
   return passed;
 }
@@ -405,7 +420,7 @@ int main(int argc, char** argv) {
   uint64_t seed = 1;
   std::vector<double> levels = {0, -0.1, -0.2, -0.28, -0.4};
   std::filesystem::path out = std::filesystem::path(ROVDEPTH_CALIBRATION_ARTIFACT_DIR);
-  bool quick = false, check = false, dive = false, refine = false;
+  bool quick = false, check = false, dive = false;
   std::string truth_model = "opencv";
   app::CommandLine command_line(
       "rovdepth-calibration-accuracy",
@@ -424,7 +439,9 @@ int main(int argc, char** argv) {
   app.add_option("--views", views_wanted, "stereo views per level, 4 .. 60 (default 15)")
       ->type_name("N")
       ->check(app::IntegerIn(4, 60));
-  app.add_option("--k1", levels, "distortion levels (default 0,-0.1,-0.2,-0.28,-0.4)")
+  app.add_option("--k1", levels,
+                 "distortion levels, the left lens's k1 (default 0,-0.1,-0.2,-0.28,-0.4;\n"
+                 "-0.28 is the dive's rig itself)")
       ->type_name("K,K,...")
       ->delimiter(',')
       ->check(CLI::Range(-0.6, 0.6).description(""));
@@ -442,17 +459,14 @@ int main(int argc, char** argv) {
                  "files named calibration_accuracy_photogrammetric.*)")
       ->type_name("opencv|photogrammetric")
       ->check(app::OneOf({"opencv", "photogrammetric"}));
-  app.add_flag("--refine", refine,
-               "refine calibration::DetectBoard's corners with cv::cornerSubPix (9x9 window)");
   app.add_flag("--check", check, "exit 1 when a row misses the generous bounds");
   app.add_flag("--dive", dive,
-               "also run the synthetic dive with the rigs calibrated at k1 = -0.28 (the dive's\n"
-               "lens) against the true rig; --check then also needs depth RMSE within 10 %");
+               "also run the synthetic dive, rendered through the true lenses at k1 = -0.28 (the\n"
+               "dive's rig, in --truth-model's form), with the rigs calibrated there against the\n"
+               "true rig; --check then also needs the depth RMSE of the method whose model is\n"
+               "the lens's within 10 %");
   if (auto exit_code = command_line.Parse(argc, argv)) return *exit_code;
   const bool photogrammetric_truth = truth_model == "photogrammetric";
-  // The dive renders with its config's rig, in OpenCV's model.
-  if (dive && photogrammetric_truth)
-    return command_line.Refuse("--dive needs --truth-model opencv (the dive's lens)");
   if (quick) {
     views_wanted = std::min(views_wanted, 10);
     levels = {0, -0.28};
@@ -474,16 +488,16 @@ int main(int argc, char** argv) {
   board.square_mm = target.square_mm;
 
   std::vector<Row> rows;
-  std::string table =
-      std::string("true lenses in the ") + truth_model + " model, " + std::to_string(views_wanted) +
-      " stereo views per level, noise " + std::to_string(noise_sigma_dn).substr(0, 4) +
-      " DN, corners " +
-      (refine ? "refined with cornerSubPix" : "as calibration::DetectBoard gives them") + "\n" +
-      kTableHeader;
+  std::optional<camera::StereoRig> dive_truth;  // the true lenses at kDiveK1
+  std::string table = std::string("true lenses in the ") + truth_model + " model, " +
+                      std::to_string(views_wanted) + " stereo views per level, noise " +
+                      std::to_string(noise_sigma_dn).substr(0, 4) +
+                      " DN, corners as calibration::DetectBoard gives them\n" + kTableHeader;
   for (const double k1 : levels) {
     std::string error;
     auto truth = sources::WithRadialDistortionScaled(loaded.config->rig, k1, error);
     if (truth && photogrammetric_truth) truth = PhotogrammetricTruth(*truth);
+    if (truth && k1 == kDiveK1) dive_truth = truth;
     if (!truth) {
       std::cerr << "rovdepth-calibration-accuracy: k1 " << k1 << ": " << error << "\n";
       return 2;
@@ -508,11 +522,6 @@ int main(int argc, char** argv) {
       }
       view.left = *left;
       view.right = *right;
-      if (refine) {
-        const cv::TermCriteria stop(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-4);
-        cv::cornerSubPix((*rendered)[i].left, view.left, cv::Size(4, 4), cv::Size(-1, -1), stop);
-        cv::cornerSubPix((*rendered)[i].right, view.right, cv::Size(4, 4), cv::Size(-1, -1), stop);
-      }
       views.push_back(std::move(view));
     }
     std::cerr
@@ -532,7 +541,7 @@ int main(int argc, char** argv) {
     const Row* zhang = nullptr;
     const Row* rk = nullptr;
     for (const Row& row : rows) {
-      if (row.k1 != -0.28 || !row.calibrated) continue;
+      if (row.k1 != kDiveK1 || !row.calibrated) continue;
       (row.method == calibration::Method::kZhang ? zhang : rk) = &row;
     }
     if (!zhang || !rk) {
@@ -546,11 +555,12 @@ int main(int argc, char** argv) {
       std::ofstream(
           out / (std::string("dive_calibration_") + calibration::MethodName(row->method) + ".json"))
           << calibration::ToJson(*row->result).dump(2) << "\n";
-    dive_passed = CompareDiveRuns(*loaded.config,
-                                  {{"true", std::nullopt},
-                                   {"true as given", loaded.config->rig},
-                                   {"zhang", zhang->result->rig},
-                                   {"rahman-krouglicof", rk->result->rig}},
+    // Each method is held to the target on the lens its model describes.
+    dive_passed = CompareDiveRuns(*loaded.config, *dive_truth,
+                                  {{"true", std::nullopt, true},
+                                   {"true as given", *dive_truth, true},
+                                   {"zhang", zhang->result->rig, !photogrammetric_truth},
+                                   {"rahman-krouglicof", rk->result->rig, photogrammetric_truth}},
                                   table);
   }
   std::cout << table;
@@ -561,7 +571,7 @@ int main(int argc, char** argv) {
       photogrammetric_truth ? "calibration_accuracy_photogrammetric" : "calibration_accuracy";
   const std::filesystem::path csv_file = out / (stem + ".csv"), png_file = out / (stem + ".png");
   std::ofstream(csv_file) << Csv(rows);
-  if (ec || !cv::imwrite(png_file.string(), Plot(rows, levels))) {
+  if (ec || !cv::imwrite(png_file.string(), Plot(rows, levels, truth_model))) {
     std::cerr << "rovdepth-calibration-accuracy: cannot write into " << out.string() << "\n";
     return 1;
   }

@@ -10,6 +10,7 @@ import {tmpdir} from 'node:os';
 import path from 'node:path';
 import {after, before, test} from 'node:test';
 
+import {pollUntil} from '../integration/http_client.mjs';
 import {openSignedInBrowser, REPO, screenshot, startServer} from './harness.mjs';
 
 const DATA = '/usr/share/doc/opencv-doc/examples/data';
@@ -112,6 +113,29 @@ test('pilot: the detection drawn on the video; capture, run with progress, resid
     assert.equal(corner.length, 54);
     await screenshot(page, 'dashboard_calibrate_detection.png');
 
+    // The board's size from the form: the server's board shown, a wrong size set (the board is
+    // then not found), a size out of the field's range held back by the browser, and the right
+    // size set back.
+    const cols = panel.locator('input[name="cols"]');
+    const square = panel.locator('input[name="square_mm"]');
+    assert.equal(await cols.inputValue(), '9');
+    assert.equal(await square.inputValue(), '25');
+    async function setColumns(count, cornersDrawn) {
+      await cols.fill(String(count));
+      await panel.locator('button[name="board"]').click();
+      await pollUntil(() => api('GET', 'api/v1/calibration'), (got) => got.body.board.cols === count,
+                      `the board set to ${count}x6`, {timeoutMs: 10000});
+      await page.waitForFunction((drawn) => document.querySelector('[data-window="calibrate"] .calib-overlay')
+          ?.dataset.corners === drawn, String(cornersDrawn), {timeout: 20000});
+    }
+    await setColumns(8, 0);
+    await square.fill('2000');
+    await panel.locator('button[name="board"]').click();
+    assert.equal(await square.evaluate((input) => input.validity.rangeOverflow), true);
+    assert.equal((await api('GET', 'api/v1/calibration')).body.board.square_mm, 25);
+    await square.fill('25');
+    await setColumns(9, 54);
+
     // Capture a view of four different pairs with the button, each when the board is seen.
     const capture = panel.locator('button[name="capture"]');
     const sequences = new Set();
@@ -172,7 +196,7 @@ test('observer: the same window, read-only with the reason, and nothing written'
         ?.dataset.corners === '54', null, {timeout: 20000});
     await page.waitForFunction(() => document.querySelectorAll('[data-window="calibrate"] tbody tr').length === 3,
                                null, {timeout: 10000});
-    const enabled = await panel.locator('button:not([disabled]), select:not([disabled])').count();
+    const enabled = await panel.locator('button:not([disabled]), select:not([disabled]), input:not([disabled])').count();
     assert.equal(enabled, 0, `${enabled} controls enabled for an observer`);
     assert.equal(await panel.locator('button[name="capture"]').getAttribute('title'), reason);
     await page.waitForTimeout(1000);

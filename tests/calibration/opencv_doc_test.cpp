@@ -52,9 +52,10 @@ TEST(OpenCvDocPairs, BothMethodsNoWorseThanOpenCv) {
     EXPECT_NEAR(result.rig.baseline_mm() / board.square_mm, 3.3, 0.3) << MethodName(method);
     for (const ViewResult& view : result.views) EXPECT_TRUE(view.used) << view.name;
     if (method == Method::kZhang) {
-      // Our residuals (the per-view poses re-fitted to OpenCV's stereo solution) give back the
-      // RMS stereoCalibrate reports.
-      EXPECT_NEAR(result.rms_px, baseline.stereo_px, 1e-3);
+      // The joint refinement starts where the baseline's stereoCalibrate (intrinsics fixed)
+      // ends, so it can only lower the RMS; by little, since these views cover the image.
+      EXPECT_LE(result.rms_px, baseline.stereo_px + 1e-6);
+      EXPECT_GE(result.rms_px, 0.9 * baseline.stereo_px);
     }
   }
 }

@@ -138,8 +138,15 @@ TEST(CalibrationTarget, RadialDistortionRescaledKeepsTheLensShape) {
   EXPECT_DOUBLE_EQ(scaled->left.k1, -0.14);
   EXPECT_DOUBLE_EQ(scaled->left.k2, rig.left.k2 * 0.5);
   EXPECT_DOUBLE_EQ(scaled->left.k3, rig.left.k3 * 0.5);
-  EXPECT_DOUBLE_EQ(scaled->right.k2, rig.right.k2 * (-0.14 / rig.right.k1));
+  // The right lens by the left's factor: the pair keeps its difference.
+  EXPECT_DOUBLE_EQ(scaled->right.k1, rig.right.k1 * 0.5);
+  EXPECT_DOUBLE_EQ(scaled->right.k2, rig.right.k2 * 0.5);
   EXPECT_EQ(scaled->left.p1, rig.left.p1);
+  // At the rig's own k1 it is the rig.
+  const auto same = WithRadialDistortionScaled(rig, rig.left.k1, error);
+  ASSERT_TRUE(same);
+  EXPECT_DOUBLE_EQ(same->right.k1, rig.right.k1);
+  EXPECT_DOUBLE_EQ(same->right.k3, rig.right.k3);
   const auto none = WithRadialDistortionScaled(rig, 0, error);
   ASSERT_TRUE(none);
   EXPECT_EQ(none->left.k1, 0);

@@ -1,6 +1,6 @@
 // The Calibrate window (issue 11 §4): the rectified left video with the board the server detects
 // drawn over it, the coverage of the captured views per camera, and the flow's buttons: capture
-// (or automatic capture), run with a method and its progress, the residuals per view with a drop
+// (or automatic capture), the board's size, run with a method and its progress, the residuals per view with a drop
 // button each, apply to the running rig, save to the config. The state is polled from
 // api/v1/calibration (which keeps the server's detection running while the window is open);
 // an observer sees everything, the buttons off, and why.
@@ -67,6 +67,27 @@ export function mountWindow(root, ctx) {
   const progressText = make('span', 'calib-progress-text');
   controls.append(capture, auto, method, run, progress, progressText);
 
+  // The target: inner corners across and down and the square's size. Setting it starts a new
+  // session on the server (the views' corners are of the old board).
+  const boardForm = make('form', 'calib-controls calib-board');
+  setAttr(boardForm, 'aria-label', 'Calibration board');
+  const boardFields = {};
+  let boardEdited = false;  // the pilot typed a size not yet set
+  for (const [name, label, min, max, step] of [['cols', 'Inner corners across', 3, 200, 1],
+                                               ['rows', 'Inner corners down', 3, 200, 1],
+                                               ['square_mm', 'Square size [mm]', 0.1, 1000, 'any']]) {
+    const input = make('input', 'calib-board-field');
+    Object.assign(input, {type: 'number', name, min, max, step, required: true});
+    input.addEventListener('input', () => { boardEdited = true; });
+    const wrapper = make('label', 'calib-board-label', `${label} `);
+    wrapper.append(input);
+    boardForm.append(wrapper);
+    boardFields[name] = input;
+  }
+  const setBoard = button('board', 'Set board');
+  setBoard.type = 'submit';
+  boardForm.append(setBoard);
+
   const coverage = make('div', 'calib-coverage');
   const grids = {};
   for (const side of ['left', 'right']) {
@@ -98,7 +119,7 @@ export function mountWindow(root, ctx) {
   finish.append(apply, save);
   const outcome = make('p', 'calib-outcome');
 
-  container.append(readOnly, videoBox, detection, controls, coverage, table, finish, outcome);
+  container.append(readOnly, videoBox, detection, boardForm, controls, coverage, table, finish, outcome);
   root.append(container);
 
   let state = null;
@@ -132,6 +153,13 @@ export function mountWindow(root, ctx) {
   apply.addEventListener('click', () => act('apply', {}, (applied) =>
     `Calibration applied from frame ${applied.applies_from_frame}`));
   save.addEventListener('click', () => act('save', {}, (saved) => `Saved to ${saved.file}`));
+  boardForm.addEventListener('submit', (event) => {
+    event.preventDefault();
+    const board = {cols: Number(boardFields.cols.value), rows: Number(boardFields.rows.value),
+                   square_mm: Number(boardFields.square_mm.value)};
+    boardEdited = false;
+    act('board', board, (set) => `Board ${set.cols}×${set.rows} inner corners, ${set.square_mm} mm squares`);
+  });
   body.addEventListener('click', (event) => {
     const target = event.target.closest('button[data-view]');
     if (target) act('drop', {view: target.dataset.view}, (dropped) => `Dropped ${dropped.dropped}`);
@@ -214,6 +242,16 @@ export function mountWindow(root, ctx) {
       element.title = decision.title;
     }
     method.disabled = !view.mayWrite || view.running;
+    for (const element of [...Object.values(boardFields), setBoard]) {
+      element.disabled = !view.mayWrite || view.running || busy;
+      element.title = !view.mayWrite ? view.reason : (view.running ? 'A calibration runs.' : '');
+    }
+    // The server's board, unless the pilot is typing a new one.
+    if (state?.board && !boardEdited && !boardForm.contains(document.activeElement)) {
+      for (const name of ['cols', 'rows', 'square_mm']) {
+        if (boardFields[name].value !== String(state.board[name])) boardFields[name].value = String(state.board[name]);
+      }
+    }
     setText(auto, view.auto.text);
     setAttr(auto, 'aria-pressed', String(view.auto.on));
     progress.value = view.progressValue;
