@@ -39,7 +39,8 @@ rovdepth_test(app serving_through_failures_test SOURCES serving_through_failures
 # cases skip.
 rovdepth_test(app command_line_test SOURCES command_line_test.cpp DEPS rovdepth_command_line)
 function(rovdepth_command_line_test_programs)
-  foreach(program rovdepth rovdepth-evaluate rovdepth-match rovdepth-camera-chain rovdepth-bench)
+  foreach(program rovdepth rovdepth-evaluate rovdepth-match rovdepth-camera-chain rovdepth-bench
+          rovdepth-pipeline-bench)
     string(REPLACE "rovdepth-" "" macro "${program}")
     string(REPLACE "rovdepth" "server" macro "${macro}")
     string(REPLACE "-" "_" macro "${macro}")

@@ -75,6 +75,14 @@ const Tool kTools[] = {
      {"--quick", "--quick"},
      "--runs",
      {{"extra"}}},
+    {"rovdepth-pipeline-bench",
+     ROVDEPTH_PIPELINE_BENCH_TOOL,
+     {},
+     {"--viewers", "1"},
+     "2 .. 200",
+     {"--seconds", "2", "--seconds", "3"},
+     "--seconds",
+     {{"extra"}}},
 };
 
 using rovdepth::test_support::ProgramRun;

@@ -67,6 +67,33 @@ if(TARGET rovdepth_stereo AND TARGET rovdepth_sources)
         LABELS "bench;accuracy" TIMEOUT 600)
     endforeach()
   endif()
+  # The live pipeline end to end on the real server, beside ELAS and SGBM alone and a scaling
+  # table (issue 12); needs the server binary, which it runs on loopback.
+  set(pipeline_bench_command "")
+  set(pipeline_bench_depends "")
+  if(TARGET rovdepth)
+    add_executable(rovdepth-pipeline-bench pipeline_bench_main.cpp dive_frame.cpp)
+    target_include_directories(rovdepth-pipeline-bench PRIVATE ${ROVDEPTH_SOURCE_ROOT}/tests)
+    target_link_libraries(rovdepth-pipeline-bench PRIVATE rovdepth_stereo rovdepth_sources
+      opencv_calib3d opencv_imgcodecs opencv_imgproc opencv_core nlohmann_json::nlohmann_json
+      rovdepth_command_line)
+    set_target_properties(rovdepth-pipeline-bench PROPERTIES
+      RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+    target_compile_definitions(rovdepth-pipeline-bench PRIVATE
+      ROVDEPTH_BENCH_ARTIFACT_DIR="${CMAKE_BINARY_DIR}/artifacts/bench"
+      ROVDEPTH_PIPELINE_BENCH_SERVER="$<TARGET_FILE:rovdepth>")
+    add_dependencies(rovdepth-pipeline-bench rovdepth)
+    set(pipeline_bench_command
+      COMMAND rovdepth-pipeline-bench --out ${CMAKE_BINARY_DIR}/artifacts/bench)
+    set(pipeline_bench_depends rovdepth-pipeline-bench)
+    # Sanity only (frames arrive, fps > 1, p50 < 2 s, the server stops cleanly): the targets are
+    # printed, never asserted.
+    add_test(NAME bench/pipeline_quick
+      COMMAND rovdepth-pipeline-bench --quick
+        --out ${CMAKE_BINARY_DIR}/artifacts/bench-pipeline-quick)
+    set_tests_properties(bench/pipeline_quick PROPERTIES LABELS "bench;timing" RUN_SERIAL TRUE
+      TIMEOUT 180)
+  endif()
   add_custom_target(bench
     COMMAND rovdepth-bench --out ${CMAKE_BINARY_DIR}/artifacts/bench
     COMMAND rovdepth-can-bench
@@ -75,8 +102,9 @@ if(TARGET rovdepth_stereo AND TARGET rovdepth_sources)
             ${ROVDEPTH_SOURCE_ROOT}/tests/support/in_gige_namespace.sh
             $<TARGET_FILE:rovdepth-gige-bench>
     ${calibration_bench_command}
+    ${pipeline_bench_command}
     DEPENDS rovdepth-bench rovdepth-can-bench rovdepth-gige-bench
-            ${calibration_bench_depends}
+            ${calibration_bench_depends} ${pipeline_bench_depends}
     USES_TERMINAL
     COMMENT "Timing ELAS and SGBM at 1280x960")
   add_test(NAME bench/quick

@@ -34,11 +34,11 @@
 #include "stereo/stereo_test_support.h"
 
 #include "bench/dive_frame.h"
+#include "bench/matcher_timing.h"
 
 namespace {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
 
 constexpr double kFullResTargetRatio = 0.5;      // ELAS full-res time / SGBM time
 constexpr double kSubsampledTargetRatio = 0.25;  // ELAS subsampled time / SGBM time
@@ -101,26 +101,11 @@ std::optional<int> ParseArguments(int argc, char** argv, BenchOptions& options) 
   return std::nullopt;
 }
 
-double Median(std::vector<double> values) {
-  std::sort(values.begin(), values.end());
-  const size_t n = values.size();
-  return n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
-}
-
 template <typename MatchOnce>
 Timing TimeRuns(const std::string& input, const std::string& matcher, cv::Size size, int runs,
                 MatchOnce&& match_once) {
-  match_once();  // warm-up: first-touch allocations, caches, thread start-up
-  Timing timing{input, matcher, size, {}, 0, 0, 0, 0, 0};
-  for (int run = 0; run < runs; ++run) {
-    const auto start = Clock::now();
-    match_once();
-    timing.ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
-  }
-  timing.median = Median(timing.ms);
-  timing.min = *std::min_element(timing.ms.begin(), timing.ms.end());
-  timing.max = *std::max_element(timing.ms.begin(), timing.ms.end());
-  return timing;
+  const rovdepth::bench::RunTimes times = rovdepth::bench::TimeRuns(runs, match_once);
+  return Timing{input, matcher, size, times.ms, times.median_ms, times.min_ms, times.max_ms, 0, 0};
 }
 
 // Random dots with a constant shift: only used when neither real input is there, so that the
@@ -162,15 +147,11 @@ std::vector<Timing> TimeInput(const Input& input, const BenchOptions& options) {
   const cv::Size size = input.left.size();
   // OpenCV's own StereoSGBM, exactly as the target is stated: no conversion to float.
   {
-    const int area = 5 * 5;
-    auto sgbm = cv::StereoSGBM::create(0, ((kSgbmDispMax + 1 + 15) / 16) * 16, 5, 8 * area,
-                                       32 * area, 1, 0, 10, 100, 2, cv::StereoSGBM::MODE_SGBM_3WAY);
+    auto sgbm = rovdepth::bench::MakeOpencvSgbm3Way(kSgbmDispMax);
     cv::Mat fixed_point;
-    const int previous_threads = cv::getNumThreads();
-    cv::setNumThreads(2);
+    const rovdepth::bench::OpencvThreads threads(2);
     timings.push_back(TimeRuns(input.name, "sgbm_3way_2t", size, options.runs,
                                [&] { sgbm->compute(input.left, input.right, fixed_point); }));
-    cv::setNumThreads(previous_threads);
   }
   struct ElasCase {
     const char* name;
