@@ -60,8 +60,9 @@ struct MatchedFrame {
   cv::Mat left_rectified_bgr;                  // for the overlay
   cv::Mat right_rectified_grey;                // as matched, for the right video
   cv::Mat disparity;                           // CV_32FC1 px, stereo::kInvalidDisparity where none
-  std::vector<stereo::StageTime> stage_times;  // capture, rectify, matcher stages
+  std::vector<stereo::StageTime> stage_times;  // capture, rectify, wait.match, matcher stages
   std::optional<sources::JointSample> joints;  // nearest the capture time
+  sources::SteadyTime queued_at{};             // when the match thread handed it on
 };
 
 struct DepthFrame {

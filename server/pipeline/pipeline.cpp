@@ -439,6 +439,7 @@ void Pipeline::CaptureLoop() {
         processor_->Rectify(captured.raw, captured.rectified);
         rectify_time = Clock::now() - grabbed;
       }
+      captured.queued_at = Clock::now();
       captured_.Put(captured);
     });
   }
@@ -454,7 +455,15 @@ void Pipeline::MatchLoop() {
     matcher_free_at_ticks_ = (start + match_time).time_since_epoch().count();
     const bool matched_ok = Guarded(Stage::kMatch, [&] {
       RectifiedFrame& rectified = captured.rectified;
-      if (!captured.is_rectified) processor_->Rectify(captured.raw, rectified);
+      // Where latency hides: how long the frame waited for this thread, in time order with the
+      // rectification (done in the capture thread before the wait, or here after it).
+      const stereo::StageTime waited{"wait.match", MsBetween(captured.queued_at, start)};
+      if (captured.is_rectified) {
+        rectified.stage_times.push_back(waited);
+      } else {
+        processor_->Rectify(captured.raw, rectified);
+        rectified.stage_times.insert(rectified.stage_times.begin(), waited);
+      }
       rectified.stage_times.insert(rectified.stage_times.begin(), {"capture", captured.capture_ms});
       processor_->Match(rectified, matched);
     });
@@ -462,6 +471,7 @@ void Pipeline::MatchLoop() {
     matcher_free_at_ticks_ = 0;  // waiting for the next frame from here on
     if (!matched_ok) continue;
     matched.joints = joints_.history().Nearest(matched.capture_time);
+    matched.queued_at = Clock::now();
     matched_.Put(matched);
   }
 }
@@ -774,6 +784,10 @@ void Pipeline::RefreshWhileWaiting(DepthState& state, bool encode_wanted,
 void Pipeline::DepthIteration(DepthState& state) {
   const bool got = matched_.Take(state.current, Clock::now() + kPollInterval);
   if (stopping_) return;
+  if (got) {
+    state.current.stage_times.push_back(
+        {"wait.depth", MsBetween(state.current.queued_at, Clock::now())});
+  }
   const PipelineSettings settings_now = settings();
   bool encode_wanted, distance_png_wanted, overlay_stream_due;
   {

@@ -76,7 +76,8 @@ struct CapturedFrame {
   sources::StereoFrame raw;
   bool is_rectified = false;  // `rectified` holds this frame's rectification
   RectifiedFrame rectified;
-  double capture_ms = 0;  // the source's own work on the frame
+  double capture_ms = 0;            // the source's own work on the frame
+  sources::SteadyTime queued_at{};  // when the capture thread handed it to the match thread
 };
 
 // A consistent copy of everything the status document reports.

@@ -154,8 +154,16 @@ TEST(Pipeline, ReportsTheTimeOfEveryStageInOrder) {
     EXPECT_GE(stage.ms, 0) << stage.stage;
     if (!stage.stage.starts_with("match.")) stages.push_back(stage.stage);  // matcher's own
   }
-  EXPECT_EQ(stages, (std::vector<std::string>{"capture", "rectify", "match", "depth", "nearest",
-                                              "overlay", "encode"}));
+  // The waits between threads in time order: the rectification happens in the capture thread
+  // before the frame waits for the matcher, or in the match thread after it.
+  const std::vector<std::string> rectified_in_capture = {"capture", "rectify",    "wait.match",
+                                                         "match",   "wait.depth", "depth",
+                                                         "nearest", "overlay",    "encode"};
+  const std::vector<std::string> rectified_in_match = {"capture", "wait.match", "rectify",
+                                                       "match",   "wait.depth", "depth",
+                                                       "nearest", "overlay",    "encode"};
+  EXPECT_TRUE(stages == rectified_in_capture || stages == rectified_in_match)
+      << ::testing::PrintToString(stages);
   h.pipeline.Stop();
 }
 
